@@ -1,0 +1,12 @@
+# The core: plain C++17, no Python. One algorithm per header in include/mimic.
+add_library(mimic_core STATIC
+  src/kdtree.cpp
+  src/loop_subdivision.cpp
+  src/procrustes.cpp
+  src/rbf_warp.cpp
+)
+target_include_directories(mimic_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(mimic_core
+  PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
+  PRIVATE OpenSubdiv::osdCPU nanoflann::nanoflann)
+target_compile_options(mimic_core PRIVATE -Wall -Wextra -Wpedantic)

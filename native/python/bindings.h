@@ -1,0 +1,11 @@
+#pragma once
+#include <pybind11/pybind11.h>
+
+namespace mimic::python {
+
+void bind_registration(pybind11::module_& m);
+void bind_rbf(pybind11::module_& m);
+void bind_subdivision(pybind11::module_& m);
+void bind_spatial(pybind11::module_& m);
+
+}  // namespace mimic::python

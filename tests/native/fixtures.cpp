@@ -1,0 +1,38 @@
+#include "fixtures.h"
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+namespace mimic::testing {
+
+Points icosahedron_vertices() {
+  const double p = (1.0 + std::sqrt(5.0)) / 2.0;
+  Points v(12, 3);
+  v << -1, p, 0, 1, p, 0, -1, -p, 0, 1, -p, 0,  //
+      0, -1, p, 0, 1, p, 0, -1, -p, 0, 1, -p,   //
+      p, 0, -1, p, 0, 1, -p, 0, -1, -p, 0, 1;
+  v.rowwise().normalize();
+  return v;
+}
+
+Triangles icosahedron_faces() {
+  Triangles f(20, 3);
+  f << 0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11,  //
+      1, 5, 9, 5, 11, 4, 11, 10, 2, 10, 7, 6, 7, 1, 8,   //
+      3, 9, 4, 3, 4, 2, 3, 2, 6, 3, 6, 8, 3, 8, 9,       //
+      4, 9, 5, 2, 4, 11, 6, 2, 10, 8, 6, 7, 9, 8, 1;
+  return f;
+}
+
+Eigen::Matrix3d rotation(const Eigen::Vector3d& axis, double angle) {
+  return Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+}
+
+Points irregular_points() {
+  Points p(8, 3);
+  p << 0, 0, 0, 40, 2, -3, -5, 55, 10, 12, -30, 25, 33, 41, -18, -27, 8, 31, 6, 17, -40, -15, -22,
+      -9;
+  return p;
+}
+
+}  // namespace mimic::testing
