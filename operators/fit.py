@@ -1,0 +1,189 @@
+"""The fitting pipeline: a generic head fitted to one scan, so that every head shares one mesh.
+
+Stages (thesis 3.1): registration (Procrustes), sparse adaptation (RBF warp), Loop subdivision.
+Each stage is a function of its own elsewhere in this package; this module chains them, times
+them, reports progress and keeps every intermediate result for the report.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import validate
+from .landmarks import Landmarks
+from .mesh_io import Mesh
+from .progress import ProgressCallback, report
+from .registration import Registration, register
+from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
+from .template import Template, load_template
+
+STAGES = ("register", "sparse", "subdivide")
+
+
+@dataclass(frozen=True)
+class Method:
+    """The settings that make up a fitting method."""
+
+    name: str
+    description: str
+    robust_registration: bool
+    check_landmarks: bool
+    kernel: str
+    length_scale: float
+    regularization: float
+
+
+METHODS = {
+    "thesis": Method(
+        "thesis", "The thesis as written: plain Procrustes, the sqrt(log10(r^2+1)) kernel on "
+        "millimetres, Loop subdivision.", robust_registration=False, check_landmarks=False,
+        kernel="thesis", length_scale=1.0, regularization=0.0),
+    "nicp": Method(
+        "nicp", "Robust registration that names mis-picked landmarks, a scale-free biharmonic "
+        "warp, Loop subdivision.", robust_registration=True, check_landmarks=True,
+        kernel="biharmonic", length_scale=1.0, regularization=0.0),
+}
+DEFAULT_METHOD = "nicp"
+
+
+@dataclass
+class FitOptions:
+    method: str = DEFAULT_METHOD
+    subdivisions: int = 0
+    #: Landmark names to register with (default: all in the file). The warp uses all of them.
+    registration_landmarks: list[str] | None = None
+    #: Overrides of the method's warp settings; None keeps the method's own.
+    kernel: str | None = None
+    length_scale: float | None = None
+    regularization: float | None = None
+    allow_reflection: bool = False
+    #: Stop after this stage.
+    until: str = STAGES[-1]
+
+    def validated(self) -> "FitOptions":
+        validate.choice("method", self.method, METHODS)
+        validate.integer("subdivisions", self.subdivisions, low=0, high=3)
+        validate.choice("until", self.until, STAGES)
+        return self
+
+    def resolved_method(self) -> Method:
+        m = METHODS[self.method]
+        changes = {k: v for k, v in (("kernel", self.kernel), ("length_scale", self.length_scale),
+                                     ("regularization", self.regularization)) if v is not None}
+        return replace(m, **changes)
+
+
+@dataclass
+class FitResult:
+    vertices: np.ndarray            #: (R,3) the fitted head, template space (mm)
+    faces: np.ndarray               #: (RF,3) its triangles
+    template: Template
+    level: int                      #: subdivision level of `vertices`
+    method: Method
+    registration: Registration
+    landmark_check: LandmarkCheck | None
+    sparse: SparseFit | None
+    scan_landmarks: Landmarks
+    stages: list[str]
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+    def vertices_in(self, frame: str) -> np.ndarray:
+        """The fitted vertices in the "template" frame (mm) or the "scan" frame (scan units)."""
+        validate.choice("frame", frame, ("template", "scan"))
+        return self.vertices if frame == "template" else self.registration.to_scan(self.vertices)
+
+    def mesh(self, frame: str = "template") -> Mesh:
+        return Mesh(self.vertices_in(frame), self.faces)
+
+    def landmark_table(self) -> list[dict]:
+        """Per scan landmark: its distance to the template's landmark after registration, after
+        the warp and on the final head (mm, template space)."""
+        lm = self.scan_landmarks
+        names = [n for n in lm.names if n in self.template.landmark_names]
+        targets = self.registration.to_template(lm.subset(names).positions)
+        after_reg = np.linalg.norm(self.template.landmark_positions(names) - targets, axis=1)
+        final_base = self.vertices[: self.template.num_vertices]
+        rows = []
+        warped = None if self.sparse is None else self.sparse.vertices
+        used = set(self.registration.names)
+        excluded = set(self.landmark_check.inconsistent) if self.landmark_check else set()
+        for k, name in enumerate(names):
+            row = {"name": name, "registration_mm": float(after_reg[k]),
+                   "used_for_registration": name in used, "outlier": name in excluded}
+            if name in used:
+                row["registration_weight"] = float(self.registration.weights[self.registration.names.index(name)])
+            if warped is not None:
+                p = self.template.landmark_positions([name], warped)[0]
+                row["warp_mm"] = float(np.linalg.norm(p - targets[k]))
+            p = self.template.landmark_positions([name], final_base)[0]
+            row["final_mm"] = float(np.linalg.norm(p - targets[k]))
+            rows.append(row)
+        return rows
+
+
+def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
+        options: FitOptions | None = None, progress: ProgressCallback = None) -> FitResult:
+    """Fits `template` (the default ICT skin if None) to `scan` guided by `scan_landmarks`.
+
+    The scan and its landmarks are in the scan's own frame and units; the result is in template
+    space, with `FitResult.vertices_in("scan")` for the scan's frame.
+    """
+    options = (options or FitOptions()).validated()
+    template = template or load_template()
+    if not isinstance(scan, Mesh):
+        raise ValueError(f"`scan` should be a Mesh, got {type(scan).__name__}")
+    if not isinstance(scan_landmarks, Landmarks):
+        raise ValueError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
+    unknown = [n for n in scan_landmarks.names if n not in template.landmark_names]
+    if unknown:
+        raise ValueError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}")
+    method = options.resolved_method()
+    timings: dict[str, float] = {}
+    stages: list[str] = []
+    last = STAGES.index(options.until)
+
+    def clock(name, fn, *args, **kwargs):
+        t0 = time.perf_counter()
+        out = fn(*args, **kwargs)
+        timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
+        return out
+
+    # 1. Registration, then the landmarks' consistency; a mis-picked point is left out of both.
+    report(progress, "registration", 0.0)
+    reg = clock("register", register, scan_landmarks, template, names=options.registration_landmarks,
+                robust=method.robust_registration, allow_reflection=options.allow_reflection)
+    check = None
+    warp_landmarks = scan_landmarks
+    if method.check_landmarks and len(warp_landmarks) >= 6:
+        check = clock("check_landmarks", find_inconsistent_landmarks, template,
+                      warp_landmarks.transformed(reg.matrix, "mm"))
+        if check.inconsistent:
+            keep = [n for n in reg.names if n not in check.inconsistent]
+            reg = clock("register", register, scan_landmarks, template, names=keep,
+                        robust=method.robust_registration, allow_reflection=options.allow_reflection)
+    stages.append("register")
+    vertices, faces, level, sp = template.vertices, template.faces, 0, None
+
+    # 2. Sparse adaptation.
+    if last >= STAGES.index("sparse"):
+        report(progress, "rbf warp", 0.2)
+        targets = warp_landmarks.transformed(reg.matrix, "mm")
+        sp = clock("rbf", sparse_fit, template, targets, kernel=method.kernel,
+                   length_scale=method.length_scale, regularization=method.regularization,
+                   exclude=check.inconsistent if check else ())
+        vertices = sp.vertices
+        stages.append("sparse")
+
+    # 3. Loop subdivision, with stencils cached on the template.
+    if last >= STAGES.index("subdivide"):
+        report(progress, "loop subdivision", 0.4)
+        loop = clock("subdivide_setup", template.subdivision, options.subdivisions)
+        vertices = clock("subdivide", loop.refine, vertices)
+        faces, level = np.asarray(loop.refined_faces), options.subdivisions
+        stages.append("subdivide")
+
+    report(progress, "done", 1.0)
+    return FitResult(np.asarray(vertices), np.asarray(faces), template, level, method, reg, check,
+                     sp, scan_landmarks, stages, timings)

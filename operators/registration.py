@@ -1,0 +1,139 @@
+"""Registration (thesis 3.1.2): the similarity transform that maps a scan's landmarks onto the
+template's, by Procrustes analysis (Umeyama). By default it is robust: a mis-picked landmark is
+down-weighted to zero and named, instead of tilting the whole head.
+
+The scan may be in any units: the similarity's scale is the number of template millimetres per
+scan unit, and is reported with the unit it is closest to.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import validate
+from ._native import core
+from .landmarks import UNKNOWN_UNITS, UNITS_TO_MM, Landmarks, nearest_units
+from .template import Template
+
+#: A landmark is an outlier when its registration residual exceeds this many robust standard
+#: deviations of all residuals and at least this many millimetres. People differ from the
+#: template by several millimetres at the jaw and brows, so the floor keeps real shape differences
+#: from being thrown away; a mis-picked point is usually off by more.
+OUTLIER_SIGMAS = 4.0
+MIN_OUTLIER_MM = 10.0
+
+
+@dataclass
+class Registration:
+    """Scan-to-template similarity. ``transform`` maps scan coordinates to template mm."""
+
+    transform: object  # core.SimilarityTransform
+    names: list[str]
+    residuals: np.ndarray
+    weights: np.ndarray
+    outliers: list[str]
+    declared_units: str
+    robust: bool
+    reflected: bool = False
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def scale(self) -> float:
+        """Template millimetres per scan unit (includes the person's size relative to the template)."""
+        return float(self.transform.scale)
+
+    @property
+    def detected_units(self) -> str:
+        return nearest_units(self.scale)[0]
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """4x4 template_from_scan."""
+        return np.asarray(self.transform.matrix())
+
+    def to_template(self, points: np.ndarray) -> np.ndarray:
+        return np.asarray(self.transform.apply(validate.points("points", points, min_rows=0)))
+
+    def to_scan(self, points: np.ndarray) -> np.ndarray:
+        return np.asarray(self.transform.inverse().apply(validate.points("points", points, min_rows=0)))
+
+    def as_dict(self) -> dict:
+        unit, ratio = nearest_units(self.scale)
+        return {
+            "scale_mm_per_scan_unit": self.scale,
+            "detected_units": unit,
+            "relative_head_size": 1.0 / ratio,
+            "declared_units": self.declared_units,
+            "rotation": np.asarray(self.transform.rotation).tolist(),
+            "translation_mm": np.asarray(self.transform.translation).tolist(),
+            "template_from_scan": self.matrix.tolist(),
+            "reflected": self.reflected,
+            "robust": self.robust,
+            "landmarks_used": list(self.names),
+            "rms_mm": float(np.sqrt(np.average(self.residuals ** 2, weights=np.maximum(self.weights, 1e-12)))),
+            "outliers": [{"name": n, "residual_mm": float(self.residuals[self.names.index(n)])}
+                         for n in self.outliers],
+            "warnings": list(self.warnings),
+        }
+
+
+def match_landmarks(scan_landmarks: Landmarks, template: Template, names=None) -> list[str]:
+    """The landmark names to use: `names` if given, else every scan landmark. Each must exist in
+    both; the error lists the ones that do not."""
+    wanted = list(scan_landmarks.names) if names is None else list(names)
+    unknown = [n for n in wanted if n not in template.landmark_names]
+    if unknown:
+        raise ValueError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}")
+    absent = [n for n in wanted if n not in scan_landmarks.names]
+    if absent:
+        raise ValueError(f"landmarks missing from the scan's landmark file: {', '.join(absent)}")
+    return wanted
+
+
+def register(scan_landmarks: Landmarks, template: Template, *, names=None, robust: bool = True,
+             allow_scale: bool = True, allow_reflection: bool = False, weights=None,
+             outlier_sigmas: float = OUTLIER_SIGMAS, min_outlier_mm: float = MIN_OUTLIER_MM
+             ) -> Registration:
+    """Similarity from the scan's landmarks to the template's.
+
+    `names` restricts the landmarks used (default: every landmark in the file); `weights` gives
+    each used landmark a prior weight. With `robust`, Tukey-reweighted Procrustes names outliers.
+    """
+    if not isinstance(scan_landmarks, Landmarks):
+        raise ValueError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
+    used = match_landmarks(scan_landmarks, template, names)
+    if len(used) < 3:
+        raise ValueError(f"registration needs at least 3 landmarks, got {len(used)}"
+                         + (f" ({', '.join(used)})" if used else ""))
+    source = scan_landmarks.subset(used).positions
+    target = template.landmark_positions(used)
+    w = None if weights is None else validate.vector("weights", weights, len(used), nonnegative=True)
+    try:
+        if robust:
+            r = core.robust_procrustes(source, target, w, allow_scale=allow_scale,
+                                       allow_reflection=allow_reflection,
+                                       outlier_sigmas=validate.scalar("outlier_sigmas", outlier_sigmas, positive=True),
+                                       min_outlier_distance=validate.scalar("min_outlier_mm", min_outlier_mm, nonnegative=True),
+                                       min_scale=0.05)
+            fitted_w, outliers = np.asarray(r.weights), [used[i] for i in r.outliers]
+        else:
+            r = core.procrustes(source, target, w, allow_scale=allow_scale,
+                                allow_reflection=allow_reflection)
+            fitted_w, outliers = (np.ones(len(used)) if w is None else w), []
+    except ValueError as e:
+        msg = str(e)
+        if "collinear" in msg:
+            raise ValueError(f"the {len(used)} landmarks are collinear (or coincide), so the head's "
+                             f"rotation is undetermined: {', '.join(used)}") from None
+        raise ValueError(f"registration: {msg}") from None
+    reg = Registration(r.transform, used, np.asarray(r.residuals), fitted_w, outliers,
+                       scan_landmarks.units, robust, bool(r.reflected))
+    if scan_landmarks.units != UNKNOWN_UNITS:
+        unit, ratio = nearest_units(reg.scale)
+        declared = UNITS_TO_MM[scan_landmarks.units]
+        if not 0.6 < reg.scale / declared < 1.6:
+            reg.warnings.append(f"the landmark file says {scan_landmarks.units}, but the head "
+                                f"measures as {unit} ({reg.scale:.4g} mm per unit); the fit uses "
+                                "the measured scale")
+    return reg

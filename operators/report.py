@@ -1,0 +1,68 @@
+"""The fit report: JSON that records what a fit did and how well, for people and for scripts."""
+from __future__ import annotations
+
+import json
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from ._native import core
+from .fit import FitResult
+
+
+def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, landmarks_path=None,
+               output_path=None, timings_ms: dict | None = None) -> dict:
+    """A JSON-ready dict. `timings_ms` adds stages timed outside fit() (file reading, writing)."""
+    reg = result.registration
+    timings = dict(timings_ms or {})
+    timings.update(result.timings_ms)
+    timings["total"] = sum(v for k, v in timings.items() if k != "total")
+    doc = {
+        "mimic_version": core.__version__,
+        "python": platform.python_version(),
+        "method": {"name": result.method.name, "description": result.method.description},
+        "stages": list(result.stages),
+        "frame": frame,
+        "output_units": "mm" if frame == "template" else (reg.declared_units if reg.declared_units != "unknown" else reg.detected_units),
+        "scan": {"path": None if scan_path is None else str(scan_path),
+                 "vertices": None if scan is None else scan.num_vertices,
+                 "faces": None if scan is None else scan.num_faces},
+        "landmarks_path": None if landmarks_path is None else str(landmarks_path),
+        "output": {"path": None if output_path is None else str(output_path),
+                   "vertices": int(len(result.vertices)), "faces": int(len(result.faces)),
+                   "subdivision_level": result.level},
+        "template": {"name": result.template.name, "vertices": result.template.num_vertices,
+                     "path": None if result.template.path is None else str(result.template.path)},
+        "registration": reg.as_dict(),
+        "landmark_check": None if result.landmark_check is None else {
+            "inconsistent": list(result.landmark_check.inconsistent),
+            "threshold_mm": result.landmark_check.threshold_mm},
+        "sparse": None if result.sparse is None else result.sparse.as_dict(),
+        "landmarks": result.landmark_table(),
+        "timings_ms": {k: round(v, 3) for k, v in timings.items()},
+    }
+    return _plain(doc)
+
+
+def write_report(path: str | os.PathLike, doc: dict) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=1) + "\n")
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x

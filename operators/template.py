@@ -1,0 +1,193 @@
+"""The generic head every scan is fitted to, read from a template JSON file.
+
+A template is a folder with ``template.json`` and a mesh file::
+
+    {"format": "mimic-template", "version": 1, "name": "ict_skin", "units": "mm",
+     "up": "+Y", "front": "+Z", "mesh": "head.obj",
+     "landmarks": [{"name": "ibug68_00", "vertex": 1225},
+                   {"name": "chin", "triangle": 812, "barycentric": [0.2, 0.3, 0.5]}],
+     "landmark_sets": {"ibug68": ["ibug68_00", ...]},
+     "regions": {"face": {"ranges": [[0, 9409]]}, "nose": {"vertices": [1, 2, 3]}}}
+
+Landmarks sit on a vertex or at barycentric coordinates on a triangle of the (triangulated) mesh.
+Regions are vertex sets, given as half-open index ranges or as explicit vertex lists.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from . import validate
+from ._native import core
+from .landmarks import UNITS_TO_MM, canonical_units
+from .mesh_io import read_mesh
+
+TEMPLATES_DIR = Path(__file__).resolve().parent.parent / "templates"
+DEFAULT_TEMPLATE = "ict_skin"
+
+
+@dataclass(eq=False)
+class Template:
+    """A generic head in template space (mm, +Y up, face toward +Z).
+
+    ``landmark_corners`` (L,3) vertex ids and ``landmark_weights`` (L,3) barycentric weights place
+    each landmark on the surface, so landmarks follow any deformation of the mesh.
+    """
+
+    name: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    landmark_names: list[str]
+    landmark_corners: np.ndarray
+    landmark_weights: np.ndarray
+    regions: dict[str, np.ndarray] = field(default_factory=dict)
+    landmark_sets: dict[str, list[str]] = field(default_factory=dict)
+    landmark_info: dict[str, dict] = field(default_factory=dict)
+    path: Path | None = None
+
+    def __post_init__(self):
+        self.vertices = validate.points("template vertices", self.vertices, min_rows=4)
+        self.faces = validate.triangles("template faces", self.faces, len(self.vertices))
+        self.landmark_names = validate.names("template landmark names", self.landmark_names)
+        n = len(self.landmark_names)
+        self.landmark_corners = np.asarray(self.landmark_corners, np.int64).reshape(n, 3)
+        self.landmark_weights = np.asarray(self.landmark_weights, np.float64).reshape(n, 3)
+        if n and (self.landmark_corners.min() < 0 or self.landmark_corners.max() >= len(self.vertices)):
+            raise ValueError(f"template {self.name}: a landmark refers to a vertex outside the mesh")
+        for region, m in self.regions.items():
+            self.regions[region] = validate.mask(f"region {region!r}", m, len(self.vertices))
+        self._subdivisions: dict[int, object] = {}
+
+    @property
+    def num_vertices(self) -> int:
+        return len(self.vertices)
+
+    def landmark_positions(self, names=None, vertices=None) -> np.ndarray:
+        """(L,3) positions of the named landmarks (all by default) on `vertices` (the template's
+        own by default, or a deformed copy with the same topology)."""
+        v = self.vertices if vertices is None else vertices
+        rows = self.landmark_rows(self.landmark_names if names is None else names)
+        return np.einsum("lk,lkd->ld", self.landmark_weights[rows], v[self.landmark_corners[rows]])
+
+    def landmark_rows(self, names) -> np.ndarray:
+        index = {n: i for i, n in enumerate(self.landmark_names)}
+        unknown = [n for n in names if n not in index]
+        if unknown:
+            raise ValueError(f"template {self.name} has no landmarks named {', '.join(unknown)}")
+        return np.array([index[n] for n in names], np.int64)
+
+    def subdivision(self, level: int):
+        """The cached native LoopSubdivision of this topology at `level` (0-3)."""
+        level = validate.integer("subdivisions", level, low=0, high=3)
+        if level not in self._subdivisions:
+            self._subdivisions[level] = core.LoopSubdivision(self.num_vertices, self.faces, level)
+        return self._subdivisions[level]
+
+    def region(self, name: str, level: int = 0) -> np.ndarray:
+        """Boolean mask of a region on the template refined `level` times. A refined vertex belongs
+        to a region when at least half of its linear parents do (an edge's midpoint joins when
+        both of its ends are in, or when one is)."""
+        if name not in self.regions:
+            raise ValueError(f"template {self.name} has no region {name!r}; it has "
+                             f"{', '.join(sorted(self.regions)) or 'none'}")
+        base = self.regions[name]
+        if level == 0:
+            return base
+        refined = self.subdivision(level).refine_linear(base.astype(np.float64)[:, None])[:, 0]
+        return refined >= 0.5 - 1e-12
+
+
+def load_template(name_or_path: str | os.PathLike = DEFAULT_TEMPLATE) -> Template:
+    """Loads a shipped template by name (``"ict_skin"``) or any template by the path of its JSON
+    file or folder. Loaded templates are cached: their subdivision stencils are reused."""
+    return _load_cached(str(_resolve(name_or_path)))
+
+
+def available_templates() -> list[str]:
+    return sorted(p.parent.name for p in TEMPLATES_DIR.glob("*/template.json"))
+
+
+def _resolve(name_or_path) -> Path:
+    p = Path(name_or_path)
+    if p.is_dir():
+        p = p / "template.json"
+    if p.is_file():
+        return p.resolve()
+    shipped = TEMPLATES_DIR / str(name_or_path) / "template.json"
+    if shipped.is_file():
+        return shipped.resolve()
+    raise ValueError(f"no template {str(name_or_path)!r}: not a template file or folder, and not "
+                     f"one of the shipped templates ({', '.join(available_templates()) or 'none'})")
+
+
+@lru_cache(maxsize=8)
+def _load_cached(path: str) -> Template:
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e})") from None
+    try:
+        return template_from_dict(doc, path.parent, path)
+    except (ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"{path}: {e}") from None
+
+
+def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Template:
+    if doc.get("format") != "mimic-template":
+        raise ValueError("not a Mimic template (\"format\" should be \"mimic-template\")")
+    units = canonical_units(doc.get("units", "mm"))
+    if units not in UNITS_TO_MM:
+        raise ValueError("a template must declare its units")
+    mesh = read_mesh(folder / doc["mesh"])
+    vertices = mesh.vertices * UNITS_TO_MM[units]
+    n = len(vertices)
+    names, corners, weights, info = [], [], [], {}
+    for k, entry in enumerate(doc.get("landmarks", [])):
+        name = entry.get("name")
+        if not name:
+            raise ValueError(f"landmark {k} has no name")
+        if "vertex" in entry:
+            v = int(entry["vertex"])
+            if not 0 <= v < n:
+                raise ValueError(f"landmark {name!r}: vertex {v} is outside [0, {n})")
+            corners.append([v, v, v])
+            weights.append([1.0, 0.0, 0.0])
+        elif "triangle" in entry and "barycentric" in entry:
+            t = int(entry["triangle"])
+            if not 0 <= t < len(mesh.faces):
+                raise ValueError(f"landmark {name!r}: triangle {t} is outside [0, {len(mesh.faces)})")
+            b = np.asarray(entry["barycentric"], np.float64)
+            if b.shape != (3,) or not np.all(np.isfinite(b)) or abs(b.sum() - 1.0) > 1e-6:
+                raise ValueError(f"landmark {name!r}: barycentric should be 3 numbers summing to 1")
+            corners.append(mesh.faces[t].tolist())
+            weights.append(b.tolist())
+        else:
+            raise ValueError(f"landmark {name!r} needs a 'vertex', or a 'triangle' and 'barycentric'")
+        names.append(name)
+        info[name] = {k2: v2 for k2, v2 in entry.items() if k2 not in ("name",)}
+    regions = {}
+    for region, spec in doc.get("regions", {}).items():
+        m = np.zeros(n, bool)
+        for lo, hi in spec.get("ranges", []):
+            if not 0 <= lo <= hi <= n:
+                raise ValueError(f"region {region!r}: range [{lo}, {hi}) is outside [0, {n}]")
+            m[lo:hi] = True
+        idx = np.asarray(spec.get("vertices", []), np.int64)
+        if idx.size and (idx.min() < 0 or idx.max() >= n):
+            raise ValueError(f"region {region!r}: a vertex is outside [0, {n})")
+        m[idx] = True
+        regions[region] = m
+    sets = {k: list(v) for k, v in doc.get("landmark_sets", {}).items()}
+    for set_name, members in sets.items():
+        unknown = [m for m in members if m not in names]
+        if unknown:
+            raise ValueError(f"landmark set {set_name!r} names unknown landmarks {', '.join(unknown)}")
+    return Template(doc.get("name", folder.name), vertices, mesh.faces, names,
+                    np.asarray(corners, np.int64).reshape(-1, 3),
+                    np.asarray(weights, np.float64).reshape(-1, 3), regions, sets, info, path)
