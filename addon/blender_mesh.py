@@ -1,0 +1,71 @@
+"""The boundary between Blender and the pipeline: meshes in and out as numpy arrays, and the one
+place where axes are converted.
+
+Arrays move with foreach_get / foreach_set on float32 buffers (Blender's own type) and are
+converted to float64 once, here.
+"""
+import bpy
+import numpy as np
+
+# Template space is +Y up with the face toward +Z; Blender is +Z up with the face toward -Y.
+# A Y-up file imported with Blender's axis conversion has (x, y, z) -> (x, -z, y).
+Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0, 0.0],
+                         [0.0, 0.0, -1.0, 0.0],
+                         [0.0, 1.0, 0.0, 0.0],
+                         [0.0, 0.0, 0.0, 1.0]])
+
+
+def y_up_to_z_up(points: np.ndarray) -> np.ndarray:
+    return points @ Y_UP_TO_Z_UP[:3, :3].T
+
+
+def z_up_to_y_up(points: np.ndarray) -> np.ndarray:
+    return points @ Y_UP_TO_Z_UP[:3, :3]
+
+
+def mesh_arrays(obj):
+    """(vertices (N,3) float64 in the object's local frame, triangles (F,3) int32)."""
+    if obj is None:
+        raise ValueError("no active object: select the scan mesh")
+    if obj.type != "MESH":
+        raise ValueError(f"{obj.name!r} is a {obj.type.lower()}, not a mesh")
+    me = obj.data
+    n = len(me.vertices)
+    if n == 0:
+        raise ValueError(f"mesh {obj.name!r} is empty (no vertices)")
+    co = np.empty(n * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    me.calc_loop_triangles()
+    tris = np.empty(len(me.loop_triangles) * 3, np.int32)
+    me.loop_triangles.foreach_get("vertices", tris)
+    return co.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3)
+
+
+def new_mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, collection,
+                    matrix_world=None):
+    """A new object with a new triangle mesh, linked to `collection`. Nothing is left behind if
+    this fails."""
+    me = bpy.data.meshes.new(name)
+    obj = None
+    try:
+        faces = np.ascontiguousarray(faces, np.int32)
+        me.vertices.add(len(vertices))
+        me.vertices.foreach_set("co", np.ascontiguousarray(vertices, np.float32).ravel())
+        me.loops.add(faces.size)
+        me.loops.foreach_set("vertex_index", faces.ravel())
+        me.polygons.add(len(faces))
+        me.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
+        me.polygons.foreach_set("loop_total", np.full(len(faces), 3, np.int32))
+        me.update(calc_edges=True)
+        if me.validate(verbose=False):
+            raise ValueError(f"the mesh for {name!r} had invalid geometry")
+        obj = bpy.data.objects.new(name, me)
+        if matrix_world is not None:
+            obj.matrix_world = matrix_world
+        collection.objects.link(obj)
+        return obj
+    except Exception:
+        if obj is not None:
+            bpy.data.objects.remove(obj)
+        bpy.data.meshes.remove(me)
+        raise

@@ -1,0 +1,22 @@
+"""Registers the add-on's classes and its scene settings."""
+import bpy
+
+from . import ops, properties, ui
+
+classes = (
+    properties.MimicSettings,
+    ops.MIMIC_OT_fit_template,
+    ui.VIEW3D_PT_mimic_fit,
+)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.mimic = bpy.props.PointerProperty(type=properties.MimicSettings)
+
+
+def unregister():
+    del bpy.types.Scene.mimic
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)
