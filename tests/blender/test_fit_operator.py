@@ -1,0 +1,86 @@
+"""The "Fit template to scan" operator in Blender, against the pipeline it wraps."""
+import json
+
+import bpy
+import numpy as np
+import pytest
+from mathutils import Matrix
+
+from conftest import SCANS, landmarks_path, mesh_vertices, scan_object, scene_state
+
+
+def test_addon_registers_its_operator_panel_and_settings():
+    assert hasattr(bpy.types, "MIMIC_OT_fit_template")
+    assert hasattr(bpy.types, "VIEW3D_PT_mimic_fit")
+    assert bpy.context.scene.mimic.method == "nicp"
+    assert bpy.context.scene.mimic.subdivisions == 0
+
+
+def test_fit_creates_the_head_over_the_scan(mimic_addon):
+    matrix = Matrix.Translation((0.3, -0.2, 1.0)) @ Matrix.Rotation(0.4, 4, "Z") @ Matrix.Scale(0.001, 4)
+    scan = scan_object("S2_neutral", matrix=matrix)
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S2_neutral")
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    fitted = bpy.data.objects["S2_neutral fitted"]
+    assert bpy.context.view_layer.objects.active == fitted and fitted.select_get()
+    assert len(fitted.data.vertices) == 11248
+    assert all(len(p.vertices) == 3 for p in fitted.data.polygons[:100])
+    assert np.allclose(np.array(fitted.matrix_world), np.array(scan.matrix_world))
+    assert fitted.users_collection[0] == scan.users_collection[0]
+    # The same numbers as the pipeline (float32 in Blender).
+    ops = mimic_addon.operators
+    mesh = ops.read_mesh(SCANS / "S2_neutral.ply.xz")
+    expected = ops.fit(mesh, ops.read_landmarks(landmarks_path("S2_neutral"))).vertices_in("scan")
+    assert np.abs(mesh_vertices(fitted) - expected).max() < 1e-4
+    info = json.loads(fitted["mimic_fit"])
+    assert info["landmark_axes"] == "AS_IS" and info["outliers"] == []
+
+
+def test_a_scan_converted_to_z_up_is_recognised(mimic_addon):
+    scan_object("S3_small_smile", convert_y_up=True)
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S3_small_smile")
+    bpy.context.scene.mimic.subdivisions = 1
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    fitted = bpy.data.objects["S3_small_smile fitted"]
+    assert len(fitted.data.vertices) == 44786
+    assert json.loads(fitted["mimic_fit"])["landmark_axes"] == "Y_UP"
+    # The fitted face sits on the scan: the template's nose-tip vertex is near the picked nose tip
+    # (Loop subdivision moves it slightly off the landmark it interpolated).
+    from mimic.blender_mesh import y_up_to_z_up
+    lm = mimic_addon.operators.read_landmarks(landmarks_path("S3_small_smile"))
+    nose = y_up_to_z_up(lm.positions[[30]])[0]
+    tip = mimic_addon.operators.load_template().landmark_corners[30, 0]
+    assert np.linalg.norm(mesh_vertices(fitted)[tip] - nose) < 1.5
+
+
+def _expect_failure(message):
+    before = scene_state()
+    with pytest.raises(RuntimeError, match=message):
+        bpy.ops.mimic.fit_template()
+    assert scene_state() == before
+
+
+def test_failures_leave_the_scene_as_it_was(tmp_path):
+    scan_object("S1_big_smile")
+    _expect_failure("choose the scan's landmark file first")
+    bpy.context.scene.mimic.landmarks_path = str(tmp_path / "missing.json")
+    _expect_failure("no landmark file")
+    doc = json.loads(open(landmarks_path("S1_big_smile")).read())
+    for p in doc["landmarks"]:
+        p["position"] = [x / 1000 for x in p["position"]]
+    (tmp_path / "metres.json").write_text(json.dumps(doc))
+    bpy.context.scene.mimic.landmarks_path = str(tmp_path / "metres.json")
+    _expect_failure("the landmarks do not lie on this mesh")
+    doc = json.loads(open(landmarks_path("S1_big_smile")).read())
+    doc["landmarks"] = doc["landmarks"][30:32]
+    (tmp_path / "two.json").write_text(json.dumps(doc))
+    bpy.context.scene.mimic.landmarks_path = str(tmp_path / "two.json")
+    _expect_failure("registration needs at least 3 landmarks, got 2")
+    assert "S1_big_smile fitted" not in bpy.data.objects
+
+
+def test_the_operator_needs_a_mesh():
+    empty = bpy.data.objects.new("Empty", None)
+    bpy.context.scene.collection.objects.link(empty)
+    bpy.context.view_layer.objects.active = empty
+    assert not bpy.ops.mimic.fit_template.poll()

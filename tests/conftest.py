@@ -1,0 +1,61 @@
+"""Shared set-up for the Python test tiers: the assembled add-on on sys.path, and the data the
+repository ships."""
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILD = Path(os.environ.get("MIMIC_BUILD_DIR", ROOT / "build"))
+DATA = ROOT / "data"
+SCANS = DATA / "scans"
+PEOPLE = ("S1", "S2", "S3")
+EXPRESSIONS = ("neutral", "small_smile", "big_smile")
+SCAN_NAMES = tuple(f"{p}_{e}" for p in PEOPLE for e in EXPRESSIONS)
+
+if not (BUILD / "mimic" / "__init__.py").is_file():
+    raise RuntimeError(f"the add-on is not assembled in {BUILD}; run ./setup.sh (or cmake --build)")
+sys.path.insert(0, str(BUILD))
+
+
+@pytest.fixture(scope="session")
+def template():
+    from mimic.operators import load_template
+    return load_template()
+
+
+class ScanData:
+    """One shipped scan with its landmarks and truth."""
+
+    def __init__(self, name):
+        import numpy as np
+        from mimic.operators import read_landmarks, read_mesh
+        self.name = name
+        self.mesh_path = SCANS / f"{name}.ply.xz"
+        self.landmarks_path = SCANS / f"{name}_landmarks.json"
+        self._mesh = None
+        self.landmarks = read_landmarks(self.landmarks_path)
+        truth = np.load(SCANS / f"{name}_truth.npz")
+        self.truth = truth["skin"].astype(np.float64)
+        self.scan_from_model = truth["scan_from_model"]
+
+    @property
+    def mesh(self):
+        if self._mesh is None:
+            from mimic.operators import read_mesh
+            self._mesh = read_mesh(self.mesh_path)
+        return self._mesh
+
+
+_cache = {}
+
+
+@pytest.fixture(scope="session")
+def scan_data():
+    """scan_data("S1_neutral") -> ScanData, loaded once per session."""
+    def load(name):
+        if name not in _cache:
+            _cache[name] = ScanData(name)
+        return _cache[name]
+    return load

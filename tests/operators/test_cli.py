@@ -1,0 +1,90 @@
+"""The command line, run as a user runs it: ./mimic under /usr/bin/python3 and inside blender -b."""
+import json
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, SCANS
+from mimic.operators import read_mesh
+
+MIMIC = str(ROOT / "mimic")
+SCAN = str(SCANS / "S2_small_smile.ply.xz")
+LANDMARKS = str(SCANS / "S2_small_smile_landmarks.json")
+
+
+def run(*args, python=sys.executable):
+    return subprocess.run([python, MIMIC, *args], capture_output=True, text=True, timeout=300)
+
+
+def test_fit_writes_the_head_and_a_report(tmp_path):
+    r = run("fit", SCAN, "--landmarks", LANDMARKS, "--out", str(tmp_path / "s.ply"),
+            "--report", str(tmp_path / "r.json"), "--frame", "scan")
+    assert r.returncode == 0, r.stderr
+    assert "100%" in r.stderr  # the progress bar
+    r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "t.obj"), "--frame", "template", "-q")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "r.json").read_text())
+    scan_frame = read_mesh(tmp_path / "s.ply").vertices
+    template_frame = read_mesh(tmp_path / "t.obj").vertices
+    assert len(scan_frame) == 11248 and doc["output"]["vertices"] == 11248
+    # The two frames differ by exactly the reported registration.
+    m = np.asarray(doc["registration"]["template_from_scan"])
+    assert np.abs(scan_frame @ m[:3, :3].T + m[:3, 3] - template_frame).max() < 1e-4
+    # Vertex i is template vertex i: the landmark vertices sit on the registered landmarks.
+    picked = np.array([p["position"] for p in json.loads(open(LANDMARKS).read())["landmarks"]])
+    ids = [p["vertex"] for p in json.loads((ROOT / "data/templates/ict_skin/template.json").read_text())["landmarks"]]
+    assert np.abs(scan_frame[ids] - picked).max() < 1e-4
+    assert doc["registration"]["detected_units"] == "mm"
+    assert len(doc["landmarks"]) == 68 and "register" in doc["timings_ms"]
+
+
+def test_fit_subdivided(tmp_path):
+    r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "s.ply"), "-s", "2", "-q")
+    assert r.returncode == 0, r.stderr
+    assert read_mesh(tmp_path / "s.ply").num_vertices == 178726
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda p: p.unlink(), "no landmark file"),
+    (lambda p: p.write_text('{"units": "mm", "landmarks": [{"name": "ibug68_30", "position": [0, 0, 0]},'
+                            ' {"name": "ibug68_08", "position": [0, -60, 0]}]}'),
+     "registration needs at least 3 landmarks, got 2"),
+    (lambda p: p.write_text('{"units": "leagues", "landmarks": []}'), "unknown units 'leagues'"),
+])
+def test_bad_input_exits_2_with_a_message(tmp_path, mutate, message):
+    lm = tmp_path / "l.json"
+    shutil.copy(LANDMARKS, lm)
+    mutate(lm)
+    r = run("fit", SCAN, "-l", str(lm), "-o", str(tmp_path / "o.ply"), "-q")
+    assert r.returncode == 2
+    assert message in r.stderr
+    assert not (tmp_path / "o.ply").exists()
+
+
+def test_register_and_subdivide_commands(tmp_path):
+    r = run("register", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "reg.ply"))
+    assert r.returncode == 0, r.stderr
+    assert read_mesh(tmp_path / "reg.ply").num_vertices == read_mesh(SCAN).num_vertices
+    tet = tmp_path / "tet.obj"
+    tet.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    r = run("subdivide", str(tet), "--level", "2", "-o", str(tmp_path / "tet2.ply"))
+    assert r.returncode == 0, r.stderr
+    assert read_mesh(tmp_path / "tet2.ply").num_faces == 64
+
+
+@pytest.mark.skipif(shutil.which("blender") is None, reason="Blender is not installed")
+def test_the_same_command_inside_blender(tmp_path):
+    out_py, out_bl = tmp_path / "py.ply", tmp_path / "bl.ply"
+    assert run("fit", SCAN, "-l", LANDMARKS, "-o", str(out_py), "-q").returncode == 0
+    r = subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python", MIMIC, "--",
+                        "fit", SCAN, "-l", LANDMARKS, "-o", str(out_bl), "-q"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert np.array_equal(read_mesh(out_bl).vertices, read_mesh(out_py).vertices)
+    r = subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python", MIMIC, "--",
+                        "fit", "/no/such/scan.ply", "-l", LANDMARKS, "-o", str(out_bl)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "no mesh file" in r.stderr

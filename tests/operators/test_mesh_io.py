@@ -1,0 +1,88 @@
+import gzip
+import lzma
+
+import numpy as np
+import pytest
+
+from mimic.operators import Mesh, read_mesh, write_mesh
+from mimic.operators.mesh_io import triangulate
+
+SQUARE = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 1.0]], float)
+
+
+def test_ply_binary_round_trip_is_exact(tmp_path):
+    rng = np.random.default_rng(1)
+    m = Mesh(rng.normal(size=(50, 3)), rng.integers(0, 50, size=(40, 3)))
+    write_mesh(tmp_path / "m.ply", m)
+    back = read_mesh(tmp_path / "m.ply")
+    assert np.array_equal(back.vertices, m.vertices) and np.array_equal(back.faces, m.faces)
+    assert not (tmp_path / "m.ply.part").exists()
+
+
+def test_ply_ascii_big_endian_quads_and_extra_properties(tmp_path):
+    ascii_ply = ("ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
+                 "property float z\nproperty uchar red\nelement face 2\nproperty uchar flags\n"
+                 "property list uchar int vertex_indices\nend_header\n"
+                 + "".join(f"{x} {y} {z} 7\n" for x, y, z in SQUARE)
+                 + "0 4 0 1 2 3\n1 3 0 1 4\n")
+    (tmp_path / "a.ply").write_text(ascii_ply)
+    a = read_mesh(tmp_path / "a.ply")
+    assert np.allclose(a.vertices, SQUARE)
+    assert a.num_faces == 3  # the quad became two triangles
+    header = ("ply\nformat binary_big_endian 1.0\nelement vertex 5\nproperty double x\n"
+              "property double y\nproperty double z\nelement face 2\n"
+              "property list uchar uint vertex_indices\nend_header\n").encode()
+    faces = np.array([4, 0, 1, 2, 3], ">u4")
+    body = SQUARE.astype(">f8").tobytes() + b"\x04" + faces[1:].tobytes() + b"\x03" + \
+        np.array([0, 1, 4], ">u4").tobytes()
+    (tmp_path / "b.ply").write_bytes(header + body)
+    b = read_mesh(tmp_path / "b.ply")
+    assert np.array_equal(b.vertices, SQUARE) and b.num_faces == 3
+    assert np.array_equal(np.sort(b.faces[-1]), [0, 1, 4])
+
+
+def test_obj_with_slashes_negative_indices_and_compression(tmp_path):
+    text = "# test\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1 4/1/1\nf -4 -3 -1\n"
+    for name, data in [("m.obj", text.encode()), ("m.obj.gz", gzip.compress(text.encode())),
+                       ("m.obj.xz", lzma.compress(text.encode()))]:
+        (tmp_path / name).write_bytes(data)
+        m = read_mesh(tmp_path / name)
+        assert m.num_vertices == 4 and m.num_faces == 3, name
+        assert np.array_equal(m.faces[2], [0, 1, 3])
+
+
+def test_quads_split_along_the_shorter_diagonal():
+    v = np.array([[0, 0, 0], [3, 0, 0], [3.2, 1, 0], [0, 1, 0]], float)  # 0-2 longer than 1-3
+    tris = triangulate(np.array([[0, 1, 2, 3]]), v)
+    assert {tuple(t) for t in tris} == {(0, 1, 3), (1, 2, 3)}
+    fan = triangulate([np.array([0, 1, 2, 3, 4])], np.zeros((5, 3)))
+    assert fan.tolist() == [[0, 1, 2], [0, 2, 3], [0, 3, 4]]
+
+
+def test_the_shipped_scan_reads_from_xz(scan_data):
+    s = scan_data("S1_neutral")
+    assert s.mesh.num_vertices == 103583 and s.mesh.num_faces == 204455
+
+
+def test_bad_files_get_named_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no mesh file"):
+        read_mesh(tmp_path / "missing.ply")
+    (tmp_path / "empty.obj").write_text("# nothing\n")
+    with pytest.raises(ValueError, match=r"empty.obj: the mesh is empty"):
+        read_mesh(tmp_path / "empty.obj")
+    (tmp_path / "bad.ply").write_bytes(b"not a ply")
+    with pytest.raises(ValueError, match="bad.ply: not a PLY file"):
+        read_mesh(tmp_path / "bad.ply")
+    (tmp_path / "short.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 10\n"
+                                         b"property float x\nproperty float y\nproperty float z\n"
+                                         b"end_header\n" + b"\0" * 20)
+    with pytest.raises(ValueError, match="ends inside the vertex element"):
+        read_mesh(tmp_path / "short.ply")
+    (tmp_path / "nan.obj").write_text("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(ValueError, match="nan.obj: `vertices` contains NaN"):
+        read_mesh(tmp_path / "nan.obj")
+    (tmp_path / "idx.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")
+    with pytest.raises(ValueError, match="refers to vertex 8"):
+        read_mesh(tmp_path / "idx.obj")
+    with pytest.raises(ValueError, match="can write .ply or .obj"):
+        write_mesh(tmp_path / "m.stl", Mesh(SQUARE, [[0, 1, 2]]))

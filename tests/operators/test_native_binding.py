@@ -1,0 +1,50 @@
+"""The binding maps the core's errors onto Python's and hands arrays through unchanged."""
+import numpy as np
+import pytest
+
+from mimic import _core
+
+
+def test_errors_become_value_and_runtime_errors():
+    quads = np.array([[0, 1, 2, 3]], np.int32)
+    with pytest.raises(ValueError, match="LoopSubdivision: Loop subdivision needs triangles"):
+        _core.LoopSubdivision(4, quads, 1)
+    pts = np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2.0]])
+    with pytest.raises(ValueError, match="procrustes: source points are collinear"):
+        _core.procrustes(pts, pts)
+    c = np.array([[0, 0, 0], [40, 2, -3], [-5, 55, 10], [12, -30, 25], [33, 41, -18.0]])
+    with pytest.raises(RuntimeError, match="RbfWarp: the RBF system is singular"):
+        _core.RbfWarp(c, np.sin(c), "gaussian", 1e7)
+    with pytest.raises(ValueError, match="unknown kernel 'cubic'; choose one of thesis thin_plate"):
+        _core.RbfWarp(c, c, "cubic")
+
+
+def _edge_count(faces):
+    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    return len(np.unique(e, axis=0))
+
+
+def test_subdivision_counts_and_vertex_order(template):
+    faces, verts = template.faces, template.num_vertices
+    for level in (1, 2):
+        loop = template.subdivision(level)
+        verts += _edge_count(faces)  # Loop adds one vertex per edge
+        faces = np.asarray(loop.refined_faces)
+        assert loop.num_refined_vertices == verts
+        refined = loop.refine(template.vertices)
+        # Refined vertex i < N is the refined template vertex i: close to it, not elsewhere.
+        d = np.linalg.norm(refined[:template.num_vertices] - template.vertices, axis=1)
+        assert np.median(d) < 0.5 and d.max() < 6.0
+        assert len(loop.refined_faces) == 4 ** level * len(template.faces)
+    assert template.subdivision(2) is template.subdivision(2)  # stencils built once
+
+
+def test_kdtree_from_python():
+    rng = np.random.default_rng(3)
+    p = rng.normal(size=(1000, 3))
+    tree = _core.KdTree(p)
+    q = rng.normal(size=(50, 3))
+    idx, dist = tree.nearest(q)
+    brute = np.linalg.norm(q[:, None] - p[None], axis=2)
+    assert np.array_equal(idx, brute.argmin(axis=1))
+    assert np.allclose(dist, brute.min(axis=1))

@@ -1,0 +1,81 @@
+import numpy as np
+import pytest
+
+from mimic.operators import Landmarks, Mesh, register
+from mimic.operators.fit import FitOptions, fit
+
+
+def _rot_x(deg):
+    a = np.radians(deg)
+    return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+
+
+def test_recovers_a_known_similarity_exactly(template):
+    names = template.landmark_names
+    scan_from_template = np.eye(4)
+    scan_from_template[:3, :3] = 0.001 * _rot_x(30)  # a head in metres, tilted
+    scan_from_template[:3, 3] = [0.2, -0.1, 1.5]
+    lm = Landmarks(names, template.landmark_positions(), "m").transformed(scan_from_template)
+    reg = register(lm, template)
+    assert np.allclose(reg.matrix @ scan_from_template, np.eye(4), atol=1e-9)
+    assert reg.scale == pytest.approx(1000.0) and reg.detected_units == "m"
+    assert reg.residuals.max() < 1e-9 and reg.outliers == []
+
+
+@pytest.fixture(scope="module")
+def s1(scan_data):
+    return scan_data("S1_neutral")
+
+
+@pytest.fixture(scope="module")
+def mm_fit(s1, template):
+    return fit(s1.mesh, s1.landmarks, template, FitOptions(subdivisions=1))
+
+
+@pytest.mark.parametrize("units, factor", [("m", 1e-3), ("cm", 0.1), ("unknown", 1e-3)])
+def test_any_units_give_the_same_fit(s1, template, mm_fit, units, factor):
+    lm = Landmarks(s1.landmarks.names, s1.landmarks.positions * factor, units)
+    scan = Mesh(s1.mesh.vertices * factor, s1.mesh.faces)
+    result = fit(scan, lm, template, FitOptions(subdivisions=1))
+    assert result.registration.scale == pytest.approx(mm_fit.registration.scale / factor, rel=1e-9)
+    assert result.registration.detected_units == ("cm" if units == "cm" else "m")
+    diff = np.linalg.norm(result.vertices_in("scan") / factor - mm_fit.vertices_in("scan"), axis=1)
+    assert diff.max() < 0.1
+
+
+def test_a_rotated_scan_gives_the_same_fit(s1, template, mm_fit):
+    R = _rot_x(90)
+    lm = Landmarks(s1.landmarks.names, s1.landmarks.positions @ R.T, "mm")
+    result = fit(Mesh(s1.mesh.vertices @ R.T, s1.mesh.faces), lm, template, FitOptions(subdivisions=1))
+    back = result.vertices_in("scan") @ R
+    assert np.linalg.norm(back - mm_fit.vertices_in("scan"), axis=1).max() < 0.1
+
+
+def test_declared_units_that_do_not_match_are_flagged(s1, template):
+    lm = Landmarks(s1.landmarks.names, s1.landmarks.positions, "m")  # really mm
+    reg = register(lm, template)
+    assert reg.detected_units == "mm"
+    assert "says m, but the head measures as mm" in reg.warnings[0]
+
+
+def test_bad_landmark_sets(s1, template):
+    lm = s1.landmarks
+    with pytest.raises(ValueError, match="registration needs at least 3 landmarks, got 2"):
+        register(lm.subset(["ibug68_30", "ibug68_08"]), template)
+    line = Landmarks(["ibug68_27", "ibug68_28", "ibug68_29", "ibug68_30"],
+                     [[0, 0, 0], [0, -10, 1], [0, -20, 2], [0, -30, 3]], "mm")
+    with pytest.raises(ValueError, match="landmarks are collinear"):
+        register(line, template)
+    odd = Landmarks(lm.names[:5] + ["nose_tip", "left_tragus"],
+                    np.vstack([lm.positions[:5], [[0, 0, 0], [1, 1, 1]]]), "mm")
+    with pytest.raises(ValueError, match="not defined on template ict_skin: nose_tip, left_tragus"):
+        register(odd, template)
+    with pytest.raises(ValueError, match="not defined on template ict_skin: nose_tip, left_tragus"):
+        fit(s1.mesh, odd, template)
+
+
+def test_nan_landmarks_and_empty_scan(s1, template):
+    with pytest.raises(ValueError, match="`landmark positions` contains NaN"):
+        Landmarks(["a", "b", "c"], [[0, 0, 0], [1, np.nan, 0], [0, 1, 0]])
+    with pytest.raises(ValueError, match="`vertices` is empty"):
+        Mesh(np.zeros((0, 3)), np.zeros((0, 3), int))
