@@ -1,8 +1,9 @@
 """The fitting pipeline: a generic head fitted to one scan, so that every head shares one mesh.
 
-Stages (thesis 3.1): registration (Procrustes), sparse adaptation (RBF warp), Loop subdivision.
-Each stage is a function of its own elsewhere in this package; this module chains them, times
-them, reports progress and keeps every intermediate result for the report.
+Stages (thesis 3.1): registration (Procrustes), sparse adaptation (RBF warp), dense adaptation
+onto the scan with Loop subdivision, and smoothing. Each stage is a function of its own elsewhere
+in this package; this module chains them, times them, reports progress and keeps every
+intermediate result for the report.
 """
 from __future__ import annotations
 
@@ -15,11 +16,13 @@ from . import validate
 from .landmarks import Landmarks
 from .mesh_io import Mesh
 from .progress import ProgressCallback, report
+from .dense import DenseOptions, DenseResult, ScanSurface, nicp_fit, thesis_projection
 from .registration import Registration, register
 from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
 from .template import Template, load_template
 
-STAGES = ("register", "sparse", "subdivide")
+#: What `--until` may stop after. The result is always subdivided to the requested level.
+STAGES = ("register", "sparse", "dense")
 
 
 @dataclass(frozen=True)
@@ -33,17 +36,23 @@ class Method:
     kernel: str
     length_scale: float
     regularization: float
+    affine: bool
+    dense: str  #: "nicp" or "cylindrical"
 
 
 METHODS = {
     "thesis": Method(
-        "thesis", "The thesis as written: plain Procrustes, the sqrt(log10(r^2+1)) kernel on "
-        "millimetres, Loop subdivision.", robust_registration=False, check_landmarks=False,
-        kernel="thesis", length_scale=1.0, regularization=0.0),
+        "thesis", "The thesis as written: plain Procrustes, an RBF warp with the "
+        "sqrt(log10(r^2+1)) kernel on millimetres and an affine part, Loop subdivision, "
+        "cylindrical projection, border smoothing (two averaging passes) and one Laplacian "
+        "smoothing (factor 0.5).", robust_registration=False, check_landmarks=False,
+        kernel="thesis", length_scale=1.0, regularization=0.0, affine=True, dense="cylindrical"),
     "nicp": Method(
-        "nicp", "Robust registration that names mis-picked landmarks, a scale-free biharmonic "
-        "warp, Loop subdivision.", robust_registration=True, check_landmarks=True,
-        kernel="biharmonic", length_scale=1.0, regularization=0.0),
+        "nicp", "Robust registration that names mis-picked landmarks, a biharmonic RBF warp "
+        "without linear extrapolation, non-rigid ICP with a stiffness schedule and rejection of "
+        "bad matches, Loop subdivision, a snap along the scan's normals with smooth fill of "
+        "holes, and fold removal.", robust_registration=True, check_landmarks=True,
+        kernel="biharmonic", length_scale=1.0, regularization=0.0, affine=False, dense="nicp"),
 }
 DEFAULT_METHOD = "nicp"
 
@@ -61,11 +70,13 @@ class FitOptions:
     allow_reflection: bool = False
     #: Stop after this stage.
     until: str = STAGES[-1]
+    dense: DenseOptions = field(default_factory=DenseOptions)
 
     def validated(self) -> "FitOptions":
         validate.choice("method", self.method, METHODS)
         validate.integer("subdivisions", self.subdivisions, low=0, high=3)
         validate.choice("until", self.until, STAGES)
+        self.dense.validated()
         return self
 
     def resolved_method(self) -> Method:
@@ -88,6 +99,8 @@ class FitResult:
     scan_landmarks: Landmarks
     stages: list[str]
     timings_ms: dict[str, float] = field(default_factory=dict)
+    dense: DenseResult | None = None
+    scan_surface: ScanSurface | None = None  #: the scan in template space, when dense ran
 
     def vertices_in(self, frame: str) -> np.ndarray:
         """The fitted vertices in the "template" frame (mm) or the "scan" frame (scan units)."""
@@ -172,18 +185,40 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         targets = warp_landmarks.transformed(reg.matrix, "mm")
         sp = clock("rbf", sparse_fit, template, targets, kernel=method.kernel,
                    length_scale=method.length_scale, regularization=method.regularization,
-                   exclude=check.inconsistent if check else ())
+                   affine=method.affine, exclude=check.inconsistent if check else ())
         vertices = sp.vertices
         stages.append("sparse")
 
-    # 3. Loop subdivision, with stencils cached on the template.
-    if last >= STAGES.index("subdivide"):
+    # 3. Dense adaptation, and Loop subdivision with stencils cached on the template.
+    dense = surface = None
+    if last >= STAGES.index("dense"):
+        if scan.num_faces == 0:
+            raise ValueError("the scan has no triangles: dense fitting needs a surface, not a "
+                             "point cloud (use --until sparse for a landmark-only fit)")
+        report(progress, "scan search structure", 0.3)
+        surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
+        targets = warp_landmarks.transformed(reg.matrix, "mm")
+        excluded = check.inconsistent if check else ()
+        if method.dense == "nicp":
+            report(progress, "non-rigid ICP", 0.35)
+            dense = nicp_fit(template, vertices, surface, targets, options.subdivisions,
+                             options.dense, excluded, clock, progress)
+        else:
+            report(progress, "loop subdivision", 0.4)
+            loop = clock("subdivide_setup", template.subdivision, options.subdivisions)
+            refined = clock("subdivide", loop.refine, vertices)
+            report(progress, "cylindrical projection", 0.6)
+            dense = thesis_projection(template, refined, options.subdivisions, surface,
+                                      options.dense, clock)
+        vertices, faces, level = dense.vertices, dense.faces, dense.level
+        stages.append("dense")
+    else:
         report(progress, "loop subdivision", 0.4)
         loop = clock("subdivide_setup", template.subdivision, options.subdivisions)
         vertices = clock("subdivide", loop.refine, vertices)
         faces, level = np.asarray(loop.refined_faces), options.subdivisions
-        stages.append("subdivide")
+    stages.append("subdivide")
 
     report(progress, "done", 1.0)
     return FitResult(np.asarray(vertices), np.asarray(faces), template, level, method, reg, check,
-                     sp, scan_landmarks, stages, timings)
+                     sp, scan_landmarks, stages, timings, dense, surface)

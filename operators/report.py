@@ -8,8 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
+import time
+
 from ._native import core
 from .fit import FitResult
+from .quality import measure
 
 
 def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, landmarks_path=None,
@@ -18,6 +21,11 @@ def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, land
     reg = result.registration
     timings = dict(timings_ms or {})
     timings.update(result.timings_ms)
+    quality = None
+    if result.scan_surface is not None:
+        t0 = time.perf_counter()
+        quality = measure(result).as_dict()
+        timings["quality (report only)"] = (time.perf_counter() - t0) * 1e3
     timings["total"] = sum(v for k, v in timings.items() if k != "total")
     doc = {
         "mimic_version": core.__version__,
@@ -40,6 +48,8 @@ def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, land
             "inconsistent": list(result.landmark_check.inconsistent),
             "threshold_mm": result.landmark_check.threshold_mm},
         "sparse": None if result.sparse is None else result.sparse.as_dict(),
+        "dense": None if result.dense is None else result.dense.as_dict(),
+        "quality": quality,
         "landmarks": result.landmark_table(),
         "timings_ms": {k: round(v, 3) for k, v in timings.items()},
     }

@@ -33,14 +33,15 @@ class SparseFit:
 
     def as_dict(self) -> dict:
         return {"kernel": self.warp.kernel, "length_scale_mm": self.warp.length_scale,
-                "regularization": self.warp.regularization, "landmarks_used": list(self.names),
+                "regularization": self.warp.regularization, "affine": self.warp.affine,
+                "landmarks_used": list(self.names),
                 "landmarks_excluded": list(self.excluded),
                 "rcond": float(self.warp.rcond)}
 
 
 def sparse_fit(template: Template, targets: Landmarks, *, kernel: str = "thesis",
-               length_scale: float = 1.0, regularization: float = 0.0, exclude=(),
-               vertices: np.ndarray | None = None) -> SparseFit:
+               length_scale: float = 1.0, regularization: float = 0.0, affine: bool = True,
+               exclude=(), vertices: np.ndarray | None = None) -> SparseFit:
     """Warps `vertices` (the template's own by default) so that the template landmarks land on
     `targets`, which must already be in template space (see registration.register).
 
@@ -63,7 +64,8 @@ def sparse_fit(template: Template, targets: Landmarks, *, kernel: str = "thesis"
     centres = template.landmark_positions(names, base)
     goal = targets.subset(names).positions
     try:
-        warp = core.RbfWarp(centres, goal - centres, kernel, length_scale, regularization)
+        warp = core.RbfWarp(centres, goal - centres, kernel, length_scale, regularization,
+                            bool(affine))
     except ValueError as e:
         raise ValueError(f"RBF warp over landmarks {', '.join(names)}: {e}") from None
     warped = np.asarray(warp.apply(base))

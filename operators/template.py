@@ -62,6 +62,7 @@ class Template:
         for region, m in self.regions.items():
             self.regions[region] = validate.mask(f"region {region!r}", m, len(self.vertices))
         self._subdivisions: dict[int, object] = {}
+        self._cache: dict = {}
 
     @property
     def num_vertices(self) -> int:
@@ -88,6 +89,37 @@ class Template:
             self._subdivisions[level] = core.LoopSubdivision(self.num_vertices, self.faces, level)
         return self._subdivisions[level]
 
+    def _cached(self, key, make):
+        if key not in self._cache:
+            self._cache[key] = make()
+        return self._cache[key]
+
+    def topology(self, level: int = 0):
+        """The native MeshTopology of the template refined `level` times (cached)."""
+        return self._cached(("topology", level), lambda: core.MeshTopology(
+            self.subdivision(level).num_refined_vertices, self.subdivision(level).refined_faces))
+
+    def rest_shape(self, level: int = 0) -> np.ndarray:
+        """The template's own vertices refined `level` times: the reference for folds."""
+        return self._cached(("rest", level), lambda: np.asarray(
+            self.subdivision(level).refine(self.vertices)))
+
+    def nonrigid_icp(self):
+        """The native NonrigidIcp of this topology (its smoothness operators built once)."""
+        return self._cached("nicp", lambda: core.NonrigidIcp(self.num_vertices, self.faces))
+
+    def fitted_region(self, level: int = 0) -> np.ndarray:
+        """The vertices that may take data from a scan: the template's "fitted" region, or, when
+        the template has none, the vertices a cylindrical scanner would see on the template
+        itself (see scanner_visible)."""
+        if "fitted" in self.regions:
+            return self.region("fitted", level)
+        base = self._cached("visible", lambda: scanner_visible(self.vertices, self.faces))
+        if level == 0:
+            return base
+        refined = self.subdivision(level).refine_linear(base.astype(np.float64)[:, None])[:, 0]
+        return refined >= 0.5 - 1e-12
+
     def region(self, name: str, level: int = 0) -> np.ndarray:
         """Boolean mask of a region on the template refined `level` times. A refined vertex belongs
         to a region when at least half of its linear parents do (an edge's midpoint joins when
@@ -100,6 +132,26 @@ class Template:
             return base
         refined = self.subdivision(level).refine_linear(base.astype(np.float64)[:, None])[:, 0]
         return refined >= 0.5 - 1e-12
+
+
+def scanner_visible(vertices: np.ndarray, faces: np.ndarray, *,
+                    max_angle_deg: float = 120.0) -> np.ndarray:
+    """Vertices of a head (template space: +Y up, face toward +Z) that a cylindrical scanner
+    sees: the horizontal ray from the vertex away from the vertical axis through the head's
+    bounding-box centre leaves the head without hitting it again, and the surface does not face
+    away from that ray by more than `max_angle_deg`. Inner lips, nostrils, the eye sockets' inside
+    and the hidden folds of the ears are not; they take no data when fitting."""
+    v = validate.points("vertices", vertices)
+    bvh = core.TriangleBvh(v, validate.triangles("faces", faces, len(v)))
+    normals = np.asarray(core.vertex_normals(v, faces))
+    centre = (v.min(axis=0) + v.max(axis=0)) / 2
+    radial = v - centre
+    radial[:, 1] = 0.0
+    length = np.linalg.norm(radial, axis=1, keepdims=True)
+    radial = np.divide(radial, length, out=np.zeros_like(radial), where=length > 0)
+    escapes = np.asarray(bvh.ray_cast(v + 0.05 * normals, radial).triangle) < 0
+    facing = (normals * radial).sum(axis=1) > np.cos(np.radians(max_angle_deg))
+    return escapes & facing & (length[:, 0] > 0)
 
 
 def load_template(name_or_path: str | os.PathLike = DEFAULT_TEMPLATE) -> Template:

@@ -5,6 +5,8 @@ pybind11_add_module(_core MODULE
   bind_rbf.cpp
   bind_subdivision.cpp
   bind_spatial.cpp
+  bind_surface.cpp
+  bind_fitting.cpp
 )
 target_link_libraries(_core PRIVATE mimic_core)
 target_compile_options(_core PRIVATE -Wall -Wextra)

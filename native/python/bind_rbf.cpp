@@ -13,15 +13,17 @@ void bind_rbf(py::module_& m) {
   py::class_<RbfWarp>(m, "RbfWarp",
                       "RBF warp fitted once to displacements at centres, applied to any points.")
       .def(py::init([](const PointsRef& centres, const PointsRef& displacements,
-                       const std::string& kernel, double length_scale, double regularization) {
+                       const std::string& kernel, double length_scale, double regularization,
+                       bool affine) {
              RbfOptions o;
              o.kernel = rbf_kernel_from_name(kernel);
              o.length_scale = length_scale;
              o.regularization = regularization;
+             o.affine = affine;
              return RbfWarp(centres, displacements, o);
            }),
            py::arg("centres"), py::arg("displacements"), py::arg("kernel") = "thesis",
-           py::arg("length_scale") = 1.0, py::arg("regularization") = 0.0)
+           py::arg("length_scale") = 1.0, py::arg("regularization") = 0.0, py::arg("affine") = true)
       .def("displacement", &RbfWarp::displacement, py::arg("points"),
            py::call_guard<py::gil_scoped_release>(), "F(x) for (P,3) points")
       .def("apply", &RbfWarp::apply, py::arg("points"), py::call_guard<py::gil_scoped_release>(),
@@ -37,7 +39,8 @@ void bind_rbf(py::module_& m) {
       .def_property_readonly("length_scale",
                              [](const RbfWarp& w) { return w.options().length_scale; })
       .def_property_readonly("regularization",
-                             [](const RbfWarp& w) { return w.options().regularization; });
+                             [](const RbfWarp& w) { return w.options().regularization; })
+      .def_property_readonly("affine", [](const RbfWarp& w) { return w.options().affine; });
   m.def("rbf_kernel_names", &rbf_kernel_names);
   m.def(
       "rbf_kernel_value",

@@ -7,5 +7,7 @@ void bind_registration(pybind11::module_& m);
 void bind_rbf(pybind11::module_& m);
 void bind_subdivision(pybind11::module_& m);
 void bind_spatial(pybind11::module_& m);
+void bind_surface(pybind11::module_& m);
+void bind_fitting(pybind11::module_& m);
 
 }  // namespace mimic::python

@@ -17,4 +17,6 @@ PYBIND11_MODULE(_core, m) {
   mimic::python::bind_rbf(m);
   mimic::python::bind_subdivision(m);
   mimic::python::bind_spatial(m);
+  mimic::python::bind_surface(m);
+  mimic::python::bind_fitting(m);
 }

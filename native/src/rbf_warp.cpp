@@ -81,9 +81,10 @@ RbfWarp::RbfWarp(const PointsRef& centres, const PointsRef& displacements,
     throw InvalidInput(where + ": " + std::to_string(n) + " centres but " +
                        std::to_string(displacements.rows()) + " displacements");
   }
-  if (n < 4) {
-    throw InvalidInput(where + ": needs at least 4 centres for the affine part, got " +
-                       std::to_string(n));
+  const Eigen::Index terms = options_.affine ? 4 : 1;  // polynomial terms: 1, x, y, z or 1
+  if (n < terms) {
+    throw InvalidInput(where + ": needs at least " + std::to_string(terms) +
+                       " centres for the polynomial part, got " + std::to_string(n));
   }
   detail::require_finite(centres_, where, "centres");
   detail::require_finite(displacements, where, "displacements");
@@ -112,13 +113,13 @@ RbfWarp::RbfWarp(const PointsRef& centres, const PointsRef& displacements,
   const Eigen::Matrix3d scatter =
       (centres_.rowwise() - mean).transpose() * (centres_.rowwise() - mean);
   const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(scatter).singularValues();
-  if (sv[2] <= 1e-12 * sv[0]) {
+  if (options_.affine && sv[2] <= 1e-12 * sv[0]) {
     throw InvalidInput(where +
                        ": centres lie in one plane (or on a line); the affine part needs "
                        "at least 4 points that are not coplanar");
   }
 
-  const Eigen::Index m = n + 4;
+  const Eigen::Index m = n + terms;
   Eigen::MatrixXd g = Eigen::MatrixXd::Zero(m, m);
   for (Eigen::Index i = 0; i < n; ++i) {
     for (Eigen::Index j = i; j < n; ++j) {
@@ -130,7 +131,7 @@ RbfWarp::RbfWarp(const PointsRef& centres, const PointsRef& displacements,
     g(i, i) += regularization_sign(options_.kernel) * options_.regularization;
     g(i, n) = 1.0;
     g(n, i) = 1.0;
-    for (int d = 0; d < 3; ++d) {
+    for (Eigen::Index d = 0; d + 1 < terms; ++d) {
       g(i, n + 1 + d) = centres_(i, d);
       g(n + 1 + d, i) = centres_(i, d);
     }
@@ -150,7 +151,8 @@ RbfWarp::RbfWarp(const PointsRef& centres, const PointsRef& displacements,
     throw SolverError(msg.str());
   }
   weights_ = solution.topRows(n);
-  affine_ = solution.bottomRows(4);
+  affine_.setZero();
+  affine_.topRows(terms) = solution.bottomRows(terms);
   inverse_diagonal_ = lu.inverse().diagonal().head(n);
 }
 

@@ -21,10 +21,11 @@ def run(*args, python=sys.executable):
 
 def test_fit_writes_the_head_and_a_report(tmp_path):
     r = run("fit", SCAN, "--landmarks", LANDMARKS, "--out", str(tmp_path / "s.ply"),
-            "--report", str(tmp_path / "r.json"), "--frame", "scan")
+            "--report", str(tmp_path / "r.json"), "--frame", "scan", "--until", "sparse")
     assert r.returncode == 0, r.stderr
     assert "100%" in r.stderr  # the progress bar
-    r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "t.obj"), "--frame", "template", "-q")
+    r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "t.obj"), "--frame", "template",
+            "--until", "sparse", "-q")
     assert r.returncode == 0, r.stderr
     doc = json.loads((tmp_path / "r.json").read_text())
     scan_frame = read_mesh(tmp_path / "s.ply").vertices
@@ -39,10 +40,28 @@ def test_fit_writes_the_head_and_a_report(tmp_path):
     assert np.abs(scan_frame[ids] - picked).max() < 1e-4
     assert doc["registration"]["detected_units"] == "mm"
     assert len(doc["landmarks"]) == 68 and "register" in doc["timings_ms"]
+    assert doc["stages"] == ["register", "sparse", "subdivide"] and doc["quality"] is None
 
 
-def test_fit_subdivided(tmp_path):
-    r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "s.ply"), "-s", "2", "-q")
+def test_the_full_fit_reports_its_quality(tmp_path):
+    r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "s.ply"), "-r", str(tmp_path / "r.json"), "-q")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "r.json").read_text())
+    assert doc["stages"] == ["register", "sparse", "dense", "subdivide"]
+    q = doc["quality"]
+    assert q["fit_to_scan"]["median"] < 0.05 and q["scan_to_fit"]["median"] < 0.2
+    assert q["flipped_triangles"] == 0
+    assert 0.0 < q["rejected_fraction"] < 0.5
+    assert set(q["rejected"]) == {"no_match", "too_far", "normals_disagree", "on_scan_boundary"}
+    assert {"scan_bvh", "nicp", "snap"} <= set(doc["timings_ms"])
+    # The landmark vertices now follow the scan, a little off the picked points (1 mm noise).
+    rows = doc["landmarks"]
+    assert np.median([row["final_mm"] for row in rows]) < 1.5
+
+@pytest.mark.parametrize("method", ["nicp", "thesis"])
+def test_fit_subdivided(tmp_path, method):
+    r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "s.ply"), "-s", "2", "--method",
+            method, "-q")
     assert r.returncode == 0, r.stderr
     assert read_mesh(tmp_path / "s.ply").num_vertices == 178726
 
@@ -83,7 +102,8 @@ def test_the_same_command_inside_blender(tmp_path):
                         "fit", SCAN, "-l", LANDMARKS, "-o", str(out_bl), "-q"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert np.array_equal(read_mesh(out_bl).vertices, read_mesh(out_py).vertices)
+    # The same pipeline: equal up to the order of floating-point sums in threaded code.
+    assert np.abs(read_mesh(out_bl).vertices - read_mesh(out_py).vertices).max() < 1e-6
     r = subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python", MIMIC, "--",
                         "fit", "/no/such/scan.ply", "-l", LANDMARKS, "-o", str(out_bl)],
                        capture_output=True, text=True, timeout=300)

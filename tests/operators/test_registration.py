@@ -29,14 +29,14 @@ def s1(scan_data):
 
 @pytest.fixture(scope="module")
 def mm_fit(s1, template):
-    return fit(s1.mesh, s1.landmarks, template, FitOptions(subdivisions=1))
+    return fit(s1.mesh, s1.landmarks, template, FitOptions(subdivisions=1, until="sparse"))
 
 
 @pytest.mark.parametrize("units, factor", [("m", 1e-3), ("cm", 0.1), ("unknown", 1e-3)])
 def test_any_units_give_the_same_fit(s1, template, mm_fit, units, factor):
     lm = Landmarks(s1.landmarks.names, s1.landmarks.positions * factor, units)
     scan = Mesh(s1.mesh.vertices * factor, s1.mesh.faces)
-    result = fit(scan, lm, template, FitOptions(subdivisions=1))
+    result = fit(scan, lm, template, FitOptions(subdivisions=1, until="sparse"))
     assert result.registration.scale == pytest.approx(mm_fit.registration.scale / factor, rel=1e-9)
     assert result.registration.detected_units == ("cm" if units == "cm" else "m")
     diff = np.linalg.norm(result.vertices_in("scan") / factor - mm_fit.vertices_in("scan"), axis=1)
@@ -46,7 +46,7 @@ def test_any_units_give_the_same_fit(s1, template, mm_fit, units, factor):
 def test_a_rotated_scan_gives_the_same_fit(s1, template, mm_fit):
     R = _rot_x(90)
     lm = Landmarks(s1.landmarks.names, s1.landmarks.positions @ R.T, "mm")
-    result = fit(Mesh(s1.mesh.vertices @ R.T, s1.mesh.faces), lm, template, FitOptions(subdivisions=1))
+    result = fit(Mesh(s1.mesh.vertices @ R.T, s1.mesh.faces), lm, template, FitOptions(subdivisions=1, until="sparse"))
     back = result.vertices_in("scan") @ R
     assert np.linalg.norm(back - mm_fit.vertices_in("scan"), axis=1).max() < 0.1
 

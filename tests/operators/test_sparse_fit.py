@@ -1,4 +1,5 @@
-"""Sparse fit (registration, RBF warp, subdivision) against the truth of the shipped scans."""
+"""Sparse fit (registration, RBF warp, subdivision: the fit stopped before its dense stage)
+against the truth of the shipped scans."""
 import numpy as np
 import pytest
 
@@ -15,7 +16,7 @@ def _fit(scan_data, template, name, landmarks=None):
     key = (name, landmarks is None)
     if landmarks is not None or key not in _fits:
         s = scan_data(name)
-        r = fit(s.mesh, landmarks or s.landmarks, template)
+        r = fit(s.mesh, landmarks or s.landmarks, template, FitOptions(until="sparse"))
         if landmarks is not None:
             return r
         _fits[key] = r
@@ -72,7 +73,7 @@ def test_report_records_transform_residuals_and_timings(scan_data, template):
 
 def test_thesis_method_runs_on_the_same_scan(scan_data, template):
     s = scan_data("S3_neutral")
-    r = fit(s.mesh, s.landmarks, template, FitOptions(method="thesis"))
+    r = fit(s.mesh, s.landmarks, template, FitOptions(method="thesis", until="sparse"))
     assert r.method.kernel == "thesis" and r.landmark_check is None
     e = correspondence_errors(r.vertices_in("scan"), s.truth, template.regions["face"])
     assert np.median(e) < 3.0

@@ -42,6 +42,10 @@ struct RbfOptions {
   /// larger values smooth noisy centres, and λ → ∞ tends to the least-squares affine fit.
   /// In units of φ.
   double regularization = 0.0;
+  /// true: the polynomial part is affine (eq. 3.3). false: a constant only, so that the warp
+  /// does not grow linearly away from the centres (a face's proportions are not extrapolated
+  /// down the neck or over the crown).
+  bool affine = true;
 };
 
 class RbfWarp {
@@ -49,7 +53,8 @@ class RbfWarp {
   /// Solves for the weights.
   /// @param[in] centres        #N by 3 positions where the displacement is known
   /// @param[in] displacements  #N by 3 displacements at the centres
-  /// @pre #N ≥ 4, centres distinct and not all in one plane, everything finite
+  /// @pre #N ≥ 4 (1 without the affine part), centres distinct and, with the affine part, not
+  ///      all in one plane; everything finite
   /// @throws InvalidInput for bad shapes, NaN, duplicate or coplanar centres, bad options
   /// @throws SolverError when the system is singular to working precision
   RbfWarp(const PointsRef& centres, const PointsRef& displacements, const RbfOptions& options = {});

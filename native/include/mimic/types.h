@@ -18,6 +18,9 @@ using Faces = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor
 /// #P by k row-major scalars: per-vertex attributes such as weights or masks.
 using Attributes = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+/// #V flags, one per vertex (a region, the matched vertices, ...).
+using Mask = Eigen::Matrix<bool, Eigen::Dynamic, 1>;
+
 using PointsRef = Eigen::Ref<const Points>;
 using TrianglesRef = Eigen::Ref<const Triangles>;
 

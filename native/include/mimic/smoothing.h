@@ -1,0 +1,54 @@
+#pragma once
+/// @file smoothing.h
+/// Mesh smoothing restricted to a vertex mask (thesis 3.1.4 and 3.2.3): the uniform Laplacian
+/// of eq. 3.12, Taubin's λ|μ smoothing that does not shrink, and border smoothing where a
+/// fitted face meets the untouched generic head.
+
+#include "mimic/mesh_topology.h"
+#include "mimic/types.h"
+
+namespace mimic {
+
+/// v ← v + factor · (mean of the 1-ring − v), eq. 3.12, for the vertices in `mask` (all when
+/// empty), `iterations` times. Each pass reads the previous pass's positions (Jacobi).
+/// @param[in] vertices  #V by 3
+/// @param[in] factor    0.5 in the thesis; 1 replaces a vertex by its neighbours' mean
+/// @param[in] mask      #V flags or empty
+Points laplacian_smooth(const PointsRef& vertices, const MeshTopology& topology, double factor,
+                        int iterations, const Mask& mask = Mask());
+
+/// Taubin smoothing: alternating passes with factor λ > 0 and μ < −λ, which remove noise
+/// without the shrinking of plain Laplacian smoothing. One iteration is one λ and one μ pass.
+Points taubin_smooth(const PointsRef& vertices, const MeshTopology& topology, double lambda,
+                     double mu, int iterations, const Mask& mask = Mask());
+
+/// The vertices where `region` meets the rest: those of the region with a neighbour outside it
+/// and those outside with a neighbour in it, grown by `width` − 1 further rings.
+Mask border_ring(const MeshTopology& topology, const Mask& region, int width = 1);
+
+/// Border smoothing (thesis 3.1.4): the vertices of the border ring of `region` replaced by the
+/// mean of their 1-ring, `passes` times (two in the thesis).
+Points border_smooth(const PointsRef& vertices, const MeshTopology& topology, const Mask& region,
+                     int passes = 2, int width = 1);
+
+}  // namespace mimic
+
+namespace mimic {
+
+struct UnfoldResult {
+  Points vertices;  ///< #V by 3
+  Mask moved;       ///< vertices whose displacement was smoothed
+  Eigen::Index folded_before = 0;
+  Eigen::Index folded_after = 0;
+};
+
+/// Removes folds: triangles whose normal turned by more than 90° from the reference shape (the
+/// template). Round r takes the vertices of folded triangles and r rings around them, and gives
+/// each connected part a similarity copy of the reference fitted to the ring around it (a copy
+/// of an unfolded reference cannot fold inside). It stops when nothing is folded or after
+/// `max_rounds` rounds, keeping the state with the fewest folds, so that it changes only the few
+/// vertices around a fold (a mouth corner, an eyelid rim).
+UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
+                    const MeshTopology& topology, int max_rounds = 4);
+
+}  // namespace mimic

@@ -1,0 +1,77 @@
+#pragma once
+/// @file triangle_bvh.h
+/// Ray casting and closest-point queries against one triangle mesh (a scan), with an Embree 3
+/// BVH built once and queried from many threads. Exact ray–triangle hits; exact closest points
+/// over triangles, not only vertices.
+
+#include <Eigen/Core>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "mimic/mesh_topology.h"
+#include "mimic/types.h"
+
+namespace mimic {
+
+/// Where queries met the surface. Rows with triangle == -1 found nothing; their other fields
+/// are NaN.
+struct SurfaceHits {
+  Points points;             ///< #Q by 3 positions on the surface
+  Eigen::VectorXi triangle;  ///< #Q triangle index, or -1
+  Points barycentric;        ///< #Q by 3 weights of the triangle's corners
+  Eigen::VectorXd distance;  ///< #Q distance from the query (|t| for rays)
+  Points normals;            ///< #Q by 3 interpolated unit vertex normals
+  Eigen::Matrix<bool, Eigen::Dynamic, 1> on_boundary;  ///< the point lies on a boundary edge
+};
+
+class TriangleBvh {
+ public:
+  /// Builds the BVH (Embree, low build quality: fast to build, fast enough to trace).
+  /// @param[in] vertices   #V by 3
+  /// @param[in] triangles  #F by 3
+  /// @pre #F ≥ 1, finite vertices, valid indices
+  TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangles);
+  ~TriangleBvh();
+  TriangleBvh(const TriangleBvh&) = delete;
+  TriangleBvh& operator=(const TriangleBvh&) = delete;
+
+  /// The hit of each ray nearest to its origin within max_distance. With both_directions, the
+  /// ray is also traced backwards and the nearer of the two hits wins (distance is |t|).
+  /// @param[in] origins     #Q by 3
+  /// @param[in] directions  #Q by 3, any non-zero length
+  SurfaceHits ray_cast(const PointsRef& origins, const PointsRef& directions,
+                       bool both_directions = false,
+                       double max_distance = std::numeric_limits<double>::infinity()) const;
+
+  /// The closest surface point of each query within max_distance (over triangles).
+  /// @param[in] queries #Q by 3
+  SurfaceHits closest_points(const PointsRef& queries,
+                             double max_distance = std::numeric_limits<double>::infinity()) const;
+
+  const Points& vertices() const { return vertices_; }
+  const Triangles& triangles() const { return triangles_; }
+  /// #V flags: the vertex lies on the boundary of the surface (holes, cut edges).
+  const std::vector<bool>& boundary_vertices() const { return boundary_vertex_; }
+  /// #V by 3 area-weighted unit vertex normals of the surface.
+  const Points& vertex_normals() const { return normals_; }
+
+ private:
+  struct Scene;
+  Points vertices_;
+  Triangles triangles_;
+  std::vector<unsigned char> boundary_edge_bits_;
+  std::vector<bool> boundary_vertex_;
+  Points normals_;
+  std::unique_ptr<Scene> scene_;
+
+  void fill(SurfaceHits& hits, Eigen::Index q, int triangle, const Eigen::Vector3d& weights,
+            double distance) const;
+};
+
+/// The point of triangle (a, b, c) closest to p, as barycentric weights (wa, wb, wc). A weight
+/// is exactly zero when the point lies on the opposite edge or at a corner.
+Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                          const Eigen::Vector3d& b, const Eigen::Vector3d& c);
+
+}  // namespace mimic

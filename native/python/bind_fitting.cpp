@@ -1,0 +1,61 @@
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "bindings.h"
+#include "mimic/nonrigid_icp.h"
+
+namespace py = pybind11;
+
+namespace mimic::python {
+
+void bind_fitting(py::module_& m) {
+  py::class_<NonrigidIcpOptions>(m, "NonrigidIcpOptions")
+      .def(py::init<>())
+      .def_readwrite("stiffness", &NonrigidIcpOptions::stiffness)
+      .def_readwrite("iterations_per_stage", &NonrigidIcpOptions::iterations_per_stage)
+      .def_readwrite("landmark_weight", &NonrigidIcpOptions::landmark_weight)
+      .def_readwrite("point_to_plane", &NonrigidIcpOptions::point_to_plane)
+      .def_readwrite("proximity", &NonrigidIcpOptions::proximity)
+      .def_readwrite("rejection", &NonrigidIcpOptions::rejection)
+      .def_readwrite("tension", &NonrigidIcpOptions::tension)
+      .def_readwrite("tension_weights", &NonrigidIcpOptions::tension_weights)
+      .def_readwrite("bending_weights", &NonrigidIcpOptions::bending_weights);
+
+  py::class_<IcpIteration>(m, "IcpIteration")
+      .def_readonly("stiffness", &IcpIteration::stiffness)
+      .def_readonly("accepted", &IcpIteration::accepted)
+      .def_readonly("missing", &IcpIteration::missing)
+      .def_readonly("too_far", &IcpIteration::too_far)
+      .def_readonly("normals_disagree", &IcpIteration::normals_disagree)
+      .def_readonly("on_boundary", &IcpIteration::on_boundary)
+      .def_readonly("rms_distance", &IcpIteration::rms_distance)
+      .def_readonly("factorised", &IcpIteration::factorised);
+
+  py::class_<NonrigidIcpResult>(m, "NonrigidIcpResult")
+      .def_readonly("vertices", &NonrigidIcpResult::vertices)
+      .def_readonly("matched", &NonrigidIcpResult::matched)
+      .def_readonly("distance", &NonrigidIcpResult::distance)
+      .def_readonly("orientation", &NonrigidIcpResult::orientation)
+      .def_readonly("iterations", &NonrigidIcpResult::iterations)
+      .def_readonly("folded", &NonrigidIcpResult::folded);
+
+  py::class_<NonrigidIcp>(m, "NonrigidIcp",
+                          "Non-rigid ICP of one template topology; its operators built once.")
+      .def(py::init<Eigen::Index, const TrianglesRef&>(), py::arg("num_vertices"),
+           py::arg("triangles"), py::call_guard<py::gil_scoped_release>())
+      .def(
+          "fit",
+          [](const NonrigidIcp& icp, const PointsRef& initial, const Points& reference,
+             const TriangleBvh& scan, const Eigen::MatrixXi& corners, const Points& weights,
+             const Points& targets, const Mask& candidates, const NonrigidIcpOptions& options) {
+            py::gil_scoped_release release;
+            return icp.fit(initial, reference, scan, LandmarkConstraints{corners, weights, targets},
+                           candidates, options);
+          },
+          py::arg("initial"), py::arg("reference"), py::arg("scan"), py::arg("landmark_corners"),
+          py::arg("landmark_weights"), py::arg("landmark_targets"), py::arg("candidates"),
+          py::arg("options"));
+}
+
+}  // namespace mimic::python

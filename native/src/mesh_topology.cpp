@@ -1,0 +1,165 @@
+#include "mimic/mesh_topology.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cstdint>
+#include <string>
+#include <utility>
+
+#include "mimic/errors.h"
+
+namespace mimic {
+
+MeshTopology::MeshTopology(Eigen::Index num_vertices, const TrianglesRef& triangles)
+    : triangles_(triangles) {
+  const std::string where = "MeshTopology";
+  if (num_vertices <= 0) throw InvalidInput(where + ": the mesh has no vertices");
+  const Eigen::Index nf = triangles_.rows();
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = triangles_(f, k);
+      if (v < 0 || v >= num_vertices) {
+        throw InvalidInput(where + ": triangle " + std::to_string(f) +
+                           " has a vertex index outside [0, " + std::to_string(num_vertices) + ")");
+      }
+    }
+    if (triangles_(f, 0) == triangles_(f, 1) || triangles_(f, 1) == triangles_(f, 2) ||
+        triangles_(f, 2) == triangles_(f, 0)) {
+      throw InvalidInput(where + ": triangle " + std::to_string(f) + " repeats a vertex");
+    }
+  }
+  find_boundary(num_vertices, triangles_, boundary_edge_bits_, boundary_vertex_);
+  // 1-rings in CSR form, neighbours sorted and unique: count, fill, then sort and compact.
+  std::vector<int> count(static_cast<size_t>(num_vertices) + 1, 0);
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    for (int k = 0; k < 3; ++k) count[static_cast<size_t>(triangles_(f, k)) + 1] += 2;
+  }
+  for (size_t v = 1; v < count.size(); ++v) count[v] += count[v - 1];
+  std::vector<int> raw(static_cast<size_t>(count.back()));
+  std::vector<int> at(count.begin(), count.end() - 1);
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const auto v = static_cast<size_t>(triangles_(f, k));
+      raw[static_cast<size_t>(at[v]++)] = triangles_(f, (k + 1) % 3);
+      raw[static_cast<size_t>(at[v]++)] = triangles_(f, (k + 2) % 3);
+    }
+  }
+  offsets_.assign(static_cast<size_t>(num_vertices) + 1, 0);
+  neighbours_.clear();
+  neighbours_.reserve(raw.size() / 2 + 1);
+  for (size_t v = 0; v + 1 < count.size(); ++v) {
+    auto b = raw.begin() + count[v], e = raw.begin() + count[v + 1];
+    std::sort(b, e);
+    e = std::unique(b, e);
+    if (b == e) ++isolated_;
+    neighbours_.insert(neighbours_.end(), b, e);
+    offsets_[v + 1] = static_cast<int>(neighbours_.size());
+  }
+}
+
+void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
+                   std::vector<unsigned char>& edge_bits, std::vector<bool>& boundary_vertices) {
+  // Bucket every half-edge under its smaller vertex (a counting sort), then sort each small
+  // bucket by the larger vertex: an undirected edge that appears once is a boundary.
+  const Eigen::Index nf = triangles.rows();
+  const auto nv = static_cast<size_t>(num_vertices);
+  std::vector<int> start(nv + 1, 0);
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = triangles(f, k), b = triangles(f, (k + 1) % 3);
+      ++start[static_cast<size_t>(std::min(a, b)) + 1];
+    }
+  }
+  for (size_t v = 1; v <= nv; ++v) start[v] += start[v - 1];
+  struct HalfEdge {
+    int other;
+    int id;  // 3 * face + corner
+  };
+  std::vector<HalfEdge> bucket(static_cast<size_t>(start.back()));
+  std::vector<int> at(start.begin(), start.end() - 1);
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = triangles(f, k), b = triangles(f, (k + 1) % 3);
+      bucket[static_cast<size_t>(at[static_cast<size_t>(std::min(a, b))]++)] = {
+          std::max(a, b), static_cast<int>(3 * f + k)};
+    }
+  }
+  edge_bits.assign(static_cast<size_t>(nf), 0);
+  boundary_vertices.assign(nv, false);
+  for (size_t v = 0; v < nv; ++v) {
+    auto b = bucket.begin() + start[v], e = bucket.begin() + start[v + 1];
+    std::sort(b, e, [](const HalfEdge& x, const HalfEdge& y) { return x.other < y.other; });
+    for (auto i = b; i != e;) {
+      auto j = i + 1;
+      while (j != e && j->other == i->other) ++j;
+      if (j - i == 1) {
+        const int f = i->id / 3, k = i->id % 3;
+        edge_bits[static_cast<size_t>(f)] |= static_cast<unsigned char>(1u << k);
+        boundary_vertices[static_cast<size_t>(triangles(f, k))] = true;
+        boundary_vertices[static_cast<size_t>(triangles(f, (k + 1) % 3))] = true;
+      }
+      i = j;
+    }
+  }
+}
+
+Eigen::SparseMatrix<double> MeshTopology::graph_laplacian() const {
+  const Eigen::Index n = num_vertices();
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(neighbours_.size() + static_cast<size_t>(n));
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const int b = ring_begin(v), e = ring_end(v);
+    t.emplace_back(static_cast<int>(v), static_cast<int>(v), static_cast<double>(e - b));
+    for (int k = b; k < e; ++k) t.emplace_back(static_cast<int>(v), neighbours_[k], -1.0);
+  }
+  Eigen::SparseMatrix<double> l(n, n);
+  l.setFromTriplets(t.begin(), t.end());
+  return l;
+}
+
+Points face_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
+  Points n(triangles.rows(), 3);
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    const Eigen::RowVector3d a = vertices.row(triangles(f, 0));
+    const Eigen::RowVector3d c =
+        (vertices.row(triangles(f, 1)) - a).cross(vertices.row(triangles(f, 2)) - a);
+    const double len = c.norm();
+    n.row(f) = len > 0.0 ? Eigen::RowVector3d(c / len) : Eigen::RowVector3d::Zero();
+  }
+  return n;
+}
+
+Points vertex_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
+  Points n = Points::Zero(vertices.rows(), 3);
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    const Eigen::RowVector3d a = vertices.row(triangles(f, 0));
+    // The unnormalised cross product weights each face by twice its area.
+    const Eigen::RowVector3d c =
+        (vertices.row(triangles(f, 1)) - a).cross(vertices.row(triangles(f, 2)) - a);
+    for (int k = 0; k < 3; ++k) n.row(triangles(f, k)) += c;
+  }
+  for (Eigen::Index v = 0; v < n.rows(); ++v) {
+    const double len = n.row(v).norm();
+    if (len > 0.0) n.row(v) /= len;
+  }
+  return n;
+}
+
+Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef& deformed,
+                                     const TrianglesRef& triangles) {
+  if (reference.rows() != deformed.rows()) {
+    throw InvalidInput(std::string{__func__} + ": reference has " +
+                       std::to_string(reference.rows()) + " vertices but deformed has " +
+                       std::to_string(deformed.rows()));
+  }
+  const Points a = face_normals(reference, triangles);
+  const Points b = face_normals(deformed, triangles);
+  Eigen::Index flipped = 0;
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    if (!(a.row(f).dot(b.row(f)) > 0.0)) ++flipped;
+  }
+  return flipped;
+}
+
+}  // namespace mimic

@@ -1,0 +1,125 @@
+#include "mimic/projection.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "mimic/errors.h"
+
+namespace mimic {
+
+SurfaceHits cylindrical_projection(const TriangleBvh& scan, const PointsRef& vertices,
+                                   const Eigen::Vector3d& axis_point,
+                                   const Eigen::Vector3d& axis_direction, double max_distance) {
+  const std::string where = __func__;
+  if (!axis_point.allFinite() || !axis_direction.allFinite() || !(axis_direction.norm() > 0.0)) {
+    throw InvalidInput(where + ": the axis needs a finite point and a non-zero direction");
+  }
+  const Eigen::RowVector3d a = axis_direction.normalized().transpose();
+  const Eigen::RowVector3d c = axis_point.transpose();
+  Points dirs(vertices.rows(), 3);
+  for (Eigen::Index i = 0; i < vertices.rows(); ++i) {
+    const Eigen::RowVector3d r = vertices.row(i) - c;
+    dirs.row(i) = r - r.dot(a) * a;  // perpendicular to the axis, away from it
+  }
+  return scan.ray_cast(vertices, dirs, true, max_distance);
+}
+
+SurfaceHits normal_projection(const TriangleBvh& scan, const PointsRef& vertices,
+                              const PointsRef& normals, double max_distance) {
+  if (normals.rows() != vertices.rows()) {
+    throw InvalidInput(std::string{__func__} + ": " + std::to_string(normals.rows()) +
+                       " normals for " + std::to_string(vertices.rows()) + " vertices");
+  }
+  return scan.ray_cast(vertices, normals, true, max_distance);
+}
+
+double scan_orientation(const SurfaceHits& hits, const PointsRef& vertex_normals,
+                        double max_distance) {
+  std::vector<double> dots;
+  for (Eigen::Index i = 0; i < hits.triangle.size(); ++i) {
+    if (hits.triangle[i] >= 0 && hits.distance[i] <= max_distance) {
+      dots.push_back(hits.normals.row(i).dot(vertex_normals.row(i)));
+    }
+  }
+  if (dots.empty()) return 1.0;
+  auto mid = dots.begin() + static_cast<std::ptrdiff_t>(dots.size() / 2);
+  std::nth_element(dots.begin(), mid, dots.end());
+  return *mid < 0.0 ? -1.0 : 1.0;
+}
+
+MatchRejection reject_matches(const SurfaceHits& hits, const PointsRef& vertex_normals,
+                              double orientation, const RejectionOptions& options,
+                              const Mask& candidates) {
+  const std::string where = __func__;
+  const Eigen::Index n = hits.triangle.size();
+  if (vertex_normals.rows() != n || (candidates.size() != 0 && candidates.size() != n)) {
+    throw InvalidInput(where + ": hits, normals and candidates must have one row per vertex");
+  }
+  const double cos_max = std::cos(options.max_normal_angle_deg * 3.14159265358979323846 / 180.0);
+  MatchRejection r;
+  r.accepted = Mask::Constant(n, false);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (candidates.size() != 0 && !candidates[i]) continue;
+    if (hits.triangle[i] < 0) {
+      ++r.missing;
+    } else if (hits.distance[i] > options.max_distance) {
+      ++r.too_far;
+    } else if (options.max_normal_angle_deg < 180.0 &&
+               orientation * hits.normals.row(i).dot(vertex_normals.row(i)) < cos_max) {
+      ++r.normals_disagree;
+    } else if (options.reject_boundary && hits.on_boundary[i]) {
+      ++r.on_boundary;
+    } else {
+      r.accepted[i] = true;
+    }
+  }
+  return r;
+}
+
+}  // namespace mimic
+
+namespace mimic {
+
+SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topology,
+                           const TriangleBvh& scan, double orientation,
+                           const RejectionOptions& rejection, const Mask& candidates,
+                           int diffusion_passes) {
+  const std::string where = __func__;
+  const Eigen::Index n = vertices.rows();
+  if (topology.num_vertices() != n) {
+    throw InvalidInput(where + ": " + std::to_string(n) + " vertices for a topology of " +
+                       std::to_string(topology.num_vertices()));
+  }
+  if (diffusion_passes < 0) throw InvalidInput(where + ": diffusion_passes must be >= 0");
+  const Points normals = vertex_normals(vertices, topology.triangles());
+  const SurfaceHits hits = scan.closest_points(vertices, rejection.max_distance);
+  SnapResult out;
+  out.rejection = reject_matches(hits, normals, orientation, rejection, candidates);
+  out.matched = out.rejection.accepted;
+  Points delta = Points::Zero(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!out.matched[i]) continue;
+    const Eigen::RowVector3d nn = hits.normals.row(i);
+    delta.row(i) = (hits.points.row(i) - vertices.row(i)).dot(nn) * nn;
+  }
+  const auto& nb = topology.neighbour_indices();
+  Points next = delta;
+  for (int pass = 0; pass < diffusion_passes; ++pass) {
+#pragma omp parallel for schedule(static)
+    for (Eigen::Index v = 0; v < n; ++v) {
+      const int b = topology.ring_begin(v), e = topology.ring_end(v);
+      if (out.matched[v] || b == e) continue;
+      Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+      for (int k = b; k < e; ++k) mean += delta.row(nb[static_cast<size_t>(k)]);
+      next.row(v) = mean / static_cast<double>(e - b);
+    }
+    delta.swap(next);
+    next = delta;
+  }
+  out.vertices = vertices + delta;
+  return out;
+}
+
+}  // namespace mimic

@@ -1,0 +1,214 @@
+#include "mimic/smoothing.h"
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "mimic/errors.h"
+#include "mimic/procrustes.h"
+
+namespace mimic {
+
+namespace {
+
+void check(const PointsRef& vertices, const MeshTopology& topology, const Mask& mask,
+           int iterations, const std::string& where) {
+  if (vertices.rows() != topology.num_vertices()) {
+    throw InvalidInput(where + ": " + std::to_string(vertices.rows()) +
+                       " vertices for a topology of " + std::to_string(topology.num_vertices()));
+  }
+  if (mask.size() != 0 && mask.size() != vertices.rows()) {
+    throw InvalidInput(where + ": the mask has " + std::to_string(mask.size()) + " entries for " +
+                       std::to_string(vertices.rows()) + " vertices");
+  }
+  if (iterations < 0) throw InvalidInput(where + ": iterations must be non-negative");
+  detail::require_finite(vertices, where, "vertices");
+}
+
+void pass(const Points& in, Points& out, const MeshTopology& t, double factor, const Mask& mask) {
+  const auto& nb = t.neighbour_indices();
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index v = 0; v < in.rows(); ++v) {
+    const int b = t.ring_begin(v), e = t.ring_end(v);
+    if ((mask.size() != 0 && !mask[v]) || b == e) {
+      out.row(v) = in.row(v);
+      continue;
+    }
+    Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
+    for (int k = b; k < e; ++k) mean += in.row(nb[static_cast<size_t>(k)]);
+    mean /= static_cast<double>(e - b);
+    out.row(v) = in.row(v) + factor * (mean - in.row(v));
+  }
+}
+
+}  // namespace
+
+Points laplacian_smooth(const PointsRef& vertices, const MeshTopology& topology, double factor,
+                        int iterations, const Mask& mask) {
+  check(vertices, topology, mask, iterations, __func__);
+  Points a = vertices, b(vertices.rows(), 3);
+  for (int it = 0; it < iterations; ++it) {
+    pass(a, b, topology, factor, mask);
+    a.swap(b);
+  }
+  return a;
+}
+
+Points taubin_smooth(const PointsRef& vertices, const MeshTopology& topology, double lambda,
+                     double mu, int iterations, const Mask& mask) {
+  const std::string where = __func__;
+  check(vertices, topology, mask, iterations, where);
+  if (!(lambda > 0.0) || !(mu < -lambda)) {
+    throw InvalidInput(where + ": needs lambda > 0 and mu < -lambda (e.g. 0.5 and -0.53)");
+  }
+  Points a = vertices, b(vertices.rows(), 3);
+  for (int it = 0; it < iterations; ++it) {
+    pass(a, b, topology, lambda, mask);
+    pass(b, a, topology, mu, mask);
+  }
+  return a;
+}
+
+Mask border_ring(const MeshTopology& topology, const Mask& region, int width) {
+  const std::string where = __func__;
+  const Eigen::Index n = topology.num_vertices();
+  if (region.size() != n) {
+    throw InvalidInput(where + ": the region has " + std::to_string(region.size()) +
+                       " entries for " + std::to_string(n) + " vertices");
+  }
+  if (width < 1) throw InvalidInput(where + ": width must be at least 1");
+  const auto& nb = topology.neighbour_indices();
+  Mask ring = Mask::Constant(n, false);
+  for (Eigen::Index v = 0; v < n; ++v) {
+    for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+      if (region[nb[static_cast<size_t>(k)]] != region[v]) {
+        ring[v] = true;
+        break;
+      }
+    }
+  }
+  for (int w = 1; w < width; ++w) {
+    Mask grown = ring;
+    for (Eigen::Index v = 0; v < n; ++v) {
+      if (!ring[v]) continue;
+      for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+        grown[nb[static_cast<size_t>(k)]] = true;
+      }
+    }
+    ring.swap(grown);
+  }
+  return ring;
+}
+
+Points border_smooth(const PointsRef& vertices, const MeshTopology& topology, const Mask& region,
+                     int passes, int width) {
+  return laplacian_smooth(vertices, topology, 1.0, passes, border_ring(topology, region, width));
+}
+
+}  // namespace mimic
+
+namespace mimic {
+
+UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
+                    const MeshTopology& topology, int max_rounds) {
+  const std::string where = __func__;
+  check(vertices, topology, Mask(), max_rounds, where);
+  if (reference.rows() != vertices.rows()) {
+    throw InvalidInput(where + ": the reference has " + std::to_string(reference.rows()) +
+                       " vertices, the mesh " + std::to_string(vertices.rows()));
+  }
+  const Triangles& tris = topology.triangles();
+  const auto& nb = topology.neighbour_indices();
+  const Points ref_normals = face_normals(reference, tris);
+  const Eigen::Index n = vertices.rows();
+  UnfoldResult out;
+  out.vertices = vertices;
+  out.moved = Mask::Constant(n, false);
+  auto folded = [&](const Points& x, Mask* verts) {
+    const Points fn = face_normals(x, tris);
+    Eigen::Index count = 0;
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      if (ref_normals.row(f).dot(fn.row(f)) > 0.0) continue;
+      ++count;
+      if (verts) {
+        for (int k = 0; k < 3; ++k) (*verts)[tris(f, k)] = true;
+      }
+    }
+    return count;
+  };
+  Mask folds = Mask::Constant(n, false);
+  out.folded_before = folded(out.vertices, &folds);
+  out.folded_after = out.folded_before;
+  Eigen::Index best_folds = out.folded_before;
+  Points best = out.vertices;
+  Mask best_moved = out.moved;
+  for (int round = 1; round <= max_rounds && out.folded_after > 0; ++round) {
+    // The folds found so far and `round` rings around them.
+    Mask region = folds;
+    for (int grow = 0; grow < round; ++grow) {
+      Mask wider = region;
+      for (Eigen::Index v = 0; v < n; ++v) {
+        if (!region[v]) continue;
+        for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+          wider[nb[static_cast<size_t>(k)]] = true;
+        }
+      }
+      region.swap(wider);
+    }
+    // Each connected part of the region takes a similarity copy of the reference, fitted to the
+    // ring of vertices around it: a copy of the unfolded template cannot fold.
+    std::vector<int> component(static_cast<size_t>(n), -1);
+    int parts = 0;
+    for (Eigen::Index seed = 0; seed < n; ++seed) {
+      if (!region[seed] || component[static_cast<size_t>(seed)] >= 0) continue;
+      std::vector<int> members{static_cast<int>(seed)}, ring;
+      component[static_cast<size_t>(seed)] = parts;
+      Mask in_ring = Mask::Constant(n, false);
+      for (size_t q = 0; q < members.size(); ++q) {
+        const int v = members[q];
+        for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+          const int u = nb[static_cast<size_t>(k)];
+          if (region[u] && component[static_cast<size_t>(u)] < 0) {
+            component[static_cast<size_t>(u)] = parts;
+            members.push_back(u);
+          } else if (!region[u] && !in_ring[u]) {
+            in_ring[u] = true;
+            ring.push_back(u);
+          }
+        }
+      }
+      ++parts;
+      Points src(static_cast<Eigen::Index>(ring.size()), 3), dst(src.rows(), 3);
+      for (size_t k = 0; k < ring.size(); ++k) {
+        src.row(static_cast<Eigen::Index>(k)) = reference.row(ring[k]);
+        dst.row(static_cast<Eigen::Index>(k)) = out.vertices.row(ring[k]);
+      }
+      SimilarityTransform t;
+      try {
+        t = procrustes(src, dst).transform;
+      } catch (const InvalidInput&) {
+        // Too small a ring to fit a rotation: carry the reference by the mean displacement.
+        t.translation = (dst - src).colwise().mean().transpose();
+      }
+      for (int v : members) {
+        out.vertices.row(v) =
+            t.scale * reference.row(v) * t.rotation.transpose() + t.translation.transpose();
+      }
+    }
+    out.moved = out.moved.array() || region.array();
+    Mask now = Mask::Constant(n, false);
+    out.folded_after = folded(out.vertices, &now);
+    folds = folds.array() || now.array();
+    if (out.folded_after < best_folds) {
+      best_folds = out.folded_after;
+      best = out.vertices;
+      best_moved = out.moved;
+    }
+  }
+  out.vertices = best;
+  out.moved = best_moved;
+  out.folded_after = best_folds;
+  return out;
+}
+
+}  // namespace mimic

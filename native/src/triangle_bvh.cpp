@@ -1,0 +1,276 @@
+#include "mimic/triangle_bvh.h"
+
+#include <embree3/rtcore.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "mimic/errors.h"
+
+namespace mimic {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct ClosestState {
+  const Points* vertices;
+  const Triangles* triangles;
+  Eigen::Vector3d query;
+  double best_d2;
+  int best_triangle;
+  Eigen::Vector3d best_weights;
+};
+
+bool closest_point_callback(RTCPointQueryFunctionArguments* args) {
+  auto* s = static_cast<ClosestState*>(args->userPtr);
+  const int t = static_cast<int>(args->primID);
+  const Eigen::Vector3d a = s->vertices->row((*s->triangles)(t, 0)).transpose();
+  const Eigen::Vector3d b = s->vertices->row((*s->triangles)(t, 1)).transpose();
+  const Eigen::Vector3d c = s->vertices->row((*s->triangles)(t, 2)).transpose();
+  const Eigen::Vector3d w = closest_point_on_triangle(s->query, a, b, c);
+  const double d2 = (w[0] * a + w[1] * b + w[2] * c - s->query).squaredNorm();
+  if (d2 < s->best_d2) {
+    s->best_d2 = d2;
+    s->best_triangle = t;
+    s->best_weights = w;
+    // Float radius: round up slightly so the exact best is never culled.
+    args->query->radius = static_cast<float>(std::sqrt(d2)) * (1.0f + 1e-6f) + 1e-6f;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+struct TriangleBvh::Scene {
+  RTCDevice device = nullptr;
+  RTCScene scene = nullptr;
+  ~Scene() {
+    if (scene) rtcReleaseScene(scene);
+    if (device) rtcReleaseDevice(device);
+  }
+};
+
+Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                          const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  // Voronoi regions of the triangle's features, tested in turn (Ericson, Real-Time Collision
+  // Detection, 5.1.5).
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return {1.0, 0.0, 0.0};
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return {0.0, 1.0, 0.0};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    const double v = d1 / (d1 - d3);
+    return {1.0 - v, v, 0.0};
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return {0.0, 0.0, 1.0};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    const double w = d2 / (d2 - d6);
+    return {1.0 - w, 0.0, w};
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {0.0, 1.0 - w, w};
+  }
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0.0)) return {1.0, 0.0, 0.0};  // degenerate triangle
+  const double v = vb / denom, w = vc / denom;
+  return {1.0 - v - w, v, w};
+}
+
+TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangles)
+    : vertices_(vertices), triangles_(triangles), scene_(std::make_unique<Scene>()) {
+  const std::string where = "TriangleBvh";
+  if (triangles.rows() == 0) throw InvalidInput(where + ": the mesh has no triangles");
+  if (vertices.rows() == 0) throw InvalidInput(where + ": the mesh has no vertices");
+  detail::require_finite(vertices_, where, "vertices");
+  if (triangles_.minCoeff() < 0 || triangles_.maxCoeff() >= vertices_.rows()) {
+    throw InvalidInput(where + ": a triangle refers to a vertex outside [0, " +
+                       std::to_string(vertices_.rows()) + ")");
+  }
+  find_boundary(vertices_.rows(), triangles_, boundary_edge_bits_, boundary_vertex_);
+  normals_ = mimic::vertex_normals(vertices_, triangles_);
+  scene_->device = rtcNewDevice("verbose=0");
+  if (!scene_->device) throw SolverError(where + ": Embree could not create a device");
+  scene_->scene = rtcNewScene(scene_->device);
+  rtcSetSceneBuildQuality(scene_->scene, RTC_BUILD_QUALITY_LOW);
+  RTCGeometry geom = rtcNewGeometry(scene_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                         RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                         static_cast<size_t>(vertices_.rows())));
+  auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0,
+                                                            RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                                            static_cast<size_t>(triangles.rows())));
+  for (Eigen::Index i = 0; i < vertices_.rows(); ++i) {
+    for (int d = 0; d < 3; ++d) vb[3 * i + d] = static_cast<float>(vertices_(i, d));
+  }
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    for (int d = 0; d < 3; ++d) ib[3 * f + d] = static_cast<unsigned>(triangles(f, d));
+  }
+  rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_LOW);
+  rtcSetGeometryPointQueryFunction(geom, closest_point_callback);
+  rtcCommitGeometry(geom);
+  rtcAttachGeometry(scene_->scene, geom);
+  rtcReleaseGeometry(geom);
+  rtcCommitScene(scene_->scene);
+  if (rtcGetDeviceError(scene_->device) != RTC_ERROR_NONE) {
+    throw SolverError(where + ": Embree failed to build the BVH");
+  }
+}
+
+TriangleBvh::~TriangleBvh() = default;
+
+void TriangleBvh::fill(SurfaceHits& hits, Eigen::Index q, int triangle, const Eigen::Vector3d& w,
+                       double distance) const {
+  if (triangle < 0) {
+    hits.points.row(q).setConstant(kNaN);
+    hits.barycentric.row(q).setConstant(kNaN);
+    hits.normals.row(q).setConstant(kNaN);
+    hits.triangle[q] = -1;
+    hits.distance[q] = kNaN;
+    hits.on_boundary[q] = false;
+    return;
+  }
+  const auto& tri = triangles_;
+  Eigen::RowVector3d p = Eigen::RowVector3d::Zero(), n = Eigen::RowVector3d::Zero();
+  for (int k = 0; k < 3; ++k) {
+    p += w[k] * vertices_.row(tri(triangle, k));
+    n += w[k] * normals_.row(tri(triangle, k));
+  }
+  const double len = n.norm();
+  hits.points.row(q) = p;
+  hits.barycentric.row(q) = w.transpose();
+  hits.normals.row(q) = len > 0.0 ? Eigen::RowVector3d(n / len) : n;
+  hits.triangle[q] = triangle;
+  hits.distance[q] = distance;
+  // On a boundary when the point lies on a boundary edge (its opposite weight is 0) or at a
+  // corner that is a boundary vertex.
+  const unsigned char bits = boundary_edge_bits_[static_cast<size_t>(triangle)];
+  bool boundary = false;
+  for (int k = 0; k < 3; ++k) {
+    const int opposite = (k + 2) % 3;  // edge (k, k+1) is opposite corner k+2
+    if ((bits & (1u << k)) && w[opposite] == 0.0) boundary = true;
+    if (w[k] == 1.0 && boundary_vertex_[static_cast<size_t>(tri(triangle, k))]) {
+      boundary = true;
+    }
+  }
+  hits.on_boundary[q] = boundary;
+}
+
+namespace {
+
+SurfaceHits allocate(Eigen::Index n) {
+  SurfaceHits h;
+  h.points.resize(n, 3);
+  h.triangle.resize(n);
+  h.barycentric.resize(n, 3);
+  h.distance.resize(n);
+  h.normals.resize(n, 3);
+  h.on_boundary.resize(n);
+  return h;
+}
+
+}  // namespace
+
+SurfaceHits TriangleBvh::ray_cast(const PointsRef& origins, const PointsRef& directions,
+                                  bool both_directions, double max_distance) const {
+  const std::string where = "TriangleBvh::ray_cast";
+  if (origins.rows() != directions.rows()) {
+    throw InvalidInput(where + ": " + std::to_string(origins.rows()) + " origins but " +
+                       std::to_string(directions.rows()) + " directions");
+  }
+  detail::require_finite(origins, where, "origins");
+  detail::require_finite(directions, where, "directions");
+  if (!(max_distance > 0.0)) throw InvalidInput(where + ": max_distance must be positive");
+  const Eigen::Index n = origins.rows();
+  SurfaceHits hits = allocate(n);
+  const float tfar = std::isfinite(max_distance) ? static_cast<float>(max_distance)
+                                                 : std::numeric_limits<float>::infinity();
+#pragma omp parallel for schedule(dynamic, 256)
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d o = origins.row(i).transpose();
+    const double len = directions.row(i).norm();
+    int best = -1;
+    double best_t = std::numeric_limits<double>::infinity(), bu = 0.0, bv = 0.0;
+    if (len > 0.0) {
+      const Eigen::Vector3d d = directions.row(i).transpose() / len;
+      for (int pass = 0; pass < (both_directions ? 2 : 1); ++pass) {
+        const double sign = pass == 0 ? 1.0 : -1.0;
+        RTCIntersectContext context;
+        rtcInitIntersectContext(&context);
+        RTCRayHit rh;
+        rh.ray.org_x = static_cast<float>(o[0]);
+        rh.ray.org_y = static_cast<float>(o[1]);
+        rh.ray.org_z = static_cast<float>(o[2]);
+        rh.ray.dir_x = static_cast<float>(sign * d[0]);
+        rh.ray.dir_y = static_cast<float>(sign * d[1]);
+        rh.ray.dir_z = static_cast<float>(sign * d[2]);
+        rh.ray.tnear = 0.0f;
+        rh.ray.tfar = tfar;
+        rh.ray.mask = 0xFFFFFFFFu;
+        rh.ray.flags = 0;
+        rh.ray.time = 0.0f;
+        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+        rtcIntersect1(scene_->scene, &context, &rh);
+        if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && rh.ray.tfar < best_t) {
+          best_t = rh.ray.tfar;
+          best = static_cast<int>(rh.hit.primID);
+          bu = rh.hit.u;
+          bv = rh.hit.v;
+        }
+      }
+    }
+    fill(hits, i, best, Eigen::Vector3d(1.0 - bu - bv, bu, bv), best_t);
+    if (best >= 0) {
+      // Embree traces in float; the point from the weights lies exactly on the triangle, so
+      // measure the distance from it.
+      hits.distance[i] = (hits.points.row(i) - origins.row(i)).norm();
+    }
+  }
+  return hits;
+}
+
+SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_distance) const {
+  const std::string where = "TriangleBvh::closest_points";
+  detail::require_finite(queries, where, "queries");
+  if (!(max_distance > 0.0)) throw InvalidInput(where + ": max_distance must be positive");
+  const Eigen::Index n = queries.rows();
+  SurfaceHits hits = allocate(n);
+  const float radius = std::isfinite(max_distance) ? static_cast<float>(max_distance)
+                                                   : std::numeric_limits<float>::infinity();
+  const Triangles& tri = triangles_;
+#pragma omp parallel for schedule(dynamic, 256)
+  for (Eigen::Index i = 0; i < n; ++i) {
+    ClosestState s{&vertices_,
+                   &tri,
+                   queries.row(i).transpose(),
+                   std::isfinite(max_distance) ? max_distance * max_distance
+                                               : std::numeric_limits<double>::infinity(),
+                   -1,
+                   Eigen::Vector3d::Zero()};
+    RTCPointQuery q;
+    q.x = static_cast<float>(s.query[0]);
+    q.y = static_cast<float>(s.query[1]);
+    q.z = static_cast<float>(s.query[2]);
+    q.time = 0.0f;
+    q.radius = radius;
+    RTCPointQueryContext context;
+    rtcInitPointQueryContext(&context);
+    rtcPointQuery(scene_->scene, &q, &context, nullptr, &s);
+    fill(hits, i, s.best_triangle, s.best_weights, std::sqrt(s.best_d2));
+  }
+  return hits;
+}
+
+}  // namespace mimic
