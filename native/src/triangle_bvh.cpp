@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -41,6 +42,24 @@ bool closest_point_callback(RTCPointQueryFunctionArguments* args) {
     return true;
   }
   return false;
+}
+
+// Möller–Trumbore in double: the exact t and barycentric weights (u, v of corners 1 and 2) of
+// the ray through a triangle that Embree, tracing in float, found.
+bool intersect_exact(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& a,
+                     const Eigen::Vector3d& b, const Eigen::Vector3d& c, double& t, double& u,
+                     double& v) {
+  const Eigen::Vector3d e1 = b - a, e2 = c - a, p = d.cross(e2);
+  const double det = e1.dot(p);
+  if (!(std::abs(det) > 0.0)) return false;
+  const Eigen::Vector3d s = o - a, q = s.cross(e1);
+  u = s.dot(p) / det;
+  v = d.dot(q) / det;
+  t = e2.dot(q) / det;
+  // Embree's hit may lie a hair outside the exact triangle: clamp into it.
+  u = std::clamp(u, 0.0, 1.0);
+  v = std::clamp(v, 0.0, 1.0 - u);
+  return true;
 }
 
 }  // namespace
@@ -223,11 +242,17 @@ SurfaceHits TriangleBvh::ray_cast(const PointsRef& origins, const PointsRef& dir
         rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
         rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
         rtcIntersect1(scene_->scene, &context, &rh);
-        if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && rh.ray.tfar < best_t) {
-          best_t = rh.ray.tfar;
-          best = static_cast<int>(rh.hit.primID);
-          bu = rh.hit.u;
-          bv = rh.hit.v;
+        if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+        const int tri = static_cast<int>(rh.hit.primID);
+        double t = rh.ray.tfar, u = rh.hit.u, v = rh.hit.v;
+        intersect_exact(o, sign * d, vertices_.row(triangles_(tri, 0)).transpose(),
+                        vertices_.row(triangles_(tri, 1)).transpose(),
+                        vertices_.row(triangles_(tri, 2)).transpose(), t, u, v);
+        if (std::abs(t) < best_t) {
+          best_t = std::abs(t);
+          best = tri;
+          bu = u;
+          bv = v;
         }
       }
     }

@@ -3,8 +3,13 @@ add_executable(mimic_native_tests
   fixtures.cpp
   test_kdtree.cpp
   test_loop_subdivision.cpp
+  test_mesh_topology.cpp
+  test_nonrigid_icp.cpp
   test_procrustes.cpp
+  test_projection.cpp
   test_rbf_warp.cpp
+  test_smoothing.cpp
+  test_triangle_bvh.cpp
 )
 target_link_libraries(mimic_native_tests PRIVATE mimic_core GTest::gtest_main)
 include(GoogleTest)

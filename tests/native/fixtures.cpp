@@ -36,3 +36,43 @@ Points irregular_points() {
 }
 
 }  // namespace mimic::testing
+
+namespace mimic::testing {
+
+void grid(int n, Points& v, Triangles& f) {
+  v.resize((n + 1) * (n + 1), 3);
+  for (int i = 0; i <= n; ++i)
+    for (int j = 0; j <= n; ++j) v.row(i * (n + 1) + j) << j, i, 0.0;
+  f.resize(2 * n * n, 3);
+  int k = 0;
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const int a = i * (n + 1) + j, b = a + 1, c = a + n + 1, d = c + 1;
+      f.row(k++) << a, b, d;
+      f.row(k++) << a, d, c;
+    }
+  }
+}
+
+void cylinder(double r, double height, int segments, int rings, Points& v, Triangles& f) {
+  const double pi = std::acos(-1.0);
+  v.resize(segments * (rings + 1), 3);
+  for (int i = 0; i <= rings; ++i) {
+    for (int j = 0; j < segments; ++j) {
+      const double a = 2.0 * pi * j / segments;
+      v.row(i * segments + j) << r * std::sin(a), height * i / rings, r * std::cos(a);
+    }
+  }
+  f.resize(2 * segments * rings, 3);
+  int k = 0;
+  for (int i = 0; i < rings; ++i) {
+    for (int j = 0; j < segments; ++j) {
+      const int a = i * segments + j, b = i * segments + (j + 1) % segments;
+      const int c = a + segments, d = b + segments;
+      f.row(k++) << a, b, d;
+      f.row(k++) << a, d, c;
+    }
+  }
+}
+
+}  // namespace mimic::testing

@@ -15,3 +15,16 @@ Eigen::Matrix3d rotation(const Eigen::Vector3d& axis, double angle);
 Points irregular_points();
 
 }  // namespace mimic::testing
+
+namespace mimic::testing {
+
+/// A flat n by n grid of unit squares in the z = 0 plane, corner (0, 0), split into triangles
+/// facing +z. Vertex (i, j) is i * (n + 1) + j at (j, i, 0).
+void grid(int n, Points& vertices, Triangles& triangles);
+
+/// An open cylinder of radius r around the y axis, `rings` rows from y = 0 to y = height, with
+/// outward-facing triangles.
+void cylinder(double r, double height, int segments, int rings, Points& vertices,
+              Triangles& triangles);
+
+}  // namespace mimic::testing

@@ -1,0 +1,76 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include "fixtures.h"
+#include "mimic/errors.h"
+#include "mimic/mesh_topology.h"
+
+namespace mimic {
+namespace {
+
+using namespace mimic::testing;
+
+TEST(MeshTopology, IcosahedronIsClosedWithFiveNeighboursEach) {
+  const MeshTopology t(12, icosahedron_faces());
+  for (Eigen::Index v = 0; v < 12; ++v) {
+    EXPECT_EQ(t.ring_end(v) - t.ring_begin(v), 5) << v;
+    EXPECT_FALSE(t.boundary_vertices()[static_cast<size_t>(v)]);
+  }
+  EXPECT_EQ(t.num_isolated_vertices(), 0);
+  const Eigen::SparseMatrix<double> l = t.graph_laplacian();
+  EXPECT_NEAR((l * Eigen::VectorXd::Ones(12)).cwiseAbs().maxCoeff(), 0.0, 1e-15);
+  EXPECT_DOUBLE_EQ(l.coeff(0, 0), 5.0);
+}
+
+TEST(MeshTopology, GridBoundaryIsItsRim) {
+  Points v;
+  Triangles f;
+  grid(3, v, f);
+  const MeshTopology t(v.rows(), f);
+  int boundary = 0, bits = 0;
+  for (bool b : t.boundary_vertices()) boundary += b;
+  for (unsigned char m : t.boundary_edge_bits()) bits += __builtin_popcount(m);
+  EXPECT_EQ(boundary, 12);  // 16 vertices, 4 inside
+  EXPECT_EQ(bits, 12);      // 4 sides of 3 edges
+  EXPECT_FALSE(t.boundary_vertices()[5]);
+  EXPECT_TRUE(t.boundary_vertices()[0]);
+}
+
+TEST(MeshTopology, NormalsOfTheIcosahedronPointOutward) {
+  const Points v = icosahedron_vertices();
+  const Triangles f = icosahedron_faces();
+  const Points fn = face_normals(v, f);
+  for (Eigen::Index k = 0; k < f.rows(); ++k) {
+    const Eigen::RowVector3d c = (v.row(f(k, 0)) + v.row(f(k, 1)) + v.row(f(k, 2))) / 3.0;
+    EXPECT_GT(fn.row(k).dot(c), 0.0);
+    EXPECT_NEAR(fn.row(k).norm(), 1.0, 1e-12);
+  }
+  // By symmetry each vertex normal is the vertex's own direction.
+  EXPECT_LT((vertex_normals(v, f) - v).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(MeshTopology, CountsFlippedTriangles) {
+  Points v;
+  Triangles f;
+  grid(2, v, f);
+  EXPECT_EQ(count_flipped_triangles(v, v, f), 0);
+  Points folded = v;
+  folded.row(4) << 3.0, 3.0, 0.0;  // the centre pulled past the far corner: its fan folds over
+  EXPECT_GT(count_flipped_triangles(v, folded, f), 0);
+  Points mirrored = v;
+  mirrored.col(0) *= -1.0;  // a mirror image turns every triangle over
+  EXPECT_EQ(count_flipped_triangles(v, mirrored, f), f.rows());
+}
+
+TEST(MeshTopology, RefusesBadTriangles) {
+  Triangles f(1, 3);
+  f << 0, 1, 5;
+  EXPECT_THROW(MeshTopology(3, f), InvalidInput);
+  f << 0, 1, 1;
+  EXPECT_THROW(MeshTopology(3, f), InvalidInput);
+  EXPECT_THROW(MeshTopology(0, Triangles(0, 3)), InvalidInput);
+}
+
+}  // namespace
+}  // namespace mimic

@@ -1,0 +1,82 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "fixtures.h"
+#include "mimic/errors.h"
+#include "mimic/triangle_bvh.h"
+
+namespace mimic {
+namespace {
+
+using namespace mimic::testing;
+
+TEST(ClosestPointOnTriangle, EveryVoronoiRegion) {
+  const Eigen::Vector3d a(0, 0, 0), b(1, 0, 0), c(0, 1, 0);
+  EXPECT_TRUE(closest_point_on_triangle({-1, -1, 3}, a, b, c).isApprox(Eigen::Vector3d(1, 0, 0)));
+  EXPECT_TRUE(closest_point_on_triangle({2, -1, 0}, a, b, c).isApprox(Eigen::Vector3d(0, 1, 0)));
+  const Eigen::Vector3d e = closest_point_on_triangle({0.5, -2, 1}, a, b, c);  // edge a-b
+  EXPECT_DOUBLE_EQ(e[2], 0.0);
+  EXPECT_NEAR(e[1], 0.5, 1e-15);
+  const Eigen::Vector3d in = closest_point_on_triangle({0.2, 0.3, -4}, a, b, c);
+  EXPECT_TRUE(in.isApprox(Eigen::Vector3d(0.5, 0.2, 0.3)));
+  const Eigen::Vector3d hyp = closest_point_on_triangle({1, 1, 0}, a, b, c);  // edge b-c
+  EXPECT_DOUBLE_EQ(hyp[0], 0.0);
+  EXPECT_NEAR(hyp[1], 0.5, 1e-15);
+}
+
+TEST(TriangleBvh, ClosestPointsOnAGridAndItsBoundary) {
+  Points v;
+  Triangles f;
+  grid(4, v, f);
+  const TriangleBvh bvh(v, f);
+  Points q(3, 3);
+  q << 1.3, 2.4, 2.0, 6.0, 2.5, 0.0, 1.5, 1.5, -0.25;
+  const SurfaceHits h = bvh.closest_points(q);
+  EXPECT_TRUE(h.points.row(0).isApprox(Eigen::RowVector3d(1.3, 2.4, 0.0), 1e-12));
+  EXPECT_NEAR(h.distance[0], 2.0, 1e-12);
+  EXPECT_FALSE(h.on_boundary[0]);
+  EXPECT_TRUE(h.points.row(1).isApprox(Eigen::RowVector3d(4.0, 2.5, 0.0), 1e-12));
+  EXPECT_NEAR(h.distance[1], 2.0, 1e-12);
+  EXPECT_TRUE(h.on_boundary[1]);
+  EXPECT_NEAR(h.normals(2, 2), 1.0, 1e-12);
+  EXPECT_NEAR(h.distance[2], 0.25, 1e-12);
+  const SurfaceHits near = bvh.closest_points(q, 1.0);  // the first two are 2 away
+  EXPECT_EQ(near.triangle[0], -1);
+  EXPECT_TRUE(std::isnan(near.distance[1]));
+  EXPECT_GE(near.triangle[2], 0);
+}
+
+TEST(TriangleBvh, RaysHitNearestAndBothWays) {
+  Points v;
+  Triangles f;
+  grid(4, v, f);
+  const TriangleBvh bvh(v, f);
+  Points o(3, 3), d(3, 3);
+  o << 0.5, 0.5, 5.0, 2.5, 1.5, -3.0, 9.0, 9.0, 1.0;
+  d << 0, 0, -2.0, 0, 0, -1.0, 0, 0, -1.0;
+  const SurfaceHits one = bvh.ray_cast(o, d, false);
+  EXPECT_NEAR(one.distance[0], 5.0, 1e-6);
+  EXPECT_TRUE(one.points.row(0).isApprox(Eigen::RowVector3d(0.5, 0.5, 0.0), 1e-6));
+  EXPECT_EQ(one.triangle[1], -1);  // points away from the grid
+  EXPECT_EQ(one.triangle[2], -1);  // misses it
+  const SurfaceHits both = bvh.ray_cast(o, d, true);
+  EXPECT_NEAR(both.distance[1], 3.0, 1e-6);
+  EXPECT_EQ(both.triangle[2], -1);
+  EXPECT_EQ(bvh.ray_cast(o, d, true, 4.0).triangle[0], -1);  // beyond max_distance
+}
+
+TEST(TriangleBvh, RefusesEmptyAndBadInput) {
+  EXPECT_THROW(TriangleBvh(Points(3, 3), Triangles(0, 3)), InvalidInput);
+  Points v;
+  Triangles f;
+  grid(1, v, f);
+  f(0, 2) = 9;
+  EXPECT_THROW(TriangleBvh(v, f), InvalidInput);
+  grid(1, v, f);
+  v(0, 0) = std::nan("");
+  EXPECT_THROW(TriangleBvh(v, f), InvalidInput);
+}
+
+}  // namespace
+}  // namespace mimic
