@@ -28,13 +28,15 @@ def correspondence_errors(fitted: np.ndarray, truth: np.ndarray, mask: np.ndarra
     return d
 
 
-def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: float = 1.0) -> dict:
+def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: float = 1.0,
+             scanned: np.ndarray | None = None) -> dict:
     """The figures of the fidelity table for one fit against ground truth.
 
     `truth` (N,3): where each template vertex really is, in the scan's frame and units (mm).
     Vertices of `region` are split into *scanned* (truth within `scanned_within` of the scan
     surface) and *all*. Returns correspondence errors (|fit - truth|) and the fit's distance to
-    the scan surface, in scan units, and the number of flipped triangles.
+    the scan surface, in scan units, and the number of flipped triangles. `scanned` may give the
+    split instead (for a damaged copy of a scan, the clean scan's split), and is returned.
     """
     from ._native import core
 
@@ -44,9 +46,11 @@ def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: fl
     truth = validate.points("truth", truth, rows=t.num_vertices)
     mask = t.regions[region]
     to_scan_units = 1.0 / result.registration.scale
-    truth_t = result.registration.to_template(truth)
-    truth_d = result.scan_surface.distances(truth_t, 10.0 * scanned_within / to_scan_units)
-    scanned = mask & (truth_d * to_scan_units < scanned_within)
+    if scanned is None:
+        truth_t = result.registration.to_template(truth)
+        truth_d = result.scan_surface.distances(truth_t, 10.0 * scanned_within / to_scan_units)
+        scanned = mask & (truth_d * to_scan_units < scanned_within)
+    scanned = validate.mask("scanned", scanned, t.num_vertices)
     fitted = result.vertices_in("scan")[: t.num_vertices]
     e = np.linalg.norm(fitted - truth, axis=1)
     surface = result.scan_surface.distances(result.vertices[: t.num_vertices], 20.0) * to_scan_units
@@ -56,4 +60,4 @@ def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: fl
                         "correspondence": error_stats(e[scanned]),
                         "surface_distance": error_stats(surface[scanned])},
             "all": {"count": int(mask.sum()), "correspondence": error_stats(e[mask])},
-            "flipped_triangles": flipped}
+            "flipped_triangles": flipped, "scanned_mask": scanned}

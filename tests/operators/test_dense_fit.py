@@ -1,0 +1,110 @@
+"""The dense fit against the truth of the shipped scans: the pass marks of the fidelity table,
+the thesis method as the baseline, and robustness to damaged scans."""
+import numpy as np
+import pytest
+
+from mimic.operators import FitOptions, Landmarks, Mesh, fit, perturb
+from mimic.operators.evaluate import fidelity
+
+# The pass marks (mm): scanned correspondence median and p95, scanned surface distance median,
+# all-vertex correspondence p95, flipped triangles.
+MARKS = {"scanned_median": 1.2, "scanned_p95": 4.0, "surface_median": 0.1, "all_p95": 6.0}
+
+_fits = {}
+
+
+def _fit(scan_data, template, name, method="nicp"):
+    if (name, method) not in _fits:
+        s = scan_data(name)
+        r = fit(s.mesh, s.landmarks, template, FitOptions(method=method))
+        _fits[name, method] = (r, fidelity(r, s.truth))
+    return _fits[name, method]
+
+
+def _figures(f):
+    return {"scanned_median": f["scanned"]["correspondence"]["median"],
+            "scanned_p95": f["scanned"]["correspondence"]["p95"],
+            "surface_median": f["scanned"]["surface_distance"]["median"],
+            "all_p95": f["all"]["correspondence"]["p95"]}
+
+
+@pytest.mark.parametrize("name", ["S1_neutral", "S2_neutral", "S3_small_smile"])
+def test_default_method_meets_the_pass_marks(scan_data, template, name):
+    r, f = _fit(scan_data, template, name)
+    figures = _figures(f)
+    for key, mark in MARKS.items():
+        assert figures[key] <= mark, (key, figures[key])
+    assert f["flipped_triangles"] == 0
+    assert f["scanned"]["count"] > 5000  # most of the face is scanned
+
+
+@pytest.mark.parametrize("name", ["S1_neutral", "S2_neutral", "S3_small_smile"])
+def test_default_beats_the_thesis_method_on_every_figure(scan_data, template, name):
+    _, ours = _fit(scan_data, template, name)
+    _, thesis = _fit(scan_data, template, name, "thesis")
+    a, b = _figures(ours), _figures(thesis)
+    for key in MARKS:
+        assert a[key] < b[key], (key, a[key], b[key])
+    assert ours["flipped_triangles"] < thesis["flipped_triangles"]
+    # The thesis method is real, not a strawman: it lands on the scan and roughly right.
+    assert b["surface_median"] < 0.2 and b["scanned_median"] < 2.0
+
+
+def _damaged(scan, landmarks, kind):
+    p = {n: landmarks.positions[i] for i, n in enumerate(landmarks.names)}
+    if kind == "holes":
+        up = p["ibug68_27"] - p["ibug68_30"]
+        up /= np.linalg.norm(up)
+        centres = [(p["ibug68_36"] + p["ibug68_48"]) / 2, (p["ibug68_45"] + p["ibug68_54"]) / 2]
+        centres += [p[k] + 35.0 * up for k in ("ibug68_19", "ibug68_27", "ibug68_24")]
+        return perturb.punch_holes(scan, np.array(centres), 10.0)
+    if kind == "outliers":
+        return perturb.add_outliers(scan, 0.005, 5.0, seed=7)
+    return perturb.reverse_triangles(scan)
+
+
+@pytest.mark.parametrize("kind", ["holes", "outliers", "reversed"])
+def test_a_damaged_scan_still_fits(scan_data, template, kind):
+    s = scan_data("S1_neutral")
+    clean, clean_f = _fit(scan_data, template, "S1_neutral")
+    damaged = _damaged(s.mesh, s.landmarks, kind)
+    if kind == "holes":
+        assert 1500 < s.mesh.num_faces - damaged.num_faces < 3000  # five discs of 10 mm
+    r = fit(damaged, s.landmarks, template)
+    f = fidelity(r, s.truth, scanned=clean_f["scanned_mask"])
+    figures = _figures(f)
+    for key in ("scanned_median", "scanned_p95", "surface_median"):
+        assert figures[key] <= MARKS[key], (key, figures[key])
+    assert abs(figures["scanned_median"] - _figures(clean_f)["scanned_median"]) <= 0.3
+    assert f["flipped_triangles"] == 0
+    if kind == "reversed":
+        assert r.dense.orientation == -1.0
+
+
+@pytest.mark.parametrize("method", ["nicp", "thesis"])
+@pytest.mark.parametrize("level", [1, 2])
+def test_both_methods_fit_subdivided_heads(scan_data, template, method, level):
+    s = scan_data("S3_neutral")
+    r = fit(s.mesh, s.landmarks, template, FitOptions(method=method, subdivisions=level))
+    assert len(r.vertices) == template.subdivision(level).num_refined_vertices
+    face = template.region("face", level)
+    d = r.scan_surface.distances(r.vertices[face], 20.0)
+    assert np.median(d) < (0.01 if method == "nicp" else 0.2)
+    e = np.linalg.norm(r.vertices_in("scan")[:template.num_vertices] - s.truth, axis=1)
+    assert np.median(e[template.regions["face"]]) < (1.5 if method == "nicp" else 2.2)
+
+
+def test_a_point_cloud_is_refused_for_the_dense_stage(scan_data, template):
+    s = scan_data("S1_neutral")
+    cloud = Mesh(s.mesh.vertices, np.zeros((0, 3), np.int32))
+    with pytest.raises(ValueError, match="no triangles: dense fitting needs a surface"):
+        fit(cloud, s.landmarks, template)
+    assert len(fit(cloud, s.landmarks, template, FitOptions(until="sparse")).vertices) == 11248
+
+
+def test_a_scan_in_metres_fits_the_same(scan_data, template):
+    s = scan_data("S2_neutral")
+    clean, _ = _fit(scan_data, template, "S2_neutral")
+    lm = Landmarks(s.landmarks.names, s.landmarks.positions / 1000.0, "m")
+    r = fit(Mesh(s.mesh.vertices / 1000.0, s.mesh.faces), lm, template)
+    assert np.abs(r.vertices_in("scan") * 1000.0 - clean.vertices_in("scan")).max() < 0.1
