@@ -20,6 +20,7 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 find_package(OpenSubdiv 3.4 MODULE REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(embree 3 REQUIRED)
+find_package(CHOLMOD MODULE REQUIRED)
 find_package(OpenMP REQUIRED)
 
 add_subdirectory(native)

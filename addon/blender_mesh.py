@@ -69,3 +69,22 @@ def new_mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, collecti
             bpy.data.objects.remove(obj)
         bpy.data.meshes.remove(me)
         raise
+
+
+def set_point_colours(mesh, name: str, rgba: np.ndarray) -> None:
+    """A per-vertex colour attribute (float RGBA), made the mesh's active and rendered colour."""
+    if name in mesh.color_attributes:
+        mesh.color_attributes.remove(mesh.color_attributes[name])
+    attr = mesh.color_attributes.new(name, "FLOAT_COLOR", "POINT")
+    attr.data.foreach_set("color", np.ascontiguousarray(rgba, np.float32).ravel())
+    mesh.color_attributes.active_color = attr
+    if hasattr(mesh.color_attributes, "render_color_index"):
+        mesh.color_attributes.render_color_index = mesh.color_attributes.active_color_index
+
+
+def set_point_floats(mesh, name: str, values: np.ndarray) -> None:
+    """A per-vertex float attribute."""
+    if name in mesh.attributes:
+        mesh.attributes.remove(mesh.attributes[name])
+    attr = mesh.attributes.new(name, "FLOAT", "POINT")
+    attr.data.foreach_set("value", np.ascontiguousarray(values, np.float32))

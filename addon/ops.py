@@ -9,6 +9,7 @@ from . import blender_mesh
 from .operators import Landmarks, Mesh, read_landmarks
 from .operators.fit import FitOptions, fit
 from .operators.landmarks import choose_frame
+from .operators.quality import error_colours, measure
 from .operators.template import load_template
 
 #: Landmarks farther than this fraction of the scan's size from it mean the file does not belong
@@ -73,19 +74,35 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             with _Progress(context) as progress:
                 result = fit(Mesh(vertices, tris), lm, load_template(), options, progress)
             fitted = result.vertices_in("scan")
+            quality = measure(result) if result.scan_surface is not None else None
             collection = scan_obj.users_collection[0] if scan_obj.users_collection else \
                 context.scene.collection
             obj = blender_mesh.new_mesh_object(f"{scan_obj.name} fitted", fitted, result.faces,
                                                collection, scan_obj.matrix_world.copy())
+            if quality is not None:
+                try:
+                    # Distances in the scan's units, like the mesh itself.
+                    error = quality.fit_to_scan / result.registration.scale
+                    blender_mesh.set_point_floats(obj.data, "fit_error_distance", np.where(
+                        np.isfinite(error), error, -1.0))
+                    blender_mesh.set_point_colours(obj.data, "fit_error",
+                                                   error_colours(quality.fit_to_scan))
+                except Exception:
+                    me = obj.data
+                    bpy.data.objects.remove(obj)
+                    bpy.data.meshes.remove(me)
+                    raise
         except (ValueError, FileNotFoundError, RuntimeError) as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         reg = result.registration
         outliers = result.landmark_check.inconsistent if result.landmark_check else []
-        obj["mimic_fit"] = json.dumps({
-            "scan": scan_obj.name, "method": result.method.name, "subdivisions": result.level,
-            "template": result.template.name, "landmark_axes": axes,
-            "scale_mm_per_unit": reg.scale, "outliers": outliers})
+        info = {"scan": scan_obj.name, "method": result.method.name, "subdivisions": result.level,
+                "template": result.template.name, "landmark_axes": axes,
+                "scale_mm_per_unit": reg.scale, "outliers": outliers}
+        if quality is not None:
+            info["quality"] = quality.as_dict()
+        obj["mimic_fit"] = json.dumps(info)
         for o in context.selected_objects:
             o.select_set(False)
         obj.select_set(True)

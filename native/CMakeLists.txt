@@ -13,5 +13,5 @@ add_library(mimic_core STATIC
 target_include_directories(mimic_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(mimic_core
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
-  PRIVATE OpenSubdiv::osdCPU nanoflann::nanoflann embree)
+  PRIVATE OpenSubdiv::osdCPU nanoflann::nanoflann embree CHOLMOD::CHOLMOD)
 target_compile_options(mimic_core PRIVATE -Wall -Wextra -Wpedantic)

@@ -120,9 +120,12 @@ def landmark_constraints(template: Template, targets: Landmarks, exclude=()):
 
 
 def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets: Landmarks,
-             level: int, options: DenseOptions, exclude=(), clock=None, progress=None) -> DenseResult:
+             level: int, options: DenseOptions, exclude=(), clock=None, progress=None,
+             before_refine=None) -> DenseResult:
     """Non-rigid ICP of the template from `initial` (template vertices, template space) onto
-    `scan`, then subdivision to `level` and a snap of the refined head onto the scan."""
+    `scan`, then subdivision to `level` and a snap of the refined head onto the scan.
+    `before_refine` is called before the refined template is needed (to wait for a thread that
+    prepares it)."""
     o = options.validated()
     clock = clock or (lambda name, fn, *a, **k: fn(*a, **k))
     initial = validate.points("initial", initial, rows=template.num_vertices)
@@ -143,6 +146,8 @@ def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets
     x = np.asarray(res.vertices)
     if progress:
         progress("subdivision", 0.7)
+    if before_refine is not None:
+        clock("wait_for_template", before_refine)
     loop = clock("subdivide_setup", template.subdivision, level)
     x = clock("subdivide", loop.refine, x)
     faces = np.asarray(loop.refined_faces)

@@ -7,6 +7,7 @@ intermediate result for the report.
 """
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field, replace
 
@@ -201,8 +202,15 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         excluded = check.inconsistent if check else ()
         if method.dense == "nicp":
             report(progress, "non-rigid ICP", 0.35)
-            dense = nicp_fit(template, vertices, surface, targets, options.subdivisions,
-                             options.dense, excluded, clock, progress)
+            # The refined template's stencils and topology do not depend on the scan: build them
+            # beside the ICP, which runs on the template's own vertices.
+            helper = threading.Thread(target=template.prepare, args=(options.subdivisions,))
+            helper.start()
+            try:
+                dense = nicp_fit(template, vertices, surface, targets, options.subdivisions,
+                                 options.dense, excluded, clock, progress, before_refine=helper.join)
+            finally:
+                helper.join()
         else:
             report(progress, "loop subdivision", 0.4)
             loop = clock("subdivide_setup", template.subdivision, options.subdivisions)

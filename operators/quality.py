@@ -12,6 +12,8 @@ from .evaluate import error_stats
 
 #: Distances beyond this (template mm) count as "no scan here" rather than as an error.
 SEARCH_RADIUS_MM = 20.0
+#: Scan-to-fit statistics are taken over at most this many scan vertices (evenly spaced).
+SCAN_SAMPLES = 100_000
 
 
 @dataclass
@@ -51,11 +53,14 @@ def measure(result, region: str = "face") -> FitQuality:
     mask = t.region(region, result.level) if region in t.regions else np.ones(len(result.vertices), bool)
     fit_to_scan = result.scan_surface.distances(result.vertices, SEARCH_RADIUS_MM)
     # Scan to fit: every scan vertex whose closest point on the fit lies on a triangle of the
-    # region (all three corners in it).
+    # region (all three corners in it), and not on the fit's edge (where the scan goes on beyond
+    # the template: shoulders, the inside of the mouth).
     fitted = core.TriangleBvh(result.vertices, result.faces)
-    hits = fitted.closest_points(result.scan_surface.vertices, SEARCH_RADIUS_MM)
+    scan_v = result.scan_surface.vertices
+    step = max(1, -(-len(scan_v) // SCAN_SAMPLES))
+    hits = fitted.closest_points(scan_v[::step], SEARCH_RADIUS_MM)
     tri = np.asarray(hits.triangle)
-    ok = tri >= 0
+    ok = (tri >= 0) & ~np.asarray(hits.on_boundary)
     in_region = np.zeros(len(tri), bool)
     in_region[ok] = mask[result.faces[tri[ok]]].all(axis=1)
     scan_to_fit = np.asarray(hits.distance)[in_region]

@@ -45,7 +45,10 @@ class Registration:
 
     @property
     def detected_units(self) -> str:
-        return nearest_units(self.scale)[0]
+        """The unit the scale is nearest to, or "unknown" when it is near none (heads differ
+        in size by some 15%, so a scan in mm measures 0.85-1.15 mm per unit)."""
+        unit, ratio = nearest_units(self.scale)
+        return unit if 0.75 < ratio < 1.33 else UNKNOWN_UNITS
 
     @property
     def matrix(self) -> np.ndarray:
@@ -59,11 +62,9 @@ class Registration:
         return np.asarray(self.transform.inverse().apply(validate.points("points", points, min_rows=0)))
 
     def as_dict(self) -> dict:
-        unit, ratio = nearest_units(self.scale)
         return {
             "scale_mm_per_scan_unit": self.scale,
-            "detected_units": unit,
-            "relative_head_size": 1.0 / ratio,
+            "detected_units": self.detected_units,
             "declared_units": self.declared_units,
             "rotation": np.asarray(self.transform.rotation).tolist(),
             "translation_mm": np.asarray(self.transform.translation).tolist(),
@@ -130,10 +131,9 @@ def register(scan_landmarks: Landmarks, template: Template, *, names=None, robus
     reg = Registration(r.transform, used, np.asarray(r.residuals), fitted_w, outliers,
                        scan_landmarks.units, robust, bool(r.reflected))
     if scan_landmarks.units != UNKNOWN_UNITS:
-        unit, ratio = nearest_units(reg.scale)
         declared = UNITS_TO_MM[scan_landmarks.units]
         if not 0.6 < reg.scale / declared < 1.6:
             reg.warnings.append(f"the landmark file says {scan_landmarks.units}, but the head "
-                                f"measures as {unit} ({reg.scale:.4g} mm per unit); the fit uses "
-                                "the measured scale")
+                                f"measures as {reg.detected_units} ({reg.scale:.4g} mm per unit); "
+                                "the fit uses the measured scale")
     return reg

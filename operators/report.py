@@ -33,7 +33,8 @@ def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, land
         "method": {"name": result.method.name, "description": result.method.description},
         "stages": list(result.stages),
         "frame": frame,
-        "output_units": "mm" if frame == "template" else (reg.declared_units if reg.declared_units != "unknown" else reg.detected_units),
+        "output_units": "mm" if frame == "template" else (
+            reg.declared_units if reg.declared_units != "unknown" else reg.detected_units),
         "scan": {"path": None if scan_path is None else str(scan_path),
                  "vertices": None if scan is None else scan.num_vertices,
                  "faces": None if scan is None else scan.num_faces},

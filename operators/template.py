@@ -89,6 +89,15 @@ class Template:
             self._subdivisions[level] = core.LoopSubdivision(self.num_vertices, self.faces, level)
         return self._subdivisions[level]
 
+    def prepare(self, level: int) -> None:
+        """Builds everything a fit at `level` needs from the template alone (stencils, topology,
+        rest shape, fitted region). The native parts release the GIL, so a thread can do this
+        while the fit runs."""
+        self.subdivision(level)
+        self.topology(level)
+        self.rest_shape(level)
+        self.fitted_region(level)
+
     def _cached(self, key, make):
         if key not in self._cache:
             self._cache[key] = make()

@@ -21,7 +21,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 void bind_surface(py::module_& m) {
   py::class_<MeshTopology>(m, "MeshTopology", "Connectivity of a triangle mesh, built once.")
       .def(py::init<Eigen::Index, const TrianglesRef&>(), py::arg("num_vertices"),
-           py::arg("triangles"))
+           py::arg("triangles"), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("num_vertices", &MeshTopology::num_vertices)
       .def_property_readonly("boundary_vertices",
                              [](const MeshTopology& t) {
@@ -52,8 +52,11 @@ void bind_surface(py::module_& m) {
       .def("ray_cast", &TriangleBvh::ray_cast, py::arg("origins"), py::arg("directions"),
            py::arg("both_directions") = false, py::arg("max_distance") = kInf,
            py::call_guard<py::gil_scoped_release>())
-      .def("closest_points", &TriangleBvh::closest_points, py::arg("queries"),
-           py::arg("max_distance") = kInf, py::call_guard<py::gil_scoped_release>())
+      .def("closest_points",
+           py::overload_cast<const PointsRef&, double, const Eigen::VectorXd&>(
+               &TriangleBvh::closest_points, py::const_),
+           py::arg("queries"), py::arg("max_distance") = kInf,
+           py::arg("radius_hints") = Eigen::VectorXd(), py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("vertex_normals", &TriangleBvh::vertex_normals)
       .def_property_readonly("num_vertices",
                              [](const TriangleBvh& b) { return b.vertices().rows(); })

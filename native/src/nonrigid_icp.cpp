@@ -1,9 +1,10 @@
 #include "mimic/nonrigid_icp.h"
 
+#include <Eigen/CholmodSupport>
 #include <Eigen/Geometry>
-#include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "mimic/errors.h"
@@ -31,6 +32,18 @@ void validate(const NonrigidIcpOptions& o, const std::string& where) {
 
 }  // namespace
 
+SurfaceHits unmatched_hits(Eigen::Index n) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  SurfaceHits h;
+  h.points = Points::Constant(n, 3, nan);
+  h.triangle = Eigen::VectorXi::Constant(n, -1);
+  h.barycentric = Points::Constant(n, 3, nan);
+  h.distance = Eigen::VectorXd::Constant(n, nan);
+  h.normals = Points::Constant(n, 3, nan);
+  h.on_boundary = Mask::Constant(n, false);
+  return h;
+}
+
 // The state of one fit: the fixed parts of the normal equations and the current solution.
 struct NonrigidIcp::Problem {
   const NonrigidIcp& icp;
@@ -43,12 +56,14 @@ struct NonrigidIcp::Problem {
   Mask candidates;
   double orientation = 1.0;
   bool oriented = false;
-  Eigen::SimplicialLLT<Sparse> llt;
+  Eigen::CholmodSupernodalLLT<Sparse> llt;
   bool analysed = false;
   Eigen::VectorXd weights;  // the stage's data weights (1: takes data)
   double stage_beta = 0.0;
-  Sparse membrane;  // the (weighted) graph Laplacian of the tension term
-  Sparse bending;   // Lᵀ W L
+  Sparse membrane;                 // the (weighted) graph Laplacian of the tension term
+  Sparse bending;                  // Lᵀ W L
+  Points last_points;              // the previous iteration's closest points (NaN: none)
+  std::vector<int> candidate_ids;  // the vertices that may match
 
   Points x() const { return reference + d; }
 
@@ -60,7 +75,30 @@ struct NonrigidIcp::Problem {
     const Eigen::Index n = d.rows();
     const Points xs = x();
     const Points normals = vertex_normals(xs, icp.topology_.triangles());
-    const SurfaceHits hits = scan.closest_points(xs, o.rejection.max_distance);
+    // Only the candidates are matched; the last closest point bounds the new distance, which
+    // makes a tight search radius.
+    Points queries(candidate_ids.size(), 3);
+    Eigen::VectorXd hints(static_cast<Eigen::Index>(candidate_ids.size()));
+    for (size_t k = 0; k < candidate_ids.size(); ++k) {
+      const int i = candidate_ids[k];
+      queries.row(static_cast<Eigen::Index>(k)) = xs.row(i);
+      hints[static_cast<Eigen::Index>(k)] = std::isfinite(last_points(i, 0))
+                                                ? (xs.row(i) - last_points.row(i)).norm()
+                                                : o.rejection.max_distance;
+    }
+    const SurfaceHits found = scan.closest_points(queries, o.rejection.max_distance, hints);
+    SurfaceHits hits = unmatched_hits(n);
+    for (size_t k = 0; k < candidate_ids.size(); ++k) {
+      const int i = candidate_ids[k];
+      const auto q = static_cast<Eigen::Index>(k);
+      hits.points.row(i) = found.points.row(q);
+      hits.triangle[i] = found.triangle[q];
+      hits.barycentric.row(i) = found.barycentric.row(q);
+      hits.distance[i] = found.distance[q];
+      hits.normals.row(i) = found.normals.row(q);
+      hits.on_boundary[i] = found.on_boundary[q];
+    }
+    last_points = hits.points;
     if (!oriented) {
       orientation = scan_orientation(hits, normals, o.rejection.max_distance);
       oriented = true;
@@ -152,6 +190,10 @@ NonrigidIcpResult NonrigidIcp::fit(const PointsRef& initial, const PointsRef& re
             candidates};
   detail::require_finite(p.reference, where, "reference");
   if (p.candidates.size() == 0) p.candidates = Mask::Constant(n, true);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (p.candidates[i]) p.candidate_ids.push_back(static_cast<int>(i));
+  }
+  p.last_points = Points::Constant(n, 3, std::numeric_limits<double>::quiet_NaN());
   std::vector<Eigen::Triplet<double>> ct;
   for (Eigen::Index l = 0; l < nl; ++l) {
     Eigen::RowVector3d cx = Eigen::RowVector3d::Zero();

@@ -94,7 +94,29 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
   }
   if (diffusion_passes < 0) throw InvalidInput(where + ": diffusion_passes must be >= 0");
   const Points normals = vertex_normals(vertices, topology.triangles());
-  const SurfaceHits hits = scan.closest_points(vertices, rejection.max_distance);
+  // Most vertices are already near the scan: search a tenth of the range first, then the whole
+  // range for the few that found nothing so close.
+  SurfaceHits hits = scan.closest_points(
+      vertices, rejection.max_distance, Eigen::VectorXd::Constant(n, 0.1 * rejection.max_distance));
+  std::vector<Eigen::Index> again;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (hits.triangle[i] < 0 && (candidates.size() == 0 || candidates[i])) again.push_back(i);
+  }
+  if (!again.empty()) {
+    Points q(static_cast<Eigen::Index>(again.size()), 3);
+    for (size_t k = 0; k < again.size(); ++k)
+      q.row(static_cast<Eigen::Index>(k)) = vertices.row(again[k]);
+    const SurfaceHits far = scan.closest_points(q, rejection.max_distance);
+    for (size_t k = 0; k < again.size(); ++k) {
+      const Eigen::Index i = again[k], j = static_cast<Eigen::Index>(k);
+      hits.points.row(i) = far.points.row(j);
+      hits.triangle[i] = far.triangle[j];
+      hits.barycentric.row(i) = far.barycentric.row(j);
+      hits.distance[i] = far.distance[j];
+      hits.normals.row(i) = far.normals.row(j);
+      hits.on_boundary[i] = far.on_boundary[j];
+    }
+  }
   SnapResult out;
   out.rejection = reject_matches(hits, normals, orientation, rejection, candidates);
   out.matched = out.rejection.accepted;

@@ -123,6 +123,7 @@ TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangle
   if (!scene_->device) throw SolverError(where + ": Embree could not create a device");
   scene_->scene = rtcNewScene(scene_->device);
   rtcSetSceneBuildQuality(scene_->scene, RTC_BUILD_QUALITY_LOW);
+  rtcSetSceneFlags(scene_->scene, RTC_SCENE_FLAG_COMPACT);
   RTCGeometry geom = rtcNewGeometry(scene_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
   auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float),
@@ -267,21 +268,32 @@ SurfaceHits TriangleBvh::ray_cast(const PointsRef& origins, const PointsRef& dir
 }
 
 SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_distance) const {
+  return closest_points(queries, max_distance, Eigen::VectorXd());
+}
+
+SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_distance,
+                                        const Eigen::VectorXd& radius_hints) const {
   const std::string where = "TriangleBvh::closest_points";
   detail::require_finite(queries, where, "queries");
   if (!(max_distance > 0.0)) throw InvalidInput(where + ": max_distance must be positive");
   const Eigen::Index n = queries.rows();
+  if (radius_hints.size() != 0 && radius_hints.size() != n) {
+    throw InvalidInput(where + ": one radius hint per query, or none");
+  }
   SurfaceHits hits = allocate(n);
   const float radius = std::isfinite(max_distance) ? static_cast<float>(max_distance)
                                                    : std::numeric_limits<float>::infinity();
   const Triangles& tri = triangles_;
 #pragma omp parallel for schedule(dynamic, 256)
   for (Eigen::Index i = 0; i < n; ++i) {
+    double r = max_distance;
+    if (radius_hints.size() != 0 && std::isfinite(radius_hints[i]) && radius_hints[i] >= 0.0) {
+      r = std::min(r, radius_hints[i] * (1.0 + 1e-9) + 1e-12);
+    }
     ClosestState s{&vertices_,
                    &tri,
                    queries.row(i).transpose(),
-                   std::isfinite(max_distance) ? max_distance * max_distance
-                                               : std::numeric_limits<double>::infinity(),
+                   std::isfinite(r) ? r * r : std::numeric_limits<double>::infinity(),
                    -1,
                    Eigen::Vector3d::Zero()};
     RTCPointQuery q;
@@ -289,7 +301,7 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
     q.y = static_cast<float>(s.query[1]);
     q.z = static_cast<float>(s.query[2]);
     q.time = 0.0f;
-    q.radius = radius;
+    q.radius = std::isfinite(r) ? static_cast<float>(r) * (1.0f + 1e-6f) + 1e-6f : radius;
     RTCPointQueryContext context;
     rtcInitPointQueryContext(&context);
     rtcPointQuery(scene_->scene, &q, &context, nullptr, &s);

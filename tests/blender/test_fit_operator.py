@@ -34,6 +34,27 @@ def test_fit_creates_the_head_over_the_scan(mimic_addon):
     assert np.abs(mesh_vertices(fitted) - expected).max() < 1e-4
     info = json.loads(fitted["mimic_fit"])
     assert info["landmark_axes"] == "AS_IS" and info["outliers"] == []
+    assert info["quality"]["flipped_triangles"] == 0
+
+
+def test_fit_error_is_a_colour_attribute(mimic_addon):
+    scan_object("S1_neutral")
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S1_neutral")
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    me = bpy.data.objects["S1_neutral fitted"].data
+    colours = me.color_attributes["fit_error"]
+    assert colours.domain == "POINT" and colours.data_type == "FLOAT_COLOR"
+    assert me.color_attributes.active_color.name == "fit_error"
+    rgba = np.empty(len(me.vertices) * 4, np.float32)
+    colours.data.foreach_get("color", rgba)
+    rgba = rgba.reshape(-1, 4)
+    d = np.empty(len(me.vertices), np.float32)
+    me.attributes["fit_error_distance"].data.foreach_get("value", d)
+    # Most of the face lies on the scan (blue); the back of the head has no scan (grey, -1).
+    on_scan = (d >= 0) & (d < 0.05)
+    assert on_scan.sum() > 5000
+    assert np.all(rgba[on_scan, 2] > rgba[on_scan, 0])
+    assert np.all(np.isclose(rgba[d < 0, :3], 0.5))
 
 
 def test_a_scan_converted_to_z_up_is_recognised(mimic_addon):

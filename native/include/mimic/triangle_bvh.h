@@ -49,6 +49,12 @@ class TriangleBvh {
   SurfaceHits closest_points(const PointsRef& queries,
                              double max_distance = std::numeric_limits<double>::infinity()) const;
 
+  /// The same, with a search radius per query (an upper bound on its distance, such as the
+  /// distance to a surface point found before: a tight one makes the search much cheaper).
+  /// Radii above max_distance are cut to it; NaN or infinite ones mean max_distance.
+  SurfaceHits closest_points(const PointsRef& queries, double max_distance,
+                             const Eigen::VectorXd& radius_hints) const;
+
   const Points& vertices() const { return vertices_; }
   const Triangles& triangles() const { return triangles_; }
   /// #V flags: the vertex lies on the boundary of the surface (holes, cut edges).

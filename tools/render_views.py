@@ -1,0 +1,130 @@
+"""Renders meshes side by side with Workbench, for the docs and for looking at results.
+
+    blender -b --factory-startup --python tools/render_views.py -- OUT.png SPEC.json
+
+SPEC.json: {"panels": [{"mesh": "a.ply", "title": "scan", "colours": "c.npy" ((N,4) RGBA, or
+            "colour": [r, g, b, a]), "points": [[x, y, z], ...], "labels": ["..."]}, ...],
+            "view": "front" | "side" | "three_quarter", "width": 1600, "height": 900,
+            "rows": [[0, 1], [2, 3]] (optional grid of panel indices; default one row)}
+Meshes are in template axes (+Y up, face toward +Z). Panels share one scale, set by the first.
+"""
+import json
+import math
+import os
+import sys
+
+import bpy
+import numpy as np
+from mathutils import Matrix, Vector
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
+from mimic.operators import read_mesh  # noqa: E402
+
+YAW = {"front": 0.0, "three_quarter": -35.0, "side": -90.0}
+
+
+def to_blender(p):
+    p = np.asarray(p, np.float64).reshape(-1, 3)
+    return np.stack([p[:, 0], -p[:, 2], p[:, 1]], axis=1)
+
+
+def mesh_object(name, v, f, rgba):
+    me = bpy.data.meshes.new(name)
+    me.vertices.add(len(v))
+    me.vertices.foreach_set("co", v.astype(np.float32).ravel())
+    me.loops.add(f.size)
+    me.loops.foreach_set("vertex_index", f.ravel().astype(np.int32))
+    me.polygons.add(len(f))
+    me.polygons.foreach_set("loop_start", np.arange(0, f.size, 3, dtype=np.int32))
+    me.polygons.foreach_set("loop_total", np.full(len(f), 3, np.int32))
+    me.update(calc_edges=True)
+    attr = me.color_attributes.new("c", "FLOAT_COLOR", "POINT")
+    attr.data.foreach_set("color", np.asarray(rgba, np.float32).ravel())
+    me.color_attributes.active_color = attr
+    ob = bpy.data.objects.new(name, me)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def text_object(body, size, location, colour=(0.1, 0.1, 0.1, 1.0), align="CENTER"):
+    curve = bpy.data.curves.new("t", "FONT")
+    curve.body = body
+    curve.size = size
+    curve.align_x = align
+    ob = bpy.data.objects.new("t", curve)
+    ob.location = location
+    ob.rotation_euler = (math.radians(90), 0, 0)
+    ob.color = colour
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def main():
+    out, spec_path = sys.argv[sys.argv.index("--") + 1:][:2]
+    spec = json.load(open(spec_path))
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.engine = "BLENDER_WORKBENCH"
+    shading = scene.display.shading
+    shading.light = "STUDIO"
+    shading.color_type = "VERTEX"
+    shading.show_specular_highlight = False
+    scene.world = bpy.data.worlds.new("background")
+    scene.world.color = (0.82, 0.83, 0.85)
+    scene.render.resolution_x = spec.get("width", 1600)
+    scene.render.resolution_y = spec.get("height", 900)
+    panels = spec["panels"]
+    rows = spec.get("rows", [list(range(len(panels)))])
+    yaw = Matrix.Rotation(math.radians(YAW[spec.get("view", "front")]), 3, "Z")
+    meshes = [read_mesh(p["mesh"]) for p in panels]
+    first = to_blender(meshes[0].vertices) @ np.array(yaw).T
+    lo, hi = first.min(axis=0), first.max(axis=0)
+    size = hi - lo
+    centre = (lo + hi) / 2
+    cell_w, cell_h = size[0] * 1.15, size[2] * 1.25
+    ncols = max(len(r) for r in rows)
+    for r, row in enumerate(rows):
+        for c, k in enumerate(row):
+            panel, mesh = panels[k], meshes[k]
+            v = to_blender(mesh.vertices) @ np.array(yaw).T
+            at = np.array([(c - (ncols - 1) / 2) * cell_w, 0.0, -(r - (len(rows) - 1) / 2) * cell_h])
+            v = v - centre + at
+            rgba = np.load(panel["colours"]) if panel.get("colours") else np.tile(
+                panel.get("colour", [0.8, 0.76, 0.72, 1.0]), (len(v), 1))
+            mesh_object(panel.get("title", "m"), v, mesh.faces, rgba)
+            radius = 0.008 * size[2]
+            for i, p in enumerate(panel.get("points", [])):
+                q = to_blender(p) @ np.array(yaw).T - centre + at
+                bpy.ops.mesh.primitive_uv_sphere_add(radius=radius, location=Vector(q[0]) - Vector((0, 2 * radius, 0)))
+                bpy.context.active_object.color = (0.85, 0.1, 0.1, 1.0)
+                if panel.get("labels"):
+                    text_object(panel["labels"][i], 1.6 * radius,
+                                Vector(q[0]) + Vector((1.2 * radius, -4 * radius, 0.5 * radius)),
+                                (0.05, 0.05, 0.45, 1.0), "LEFT")
+            if panel.get("title"):
+                text_object(panel["title"], 0.045 * size[2],
+                            Vector((at[0], -size[1], at[2] + size[2] * 0.53)))
+    shading.color_type = "VERTEX"
+    if any(p.get("points") for p in panels):
+        shading.color_type = "OBJECT"  # spheres and labels use object colours ...
+        for ob in scene.objects:
+            if ob.type == "MESH" and ob.data.color_attributes:
+                ob.color = (0.8, 0.76, 0.72, 1.0)  # ... so meshes with points show plain
+    cam_data = bpy.data.cameras.new("cam")
+    cam_data.type = "ORTHO"
+    aspect = scene.render.resolution_x / scene.render.resolution_y
+    cam_data.ortho_scale = max(ncols * cell_w, len(rows) * cell_h * aspect)
+    cam_data.clip_start = 0.01 * max(size)
+    cam_data.clip_end = 100.0 * max(size)
+    cam = bpy.data.objects.new("cam", cam_data)
+    cam.location = (0, -20 * max(size), 0)
+    cam.rotation_euler = (math.radians(90), 0, 0)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    scene.render.filepath = os.path.abspath(out)
+    bpy.ops.render.render(write_still=True)
+    print("rendered", out)
+
+
+main()
