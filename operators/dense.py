@@ -71,6 +71,7 @@ class ScanSurface:
                              "point cloud")
         self.faces = validate.triangles("scan faces", faces, len(self.vertices))
         self.bvh = core.TriangleBvh(self.vertices, self.faces)
+        self.bvh.prepare(closest_points=True)  # the ray scene waits for a method that casts rays
 
     def distances(self, points: np.ndarray, max_distance: float = np.inf) -> np.ndarray:
         """Distance of each point to the surface (inf where nothing lies within max_distance)."""

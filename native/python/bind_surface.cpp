@@ -57,6 +57,9 @@ void bind_surface(py::module_& m) {
                &TriangleBvh::closest_points, py::const_),
            py::arg("queries"), py::arg("max_distance") = kInf,
            py::arg("radius_hints") = Eigen::VectorXd(), py::call_guard<py::gil_scoped_release>())
+      .def("prepare", &TriangleBvh::prepare, py::arg("closest_points") = true,
+           py::arg("rays") = false, py::call_guard<py::gil_scoped_release>(),
+           "Build the search structures now rather than on first use.")
       .def_property_readonly("vertex_normals", &TriangleBvh::vertex_normals)
       .def_property_readonly("num_vertices",
                              [](const TriangleBvh& b) { return b.vertices().rows(); })

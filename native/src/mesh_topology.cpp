@@ -84,22 +84,28 @@ void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
           std::max(a, b), static_cast<int>(3 * f + k)};
     }
   }
-  edge_bits.assign(static_cast<size_t>(nf), 0);
-  boundary_vertices.assign(nv, false);
-  for (size_t v = 0; v < nv; ++v) {
-    auto b = bucket.begin() + start[v], e = bucket.begin() + start[v + 1];
+  // Buckets are independent: sort them in parallel and mark the half-edges that are alone.
+  std::vector<unsigned char> lonely(bucket.size(), 0);
+#pragma omp parallel for schedule(dynamic, 4096)
+  for (std::ptrdiff_t v = 0; v < static_cast<std::ptrdiff_t>(nv); ++v) {
+    auto b = bucket.begin() + start[static_cast<size_t>(v)];
+    auto e = bucket.begin() + start[static_cast<size_t>(v) + 1];
     std::sort(b, e, [](const HalfEdge& x, const HalfEdge& y) { return x.other < y.other; });
     for (auto i = b; i != e;) {
       auto j = i + 1;
       while (j != e && j->other == i->other) ++j;
-      if (j - i == 1) {
-        const int f = i->id / 3, k = i->id % 3;
-        edge_bits[static_cast<size_t>(f)] |= static_cast<unsigned char>(1u << k);
-        boundary_vertices[static_cast<size_t>(triangles(f, k))] = true;
-        boundary_vertices[static_cast<size_t>(triangles(f, (k + 1) % 3))] = true;
-      }
+      if (j - i == 1) lonely[static_cast<size_t>(i - bucket.begin())] = 1;
       i = j;
     }
+  }
+  edge_bits.assign(static_cast<size_t>(nf), 0);
+  boundary_vertices.assign(nv, false);
+  for (size_t h = 0; h < bucket.size(); ++h) {
+    if (!lonely[h]) continue;
+    const int f = bucket[h].id / 3, k = bucket[h].id % 3;
+    edge_bits[static_cast<size_t>(f)] |= static_cast<unsigned char>(1u << k);
+    boundary_vertices[static_cast<size_t>(triangles(f, k))] = true;
+    boundary_vertices[static_cast<size_t>(triangles(f, (k + 1) % 3))] = true;
   }
 }
 
@@ -131,15 +137,25 @@ Points face_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
 }
 
 Points vertex_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
-  Points n = Points::Zero(vertices.rows(), 3);
-  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
-    const Eigen::RowVector3d a = vertices.row(triangles(f, 0));
-    // The unnormalised cross product weights each face by twice its area.
-    const Eigen::RowVector3d c =
-        (vertices.row(triangles(f, 1)) - a).cross(vertices.row(triangles(f, 2)) - a);
-    for (int k = 0; k < 3; ++k) n.row(triangles(f, k)) += c;
+  // Each thread sums its faces' area-weighted normals into its own buffer, then the buffers add.
+  const Eigen::Index nv = vertices.rows();
+  Points n = Points::Zero(nv, 3);
+#pragma omp parallel
+  {
+    Points local = Points::Zero(nv, 3);
+#pragma omp for schedule(static) nowait
+    for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+      const Eigen::RowVector3d a = vertices.row(triangles(f, 0));
+      // The unnormalised cross product weights each face by twice its area.
+      const Eigen::RowVector3d c =
+          (vertices.row(triangles(f, 1)) - a).cross(vertices.row(triangles(f, 2)) - a);
+      for (int k = 0; k < 3; ++k) local.row(triangles(f, k)) += c;
+    }
+#pragma omp critical
+    n += local;
   }
-  for (Eigen::Index v = 0; v < n.rows(); ++v) {
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index v = 0; v < nv; ++v) {
     const double len = n.row(v).norm();
     if (len > 0.0) n.row(v) /= len;
   }

@@ -126,19 +126,23 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
     const Eigen::RowVector3d nn = hits.normals.row(i);
     delta.row(i) = (hits.points.row(i) - vertices.row(i)).dot(nn) * nn;
   }
+  // Only the unmatched vertices change: iterate over their list, not the whole mesh.
   const auto& nb = topology.neighbour_indices();
+  std::vector<Eigen::Index> free;
+  for (Eigen::Index v = 0; v < n; ++v) {
+    if (!out.matched[v] && topology.ring_begin(v) != topology.ring_end(v)) free.push_back(v);
+  }
   Points next = delta;
-  for (int pass = 0; pass < diffusion_passes; ++pass) {
+  for (int pass = 0; pass < diffusion_passes && !free.empty(); ++pass) {
 #pragma omp parallel for schedule(static)
-    for (Eigen::Index v = 0; v < n; ++v) {
+    for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(free.size()); ++k) {
+      const Eigen::Index v = free[static_cast<size_t>(k)];
       const int b = topology.ring_begin(v), e = topology.ring_end(v);
-      if (out.matched[v] || b == e) continue;
       Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
-      for (int k = b; k < e; ++k) mean += delta.row(nb[static_cast<size_t>(k)]);
+      for (int j = b; j < e; ++j) mean += delta.row(nb[static_cast<size_t>(j)]);
       next.row(v) = mean / static_cast<double>(e - b);
     }
-    delta.swap(next);
-    next = delta;
+    for (Eigen::Index v : free) delta.row(v) = next.row(v);
   }
   out.vertices = vertices + delta;
   return out;

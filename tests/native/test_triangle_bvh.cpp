@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "fixtures.h"
 #include "mimic/errors.h"
@@ -76,6 +77,35 @@ TEST(TriangleBvh, RefusesEmptyAndBadInput) {
   grid(1, v, f);
   v(0, 0) = std::nan("");
   EXPECT_THROW(TriangleBvh(v, f), InvalidInput);
+}
+
+}  // namespace
+}  // namespace mimic
+
+namespace mimic {
+namespace {
+
+TEST(TriangleBvh, ClosestPointsMatchBruteForce) {
+  Points v;
+  Triangles f;
+  testing::cylinder(10.0, 30.0, 48, 20, v, f);
+  for (Eigen::Index i = 0; i < v.rows(); ++i) v(i, 0) += 0.3 * std::sin(0.7 * v(i, 1));  // a kink
+  const TriangleBvh bvh(v, f);
+  Points q = Points::Random(2000, 3) * 25.0;  // inside, outside, above, below
+  const SurfaceHits h = bvh.closest_points(q);
+  Eigen::VectorXd hint = Eigen::VectorXd::Constant(q.rows(), 40.0);
+  const SurfaceHits hinted = bvh.closest_points(q, 50.0, hint);
+  for (Eigen::Index i = 0; i < q.rows(); ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index t = 0; t < f.rows(); ++t) {
+      const Eigen::Vector3d a = v.row(f(t, 0)), b = v.row(f(t, 1)), c = v.row(f(t, 2));
+      const Eigen::Vector3d w = closest_point_on_triangle(q.row(i).transpose(), a, b, c);
+      best = std::min(best, (w[0] * a + w[1] * b + w[2] * c - q.row(i).transpose()).norm());
+    }
+    ASSERT_NEAR(h.distance[i], best, 1e-5) << i;
+    ASSERT_NEAR((h.points.row(i) - q.row(i)).norm(), best, 1e-5) << i;
+    if (best < 40.0) ASSERT_NEAR(hinted.distance[i], best, 1e-5) << i;
+  }
 }
 
 }  // namespace

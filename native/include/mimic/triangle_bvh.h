@@ -1,8 +1,9 @@
 #pragma once
 /// @file triangle_bvh.h
-/// Ray casting and closest-point queries against one triangle mesh (a scan), with an Embree 3
-/// BVH built once and queried from many threads. Exact ray–triangle hits; exact closest points
-/// over triangles, not only vertices.
+/// Ray casting and closest-point queries against one triangle mesh (a scan), built once and
+/// queried from many threads: an Embree 3 scene for rays, and a BVH of our own (built by
+/// Embree's builder) for closest points, each made on first use. Exact ray–triangle hits;
+/// exact closest points over triangles, not only vertices.
 
 #include <Eigen/Core>
 #include <limits>
@@ -55,6 +56,10 @@ class TriangleBvh {
   SurfaceHits closest_points(const PointsRef& queries, double max_distance,
                              const Eigen::VectorXd& radius_hints) const;
 
+  /// Builds the search structures now instead of on first use (to time them, or to keep the
+  /// first query fast): the closest-point BVH and, with rays, the ray-casting scene.
+  void prepare(bool closest_points = true, bool rays = false) const;
+
   const Points& vertices() const { return vertices_; }
   const Triangles& triangles() const { return triangles_; }
   /// #V flags: the vertex lies on the boundary of the surface (holes, cut edges).
@@ -70,6 +75,9 @@ class TriangleBvh {
   std::vector<bool> boundary_vertex_;
   Points normals_;
   std::unique_ptr<Scene> scene_;
+
+  const Scene& ray_scene() const;
+  const Scene& point_bvh() const;
 
   void fill(SurfaceHits& hits, Eigen::Index q, int triangle, const Eigen::Vector3d& weights,
             double distance) const;

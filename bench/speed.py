@@ -1,0 +1,87 @@
+"""Speed of the whole fit at the thesis's scale, and of its projection stage beside Blender's
+Shrinkwrap. Prints JSON for bench/run.
+
+The scan is S1dense_neutral (about 410k vertices, 810k triangles) from the team's shared data; the
+template is refined twice (178,726 vertices)."""
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from common import BUILD, ROOT, SHARED, median_ms
+from mimic import _core
+from mimic.operators import FitOptions, Mesh, fit, load_template, read_landmarks, read_mesh, write_mesh
+
+SCAN = SHARED / "scans" / "S1dense_neutral.ply"
+LANDMARKS = SHARED / "scans" / "S1dense_neutral_landmarks.json"
+
+
+def whole_process(tmp, report: bool, runs=5):
+    walls, stages = [], []
+    for _ in range(runs):
+        cmd = [sys.executable, str(ROOT / "mimic"), "fit", str(SCAN), "-l", str(LANDMARKS), "-s", "2",
+               "-o", os.path.join(tmp, "fit.ply"), "-q"]
+        if report:
+            cmd += ["-r", os.path.join(tmp, "r.json")]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        walls.append((time.perf_counter() - t0) * 1e3)
+        if report:
+            stages.append(json.load(open(os.path.join(tmp, "r.json")))["timings_ms"])
+    return statistics.median(walls), runs, stages
+
+
+def main():
+    if not SCAN.is_file():
+        print(json.dumps({"skipped": f"{SCAN} not found (the team's shared data)"}))
+        return
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        out["process_ms"], out["process_runs"], _ = whole_process(tmp, report=False)
+        out["process_report_ms"], _, stages = whole_process(tmp, report=True)
+        keys = stages[0].keys()
+        out["stages_ms"] = {k: statistics.median(s[k] for s in stages) for k in keys}
+        # The projection stage on its own, and Blender's Shrinkwrap on the same vertices: the
+        # refined head as it comes to that stage (fitted at level 0, subdivided, not yet snapped).
+        scan = read_mesh(SCAN)
+        t = load_template()
+        options = FitOptions(subdivisions=2)
+        options.dense.snap = False
+        unsnapped = fit(scan, read_landmarks(LANDMARKS), t, options)
+        head = unsnapped.vertices_in("scan")
+        faces = np.asarray(t.subdivision(2).refined_faces)
+        topo = t.topology(2)
+        normals = np.asarray(_core.vertex_normals(head, faces))
+        rejection = _core.RejectionOptions(10.0, 60.0, True)
+
+        def nearest():
+            bvh = _core.TriangleBvh(scan.vertices, scan.faces)
+            bvh.prepare(closest_points=True)
+            _core.snap_to_surface(head, topo, bvh, 1.0, rejection, np.ones(len(head), bool), 30)
+
+        def along_normals():
+            bvh = _core.TriangleBvh(scan.vertices, scan.faces)
+            bvh.prepare(closest_points=False, rays=True)
+            _core.normal_projection(bvh, head, normals, 10.0)
+
+        out["ours_nearest_ms"] = median_ms(nearest, 5, 1)[0]
+        out["ours_project_ms"] = median_ms(along_normals, 5, 1)[0]
+        write_mesh(os.path.join(tmp, "head.ply"), Mesh(head, faces))
+        peer = os.path.join(tmp, "peer.json")
+        subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python",
+                        str(ROOT / "bench" / "blender_shrinkwrap.py"), "--", str(SCAN),
+                        os.path.join(tmp, "head.ply"), peer, str(BUILD)], check=True,
+                       capture_output=True)
+        out["shrinkwrap"] = json.load(open(peer))
+        out["vertices"] = len(head)
+        out["scan_vertices"], out["scan_triangles"] = scan.num_vertices, scan.num_faces
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
