@@ -2,21 +2,30 @@
 """Rebuilds the default template, data/templates/ict_skin, from the ICT-FaceKit data copied into
 data/source/ict (MIT licence, USC Institute for Creative Technologies).
 
-    python3 blend_files/build_template.py
+    python3 blend_files/build_template.py          (after ./setup.sh: it uses the built module)
 
 The template is the ICT skin: vertices 0-11247 in ICT order, in millimetres (ICT is in cm), +Y up,
 face toward +Z. Faces that touch any other part of the ICT head (mouth socket, eyes, teeth) are
-dropped. The mesh keeps ICT's quads; Mimic triangulates on loading. Landmarks are the 68 iBUG
-points by vertex id, named ibug68_00..ibug68_67 as in the shared scans' landmark files.
+dropped. The mesh keeps ICT's quads; Mimic triangulates on loading. Landmarks: the 68 iBUG points
+by vertex id (ibug68_00..ibug68_67, as in the shared scans' landmark files) and 60 more feature
+points (template_anatomy.py); landmark sets ibug68, registration13 and full128; regions; and the
+left/right mirror map. Then build_generic_head.py makes the .blend from it.
 """
 import json
 import lzma
+import os
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", str(ROOT / "build")))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from mimic.operators.mesh_io import triangulate  # noqa: E402
+from template_anatomy import REGISTRATION13, Anatomy  # noqa: E402
+
 SOURCE = ROOT / "data" / "source" / "ict"
 OUT = ROOT / "data" / "templates" / "ict_skin"
 N_SKIN = 11248      # face + head and neck
@@ -59,6 +68,17 @@ def read_obj(path: Path):
     return np.array(verts), faces
 
 
+def ranges(mask: np.ndarray) -> list[list[int]]:
+    """Half-open index ranges covering the True entries (compact for JSON)."""
+    idx = np.flatnonzero(mask)
+    if len(idx) == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.concatenate([[idx[0]], idx[breaks + 1]])
+    ends = np.concatenate([idx[breaks], [idx[-1]]]) + 1
+    return [[int(a), int(b)] for a, b in zip(starts, ends)]
+
+
 def main():
     verts, faces = read_obj(SOURCE / "generic_neutral_mesh.obj.xz")
     skin = verts[:N_SKIN] * 10.0
@@ -68,6 +88,19 @@ def main():
         used[f] = True
     assert used.all(), "every skin vertex belongs to a skin face"
     ids = json.loads((SOURCE / "vertex_indices.json").read_text())["idx_to_landmark_verts"]
+    tris = triangulate(kept, skin)
+    anatomy = Anatomy(skin, np.asarray(tris, np.int32), ids, N_FACE)
+    mirror = anatomy.mirror_map()
+    assert np.array_equal(mirror[mirror], np.arange(N_SKIN)), "the mirror map is an involution"
+    extra = anatomy.feature_points()
+    landmarks = [{"name": "ibug68_%02d" % k, "vertex": int(v), "anatomy": IBUG68_ANATOMY[k]}
+                 for k, v in enumerate(ids)]
+    landmarks += [{"name": name, "vertex": v, "anatomy": what} for name, v, what in extra]
+    names = [lm["name"] for lm in landmarks]
+    assert len(names) == len(set(names)) == 128, len(names)
+    vertex_of = [lm["vertex"] for lm in landmarks]
+    assert len(set(vertex_of)) == len(vertex_of), "two landmarks on one vertex"
+    regions = anatomy.regions(mirror)
 
     OUT.mkdir(parents=True, exist_ok=True)
     lines = ["# Mimic template: ICT-FaceKit skin (vertices 0-11247 in ICT order), mm, +Y up, face +Z",
@@ -75,7 +108,6 @@ def main():
     lines += ["v %.5f %.5f %.5f" % tuple(p) for p in skin]
     lines += ["f " + " ".join(str(i + 1) for i in f) for f in kept]
     (OUT / "head.obj").write_text("\n".join(lines) + "\n")
-
     doc = {
         "format": "mimic-template",
         "version": 1,
@@ -85,17 +117,22 @@ def main():
         "up": "+Y",
         "front": "+Z",
         "mesh": "head.obj",
-        "landmarks": [{"name": "ibug68_%02d" % k, "vertex": int(v), "anatomy": IBUG68_ANATOMY[k]}
-                      for k, v in enumerate(ids)],
-        "landmark_sets": {"ibug68": ["ibug68_%02d" % k for k in range(68)]},
-        "regions": {"face": {"ranges": [[0, N_FACE]],
-                             "description": "ICT's face area, vertices 0-9408"}},
+        "landmarks": landmarks,
+        "landmark_sets": {
+            "ibug68": ["ibug68_%02d" % k for k in range(68)],
+            "registration13": REGISTRATION13,
+            "full128": names,
+        },
+        "regions": {name: {"ranges": ranges(mask), "description": what}
+                    for name, (mask, what) in regions.items()},
+        "mirror": mirror.tolist(),
         "attribution": "ICT-FaceKit, Copyright (c) 2020 USC Institute for Creative Technologies, "
                        "MIT licence (LICENSE.txt)",
     }
     (OUT / "template.json").write_text(json.dumps(doc, indent=1) + "\n")
     shutil.copyfile(SOURCE / "LICENSE.txt", OUT / "LICENSE.txt")
-    print(f"{OUT}: {len(skin)} vertices, {len(kept)} faces, {len(ids)} landmarks")
+    print(f"{OUT}: {len(skin)} vertices, {len(kept)} faces, {len(landmarks)} landmarks, "
+          f"{len(regions)} regions: " + ", ".join(f"{k} {int(m.sum())}" for k, (m, _) in regions.items()))
 
 
 if __name__ == "__main__":

@@ -45,9 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"fitting method (default {DEFAULT_METHOD})")
     f.add_argument("--template", "-t", default="ict_skin",
                    help=f"template name ({', '.join(available_templates())}) or template.json path")
+    f.add_argument("--landmarks-used", metavar="NAMES|SET",
+                   help="the landmarks that drive the fit: comma-separated names, a landmark set "
+                        "of the template (ibug68, registration13, full128), or 'template' for "
+                        "every file landmark the template defines (default: all in the file)")
     f.add_argument("--registration-landmarks", metavar="NAMES|SET",
                    help="comma-separated landmark names, or a landmark set of the template, to "
-                        "register with (default: every landmark in the file)")
+                        "register with (default: the landmarks used)")
     f.add_argument("--kernel", choices=KERNELS, help="override the method's RBF kernel")
     f.add_argument("--length-scale", type=float, help="RBF length scale, mm")
     f.add_argument("--regularization", type=float, help="RBF smoothing (0 interpolates)")
@@ -81,9 +85,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
-def _registration_names(spec: str | None, template) -> list[str] | None:
+def _landmark_names(spec: str | None, template, file_names=None) -> list[str] | None:
+    """Names from a --landmarks-used / --registration-landmarks value."""
     if not spec:
         return None
+    if spec == "template" and file_names is not None:
+        return [n for n in file_names if n in template.landmark_names]
     if spec in template.landmark_sets:
         return list(template.landmark_sets[spec])
     return [n.strip() for n in spec.split(",") if n.strip()]
@@ -96,7 +103,8 @@ def _fit(args) -> int:
     lm = read_landmarks(args.landmarks)
     t_read = (time.perf_counter() - t0) * 1e3
     options = FitOptions(method=args.method, subdivisions=args.subdivisions,
-                         registration_landmarks=_registration_names(args.registration_landmarks, template),
+                         landmarks_used=_landmark_names(args.landmarks_used, template, lm.names),
+                         registration_landmarks=_landmark_names(args.registration_landmarks, template),
                          kernel=args.kernel, length_scale=args.length_scale,
                          regularization=args.regularization, until=args.until)
     bar = None if args.quiet else TerminalBar(f"fit {args.scan.name} ")

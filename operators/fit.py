@@ -56,13 +56,18 @@ METHODS = {
         kernel="biharmonic", length_scale=1.0, regularization=0.0, affine=False, dense="nicp"),
 }
 DEFAULT_METHOD = "nicp"
+#: Below this many landmarks the consistency check is skipped.
+MIN_LANDMARKS_TO_CHECK = 20
 
 
 @dataclass
 class FitOptions:
     method: str = DEFAULT_METHOD
     subdivisions: int = 0
-    #: Landmark names to register with (default: all in the file). The warp uses all of them.
+    #: Landmark names that drive the fit (default: every landmark in the file; each must be
+    #: defined on the template). Names in the file beyond these are ignored.
+    landmarks_used: list[str] | None = None
+    #: Landmark names to register with (default: those used). The warp uses all used ones.
     registration_landmarks: list[str] | None = None
     #: Overrides of the method's warp settings; None keeps the method's own.
     kernel: str | None = None
@@ -150,9 +155,16 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         raise ValueError(f"`scan` should be a Mesh, got {type(scan).__name__}")
     if not isinstance(scan_landmarks, Landmarks):
         raise ValueError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
+    if options.landmarks_used is not None:
+        absent = [n for n in options.landmarks_used if n not in scan_landmarks.names]
+        if absent:
+            raise ValueError(f"landmarks to use that the landmark file does not have: "
+                             f"{', '.join(absent)}")
+        scan_landmarks = scan_landmarks.subset(list(options.landmarks_used))
     unknown = [n for n in scan_landmarks.names if n not in template.landmark_names]
     if unknown:
-        raise ValueError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}")
+        raise ValueError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}"
+                         " (choose the ones to use with landmarks_used / --landmarks-used)")
     method = options.resolved_method()
     timings: dict[str, float] = {}
     stages: list[str] = []
@@ -170,7 +182,8 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
                 robust=method.robust_registration, allow_reflection=options.allow_reflection)
     check = None
     warp_landmarks = scan_landmarks
-    if method.check_landmarks and len(warp_landmarks) >= 6:
+    # Leave-one-out needs neighbours to predict from: with few landmarks each one is alone.
+    if method.check_landmarks and len(warp_landmarks) >= MIN_LANDMARKS_TO_CHECK:
         check = clock("check_landmarks", find_inconsistent_landmarks, template,
                       warp_landmarks.transformed(reg.matrix, "mm"))
         if check.inconsistent:

@@ -39,6 +39,7 @@ def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, land
                  "vertices": None if scan is None else scan.num_vertices,
                  "faces": None if scan is None else scan.num_faces},
         "landmarks_path": None if landmarks_path is None else str(landmarks_path),
+        "landmarks_used": list(result.scan_landmarks.names),
         "output": {"path": None if output_path is None else str(output_path),
                    "vertices": int(len(result.vertices)), "faces": int(len(result.faces)),
                    "subdivision_level": result.level},

@@ -49,6 +49,9 @@ class Template:
     landmark_sets: dict[str, list[str]] = field(default_factory=dict)
     landmark_info: dict[str, dict] = field(default_factory=dict)
     path: Path | None = None
+    #: (N,) for each vertex its mirror partner across the midline, or None if the template has none
+    mirror: np.ndarray | None = None
+    region_info: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
         self.vertices = validate.points("template vertices", self.vertices, min_rows=4)
@@ -61,6 +64,15 @@ class Template:
             raise ValueError(f"template {self.name}: a landmark refers to a vertex outside the mesh")
         for region, m in self.regions.items():
             self.regions[region] = validate.mask(f"region {region!r}", m, len(self.vertices))
+        if self.mirror is not None:
+            m = np.asarray(self.mirror, np.int64)
+            if m.shape != (len(self.vertices),) or m.min() < 0 or m.max() >= len(self.vertices):
+                raise ValueError(f"template {self.name}: the mirror map needs one vertex index per "
+                                 "vertex")
+            if not np.array_equal(m[m], np.arange(len(m))):
+                raise ValueError(f"template {self.name}: the mirror map is not an involution "
+                                 "(mirror[mirror[i]] != i)")
+            self.mirror = m
         self._subdivisions: dict[int, object] = {}
         self._cache: dict = {}
 
@@ -128,6 +140,20 @@ class Template:
             return base
         refined = self.subdivision(level).refine_linear(base.astype(np.float64)[:, None])[:, 0]
         return refined >= 0.5 - 1e-12
+
+    def mirror_map(self, level: int = 0) -> np.ndarray:
+        """For each vertex of the template refined `level` times, its partner across the
+        midline. Refined vertices take the vertex nearest to their mirrored position, which on a
+        symmetric template is the refined vertex of the mirrored edge."""
+        if self.mirror is None:
+            raise ValueError(f"template {self.name} has no mirror map")
+        if level == 0:
+            return self.mirror
+        def make():
+            rest = self.rest_shape(level)
+            idx, _ = core.KdTree(rest).nearest(rest * np.array([-1.0, 1.0, 1.0]))
+            return np.asarray(idx, np.int64)
+        return self._cached(("mirror", level), make)
 
     def region(self, name: str, level: int = 0) -> np.ndarray:
         """Boolean mask of a region on the template refined `level` times. A refined vertex belongs
@@ -232,8 +258,9 @@ def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Tem
             raise ValueError(f"landmark {name!r} needs a 'vertex', or a 'triangle' and 'barycentric'")
         names.append(name)
         info[name] = {k2: v2 for k2, v2 in entry.items() if k2 not in ("name",)}
-    regions = {}
+    regions, region_info = {}, {}
     for region, spec in doc.get("regions", {}).items():
+        region_info[region] = spec.get("description", "")
         m = np.zeros(n, bool)
         for lo, hi in spec.get("ranges", []):
             if not 0 <= lo <= hi <= n:
@@ -251,4 +278,5 @@ def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Tem
             raise ValueError(f"landmark set {set_name!r} names unknown landmarks {', '.join(unknown)}")
     return Template(doc.get("name", folder.name), vertices, mesh.faces, names,
                     np.asarray(corners, np.int64).reshape(-1, 3),
-                    np.asarray(weights, np.float64).reshape(-1, 3), regions, sets, info, path)
+                    np.asarray(weights, np.float64).reshape(-1, 3), regions, sets, info, path,
+                    doc.get("mirror"), region_info)

@@ -4,7 +4,8 @@
 
 SPEC.json: {"panels": [{"mesh": "a.ply", "title": "scan", "colours": "c.npy" ((N,4) RGBA, or
             "colour": [r, g, b, a]), "points": [[x, y, z], ...], "labels": ["..."]}, ...],
-            "view": "front" | "side" | "three_quarter", "width": 1600, "height": 900,
+            "view": "front" | "side" | "three_quarter", "views": [per panel, optional],
+            "width": 1600, "height": 900, "caption": "text under the panels" (optional),
             "rows": [[0, 1], [2, 3]] (optional grid of panel indices; default one row)}
 Meshes are in template axes (+Y up, face toward +Z). Panels share one scale, set by the first.
 """
@@ -76,35 +77,38 @@ def main():
     scene.render.resolution_y = spec.get("height", 900)
     panels = spec["panels"]
     rows = spec.get("rows", [list(range(len(panels)))])
-    yaw = Matrix.Rotation(math.radians(YAW[spec.get("view", "front")]), 3, "Z")
+    views = spec.get("views", [spec.get("view", "front")] * len(panels))
+    yaws = [np.array(Matrix.Rotation(math.radians(YAW[v]), 3, "Z")) for v in views]
     meshes = [read_mesh(p["mesh"]) for p in panels]
-    first = to_blender(meshes[0].vertices) @ np.array(yaw).T
+    first = to_blender(meshes[0].vertices) @ yaws[0].T
     lo, hi = first.min(axis=0), first.max(axis=0)
     size = hi - lo
     centre = (lo + hi) / 2
     cell_w, cell_h = size[0] * 1.15, size[2] * 1.25
     ncols = max(len(r) for r in rows)
+    points_2d = []  # (panel, index, world position): written beside the image for labelling
     for r, row in enumerate(rows):
         for c, k in enumerate(row):
-            panel, mesh = panels[k], meshes[k]
-            v = to_blender(mesh.vertices) @ np.array(yaw).T
+            panel, mesh, yaw = panels[k], meshes[k], yaws[k]
+            v = to_blender(mesh.vertices) @ yaw.T
             at = np.array([(c - (ncols - 1) / 2) * cell_w, 0.0, -(r - (len(rows) - 1) / 2) * cell_h])
             v = v - centre + at
             rgba = np.load(panel["colours"]) if panel.get("colours") else np.tile(
                 panel.get("colour", [0.8, 0.76, 0.72, 1.0]), (len(v), 1))
             mesh_object(panel.get("title", "m"), v, mesh.faces, rgba)
-            radius = 0.008 * size[2]
+            radius = panel.get("point_radius", 0.006) * size[2]
             for i, p in enumerate(panel.get("points", [])):
-                q = to_blender(p) @ np.array(yaw).T - centre + at
+                q = to_blender(p) @ yaw.T - centre + at
                 bpy.ops.mesh.primitive_uv_sphere_add(radius=radius, location=Vector(q[0]) - Vector((0, 2 * radius, 0)))
                 bpy.context.active_object.color = (0.85, 0.1, 0.1, 1.0)
-                if panel.get("labels"):
-                    text_object(panel["labels"][i], 1.6 * radius,
-                                Vector(q[0]) + Vector((1.2 * radius, -4 * radius, 0.5 * radius)),
-                                (0.05, 0.05, 0.45, 1.0), "LEFT")
+                points_2d.append((k, i, Vector(q[0])))
             if panel.get("title"):
                 text_object(panel["title"], 0.045 * size[2],
                             Vector((at[0], -size[1], at[2] + size[2] * 0.53)))
+    if spec.get("caption"):
+        text_object(spec["caption"], 0.025 * size[2],
+                    Vector((0, -size[1], -(len(rows) / 2) * cell_h + 0.06 * size[2])))
+        bpy.context.scene.objects[-1].data.size = spec.get("caption_size", 0.02) * size[2]
     shading.color_type = "VERTEX"
     if any(p.get("points") for p in panels):
         shading.color_type = "OBJECT"  # spheres and labels use object colours ...
@@ -115,6 +119,9 @@ def main():
     cam_data.type = "ORTHO"
     aspect = scene.render.resolution_x / scene.render.resolution_y
     cam_data.ortho_scale = max(ncols * cell_w, len(rows) * cell_h * aspect)
+    if spec.get("crop_to_face"):
+        cam_data.ortho_scale *= 0.62  # the face, not the neck and crown
+        cam_data.shift_y = 0.08
     cam_data.clip_start = 0.01 * max(size)
     cam_data.clip_end = 100.0 * max(size)
     cam = bpy.data.objects.new("cam", cam_data)
@@ -124,6 +131,10 @@ def main():
     scene.camera = cam
     scene.render.filepath = os.path.abspath(out)
     bpy.ops.render.render(write_still=True)
+    from bpy_extras.object_utils import world_to_camera_view
+    where = [{"panel": k, "index": i,
+              "xy": list(world_to_camera_view(scene, cam, p))[:2]} for k, i, p in points_2d]
+    json.dump({"points": where}, open(os.path.abspath(out) + ".json", "w"))
     print("rendered", out)
 
 

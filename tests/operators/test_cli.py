@@ -36,7 +36,7 @@ def test_fit_writes_the_head_and_a_report(tmp_path):
     assert np.abs(scan_frame @ m[:3, :3].T + m[:3, 3] - template_frame).max() < 1e-4
     # Vertex i is template vertex i: the landmark vertices sit on the registered landmarks.
     picked = np.array([p["position"] for p in json.loads(open(LANDMARKS).read())["landmarks"]])
-    ids = [p["vertex"] for p in json.loads((ROOT / "data/templates/ict_skin/template.json").read_text())["landmarks"]]
+    ids = [p["vertex"] for p in json.loads((ROOT / "data/templates/ict_skin/template.json").read_text())["landmarks"]][:68]
     assert np.abs(scan_frame[ids] - picked).max() < 1e-4
     assert doc["registration"]["detected_units"] == "mm"
     assert len(doc["landmarks"]) == 68 and "register" in doc["timings_ms"]

@@ -22,10 +22,11 @@ def test_ict_skin_template(template):
 
 def test_ibug68_landmarks_match_ict_vertex_indices(template):
     ids = json.loads((DATA / "source" / "ict" / "vertex_indices.json").read_text())["idx_to_landmark_verts"]
-    assert template.landmark_names == ["ibug68_%02d" % k for k in range(68)]
-    assert template.landmark_corners[:, 0].tolist() == ids
-    assert np.array_equal(template.landmark_positions(), template.vertices[ids])
-    assert template.landmark_sets["ibug68"] == template.landmark_names
+    ibug = ["ibug68_%02d" % k for k in range(68)]
+    assert template.landmark_names[:68] == ibug
+    assert template.landmark_corners[:68, 0].tolist() == ids
+    assert np.array_equal(template.landmark_positions(ibug), template.vertices[ids])
+    assert template.landmark_sets["ibug68"] == ibug
 
 
 def test_region_survives_subdivision(template):
@@ -34,7 +35,7 @@ def test_region_survives_subdivision(template):
     assert face1[:11248].tolist() == template.regions["face"].tolist()
     # Edge midpoints on the face join it; the refined face grows roughly 4x.
     assert 3.5 < face1.sum() / template.regions["face"].sum() < 4.5
-    with pytest.raises(ValueError, match="has no region 'ears'; it has face"):
+    with pytest.raises(ValueError, match="has no region 'ears'; it has analysis, border"):
         template.region("ears")
 
 
