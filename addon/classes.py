@@ -6,7 +6,12 @@ from . import ops, properties, ui
 classes = (
     properties.MimicSettings,
     ops.MIMIC_OT_fit_template,
+    ops.MIMIC_OT_add_generic_head,
+    ops.MIMIC_OT_import_landmarks,
+    ops.MIMIC_OT_export_landmarks,
+    ops.MIMIC_OT_place_landmarks,
     ui.VIEW3D_PT_mimic_fit,
+    ui.VIEW3D_PT_mimic_landmarks,
 )
 
 

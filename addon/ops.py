@@ -1,20 +1,26 @@
 """The add-on's operators. Each computes everything first, then writes to Blender in one step, so a
 failure leaves the scene exactly as it was; errors reach the user through self.report."""
 import json
+from pathlib import Path
 
 import bpy
 import numpy as np
+from bpy_extras import view3d_utils
+from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from . import blender_mesh
-from .operators import Landmarks, Mesh, read_landmarks
+from . import blender_mesh, landmark_objects
+from .operators import Landmarks, Mesh, read_landmarks, write_landmarks
 from .operators.fit import FitOptions, fit
 from .operators.landmarks import choose_frame
 from .operators.quality import error_colours, measure
-from .operators.template import load_template
+from .operators.template import DEFAULT_TEMPLATE, load_template
+from .placement import PlacementSession
 
 #: Landmarks farther than this fraction of the scan's size from it mean the file does not belong
 #: to the mesh (or to any axis convention of it).
 _LANDMARKS_OFF_SCAN = 0.05
+_BLEND_FILE = Path(__file__).resolve().parent / "blend_files" / "generic_head.blend"
+_ERRORS = (ValueError, FileNotFoundError, RuntimeError)
 
 
 class _Progress:
@@ -35,6 +41,10 @@ class _Progress:
         return False
 
 
+def _template(context):
+    return load_template(context.scene.mimic.template or DEFAULT_TEMPLATE)
+
+
 def landmarks_in_mesh_frame(lm: Landmarks, vertices: np.ndarray, axes: str):
     """The landmarks in the mesh's local frame, and the convention used ("AS_IS" or "Y_UP")."""
     frames = {"AS_IS": np.eye(4), "Y_UP": blender_mesh.Y_UP_TO_Z_UP}
@@ -49,8 +59,21 @@ def landmarks_in_mesh_frame(lm: Landmarks, vertices: np.ndarray, axes: str):
     return lm.transformed(frames[name]), name
 
 
+def _scan_landmarks(settings, scan, vertices):
+    """(landmarks in scan-mesh coordinates, where from) for the fit."""
+    source = settings.landmark_source
+    if source == "AUTO":
+        source = "OBJECTS" if landmark_objects.landmark_empties(scan) else "FILE"
+    if source == "OBJECTS":
+        return landmark_objects.landmarks_of(scan), "empties"
+    if not settings.landmarks_path:
+        raise ValueError("choose the scan's landmark file first (or place landmarks on it)")
+    lm = read_landmarks(bpy.path.abspath(settings.landmarks_path))
+    return landmarks_in_mesh_frame(lm, vertices, settings.landmark_axes)
+
+
 class MIMIC_OT_fit_template(bpy.types.Operator):
-    """Fit the generic head to the active scan, guided by its landmark file"""
+    """Fit the generic head to the active scan, guided by its landmarks"""
 
     bl_idname = "mimic.fit_template"
     bl_label = "Fit Template to Scan"
@@ -65,14 +88,13 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         settings = context.scene.mimic
         scan_obj = context.active_object
         try:
-            if not settings.landmarks_path:
-                raise ValueError("choose the scan's landmark file first")
             vertices, tris = blender_mesh.mesh_arrays(scan_obj)
-            lm = read_landmarks(bpy.path.abspath(settings.landmarks_path))
-            lm, axes = landmarks_in_mesh_frame(lm, vertices, settings.landmark_axes)
-            options = FitOptions(method=settings.method, subdivisions=settings.subdivisions)
+            lm, axes = _scan_landmarks(settings, scan_obj, vertices)
+            template = _template(context)
+            options = FitOptions(method=settings.method, subdivisions=settings.subdivisions,
+                                 landmarks_used=[n for n in lm.names if n in template.landmark_names])
             with _Progress(context) as progress:
-                result = fit(Mesh(vertices, tris), lm, load_template(), options, progress)
+                result = fit(Mesh(vertices, tris), lm, template, options, progress)
             fitted = result.vertices_in("scan")
             quality = measure(result) if result.scan_surface is not None else None
             collection = scan_obj.users_collection[0] if scan_obj.users_collection else \
@@ -92,23 +114,195 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
                     bpy.data.objects.remove(obj)
                     bpy.data.meshes.remove(me)
                     raise
-        except (ValueError, FileNotFoundError, RuntimeError) as e:
+        except _ERRORS as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         reg = result.registration
         outliers = result.landmark_check.inconsistent if result.landmark_check else []
         info = {"scan": scan_obj.name, "method": result.method.name, "subdivisions": result.level,
                 "template": result.template.name, "landmark_axes": axes,
+                "landmarks_used": list(result.scan_landmarks.names),
                 "scale_mm_per_unit": reg.scale, "outliers": outliers}
         if quality is not None:
             info["quality"] = quality.as_dict()
         obj["mimic_fit"] = json.dumps(info)
+        obj["mimic_template"] = result.template.name
         for o in context.selected_objects:
             o.select_set(False)
         obj.select_set(True)
         context.view_layer.objects.active = obj
-        msg = f"Fitted {obj.name}: {len(fitted)} vertices, scale {reg.scale:.4g} mm per unit"
+        msg = (f"Fitted {obj.name}: {len(fitted)} vertices from {len(result.scan_landmarks)} "
+               f"landmarks, scale {reg.scale:.4g} mm per unit")
         if outliers:
             msg += f"; left out mis-placed landmarks {', '.join(outliers)}"
         self.report({"WARNING"} if outliers or reg.warnings else {"INFO"}, msg)
+        return {"FINISHED"}
+
+
+class MIMIC_OT_add_generic_head(bpy.types.Operator):
+    """Add the generic head: the template mesh with its regions as vertex groups and its
+    landmarks as empties"""
+
+    bl_idname = "mimic.add_generic_head"
+    bl_label = "Add Generic Head"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        if not _BLEND_FILE.is_file():
+            self.report({"ERROR"}, f"the generic head is missing from the add-on ({_BLEND_FILE})")
+            return {"CANCELLED"}
+        with bpy.data.libraries.load(str(_BLEND_FILE), link=False) as (src, dst):
+            dst.objects = list(src.objects)
+        objects = [o for o in dst.objects if o is not None]
+        collection = bpy.data.collections.new("Generic head")
+        context.scene.collection.children.link(collection)
+        for o in objects:
+            collection.objects.link(o)
+        head = next((o for o in objects if o.type == "MESH"), None)
+        if head is not None:
+            for o in context.selected_objects:
+                o.select_set(False)
+            head.select_set(True)
+            context.view_layer.objects.active = head
+        self.report({"INFO"}, f"Added {head.name if head else 'the generic head'} with "
+                              f"{len(objects) - 1} landmarks")
+        return {"FINISHED"}
+
+
+class MIMIC_OT_import_landmarks(bpy.types.Operator, ImportHelper):
+    """Import a landmark file as empties parented to the active scan"""
+
+    bl_idname = "mimic.import_landmarks"
+    bl_label = "Import Landmarks"
+    bl_options = {"REGISTER", "UNDO"}
+    filename_ext = ".json"
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH"
+
+    def execute(self, context):
+        scan = context.active_object
+        try:
+            vertices, _ = blender_mesh.mesh_arrays(scan)
+            lm = read_landmarks(self.filepath)
+            local, axes = landmarks_in_mesh_frame(lm, vertices, context.scene.mimic.landmark_axes)
+            try:
+                info = _template(context).landmark_info
+            except _ERRORS:
+                info = {}
+            landmark_objects.replace_landmarks(scan, local, {n: i.get("anatomy", "")
+                                                             for n, i in info.items()})
+            scan[landmark_objects.AXES_PROPERTY] = axes
+        except _ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        context.scene.mimic.landmarks_path = self.filepath
+        self.report({"INFO"}, f"Imported {len(local)} landmarks onto {scan.name} ({axes})")
+        return {"FINISHED"}
+
+
+class MIMIC_OT_export_landmarks(bpy.types.Operator, ExportHelper):
+    """Export the active scan's landmark empties as a landmark file"""
+
+    bl_idname = "mimic.export_landmarks"
+    bl_label = "Export Landmarks"
+    filename_ext = ".json"
+    filter_glob: bpy.props.StringProperty(default="*.json", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and bool(landmark_objects.landmark_empties(obj))
+
+    def execute(self, context):
+        scan = context.active_object
+        try:
+            lm = landmark_objects.landmarks_of(scan)
+            # Back into the file's convention, as it was imported.
+            if scan.get(landmark_objects.AXES_PROPERTY) == "Y_UP":
+                lm = lm.transformed(np.linalg.inv(blender_mesh.Y_UP_TO_Z_UP))
+            lm.meta["source"] = scan.name
+            write_landmarks(self.filepath, lm)
+        except _ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Wrote {len(lm)} landmarks to {self.filepath}")
+        return {"FINISHED"}
+
+
+class MIMIC_OT_place_landmarks(bpy.types.Operator):
+    """Place the landmarks of a set on the active scan, one click each: the header names the next
+    one, and it is selected on the generic head if that is in the scene"""
+
+    bl_idname = "mimic.place_landmarks"
+    bl_label = "Place Landmarks"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.type == "MESH" and context.area is not None and \
+            context.area.type == "VIEW_3D"
+
+    def invoke(self, context, event):
+        settings = context.scene.mimic
+        try:
+            template = _template(context)
+            if settings.placement_set not in template.landmark_sets:
+                raise ValueError(f"template {template.name} has no landmark set "
+                                 f"{settings.placement_set!r}")
+            names = template.landmark_sets[settings.placement_set]
+            anatomy = {n: template.landmark_info.get(n, {}).get("anatomy", "") for n in names}
+            self.session = PlacementSession(context.active_object, names, anatomy)
+        except _ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self._show(context)
+        context.window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _show(self, context):
+        context.area.header_text_set(self.session.prompt())
+        # Point at the next landmark on the generic head, when one is in the scene.
+        name = self.session.current
+        for o in context.scene.objects:
+            if o.get(landmark_objects.PROPERTY) == name and o.parent is not self.session.scan:
+                o.select_set(True)
+            elif landmark_objects.PROPERTY in o:
+                o.select_set(False)
+
+    def modal(self, context, event):
+        s = self.session
+        if event.type == "LEFTMOUSE" and event.value == "PRESS":
+            region, rv3d = context.region, context.region_data
+            xy = (event.mouse_region_x, event.mouse_region_y)
+            origin = view3d_utils.region_2d_to_origin_3d(region, rv3d, xy)
+            direction = view3d_utils.region_2d_to_vector_3d(region, rv3d, xy)
+            if not s.place(origin, direction):
+                self.report({"WARNING"}, "the click missed the scan")
+        elif event.type == "S" and event.value == "PRESS":
+            s.skip()
+        elif event.type == "BACK_SPACE" and event.value == "PRESS":
+            s.back()
+        elif event.type in {"RET", "NUMPAD_ENTER", "RIGHTMOUSE"} and event.value == "PRESS":
+            return self._finish(context, cancelled=False)
+        elif event.type == "ESC" and event.value == "PRESS":
+            return self._finish(context, cancelled=True)
+        elif event.type in {"MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE"} or event.type.startswith("NUMPAD"):
+            return {"PASS_THROUGH"}  # the view can still be turned and zoomed
+        else:
+            return {"RUNNING_MODAL"}
+        self._show(context)
+        return {"RUNNING_MODAL"}
+
+    def _finish(self, context, cancelled):
+        context.area.header_text_set(None)
+        if cancelled:
+            self.session.cancel()
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"Placed {len(self.session.placed)} landmarks on "
+                              f"{self.session.scan.name}")
         return {"FINISHED"}

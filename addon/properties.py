@@ -2,12 +2,40 @@
 import bpy
 
 from .operators.fit import DEFAULT_METHOD, METHODS
+from .operators.template import DEFAULT_TEMPLATE, load_template
+
+AXES = [("AUTO", "Auto", "Use whichever of the two conventions puts the landmarks on the scan"),
+        ("AS_IS", "As in the mesh", "The file's coordinates are the mesh's own"),
+        ("Y_UP", "Y up", "The file is Y-up and the mesh was converted to Blender's Z-up on import")]
+
+
+_set_items = []  # Blender needs the enum's strings to outlive the callback
+
+
+def _landmark_set_items(self, context):
+    try:
+        sets = load_template(self.template or DEFAULT_TEMPLATE).landmark_sets
+    except (ValueError, FileNotFoundError):
+        sets = {}
+    items = [(name, f"{name} ({len(names)})", f"Place the {len(names)} landmarks of {name}")
+             for name, names in sets.items()]
+    _set_items[:] = items or [("NONE", "none", "The template has no landmark sets")]
+    return _set_items
 
 
 class MimicSettings(bpy.types.PropertyGroup):
+    template: bpy.props.StringProperty(
+        name="Template", default=DEFAULT_TEMPLATE,
+        description="A shipped template by name (ict_skin, mediapipe_face) or the folder of one")
     landmarks_path: bpy.props.StringProperty(
         name="Landmarks", subtype="FILE_PATH",
         description="Landmark JSON file of the active scan")
+    landmark_source: bpy.props.EnumProperty(
+        name="Landmarks from",
+        items=[("AUTO", "Auto", "The scan's landmark empties if it has any, else the file"),
+               ("OBJECTS", "Scan's empties", "The landmark empties parented to the scan"),
+               ("FILE", "File", "The landmark file")],
+        default="AUTO")
     method: bpy.props.EnumProperty(
         name="Method", items=[(m.name, m.name, m.description) for m in METHODS.values()],
         default=DEFAULT_METHOD, description="Fitting method")
@@ -15,8 +43,8 @@ class MimicSettings(bpy.types.PropertyGroup):
         name="Subdivisions", min=0, max=3, default=0,
         description="Loop subdivision level of the fitted head (0 keeps the template's vertices)")
     landmark_axes: bpy.props.EnumProperty(
-        name="Landmark axes",
-        items=[("AUTO", "Auto", "Use whichever of the two conventions puts the landmarks on the scan"),
-               ("AS_IS", "As in the mesh", "The file's coordinates are the mesh's own"),
-               ("Y_UP", "Y up", "The file is Y-up and the mesh was converted to Blender's Z-up on import")],
-        default="AUTO", description="How the landmark file's axes relate to the scan mesh")
+        name="Landmark axes", items=AXES, default="AUTO",
+        description="How the landmark file's axes relate to the scan mesh")
+    placement_set: bpy.props.EnumProperty(
+        name="Set", items=_landmark_set_items,
+        description="The landmarks to place, in order")

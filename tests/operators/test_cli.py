@@ -108,3 +108,20 @@ def test_the_same_command_inside_blender(tmp_path):
                         "fit", "/no/such/scan.ply", "-l", LANDMARKS, "-o", str(out_bl)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "no mesh file" in r.stderr
+
+
+def test_a_custom_template_fits_through_the_command_line(tmp_path):
+    """The MediaPipe face: another topology, eleven landmarks named after iBUG points, one region."""
+    r = run("fit", str(SCANS / "S2_neutral.ply.xz"), "-l", str(SCANS / "S2_neutral_landmarks.json"),
+            "--template", str(ROOT / "data/templates/mediapipe_face/template.json"),
+            "--landmarks-used", "template", "-o", str(tmp_path / "mp.ply"),
+            "-r", str(tmp_path / "mp.json"), "-q")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "mp.json").read_text())
+    assert doc["template"]["name"] == "mediapipe_face" and doc["output"]["vertices"] == 468
+    assert len(doc["landmarks_used"]) == 11
+    assert doc["quality"]["fit_to_scan"]["median"] < 0.05 and doc["quality"]["flipped_triangles"] == 0
+    # Without choosing the landmarks, the 57 iBUG points it does not define are named.
+    r = run("fit", str(SCANS / "S2_neutral.ply.xz"), "-l", str(SCANS / "S2_neutral_landmarks.json"),
+            "--template", "mediapipe_face", "-o", str(tmp_path / "x.ply"), "-q")
+    assert r.returncode == 2 and "not defined on template mediapipe_face: ibug68_00" in r.stderr

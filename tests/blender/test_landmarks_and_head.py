@@ -1,0 +1,106 @@
+"""The generic head in Blender, landmark files as empties on a scan, and the placement session."""
+import json
+
+import bpy
+import numpy as np
+import pytest
+from mathutils import Vector
+
+from conftest import SCANS, landmarks_path, mesh_vertices, scan_object, scene_state
+
+
+def test_add_generic_head():
+    assert bpy.ops.mimic.add_generic_head() == {"FINISHED"}
+    head = bpy.context.view_layer.objects.active
+    assert head.type == "MESH" and len(head.data.vertices) == 11248
+    assert head["mimic_template"] == "ict_skin"
+    groups = {g.name: g.index for g in head.vertex_groups}
+    assert {"face", "fitted", "zygomaticus_major_L", "masseter_R", "rigid"} <= set(groups)
+    count = sum(1 for v in head.data.vertices for g in v.groups if g.group == groups["masseter_R"])
+    import mimic
+    t = mimic.operators.load_template()
+    assert count == int(t.regions["masseter_R"].sum())
+    marks = [o for o in head.children if "mimic_landmark" in o]
+    assert len(marks) == 128
+    # Blender is Z up and the face looks toward -Y: the nose tip is the frontmost point.
+    nose = next(o for o in marks if o["mimic_landmark"] == "ibug68_30")
+    v = mesh_vertices(head)
+    assert nose.location.y == pytest.approx(v[:, 1].min(), abs=0.003)
+    assert nose.location.z > v[:, 2].mean()
+
+
+def test_landmark_file_round_trip(tmp_path):
+    scan = scan_object("S2_small_smile", convert_y_up=True)
+    assert bpy.ops.mimic.import_landmarks(filepath=landmarks_path("S2_small_smile")) == {"FINISHED"}
+    marks = [o for o in scan.children if "mimic_landmark" in o]
+    assert [o["mimic_landmark"] for o in marks] == ["ibug68_%02d" % k for k in range(68)]
+    assert marks[30].name == "S2_small_smile:ibug68_30" and marks[30]["mimic_anatomy"]
+    assert scan["mimic_landmark_axes"] == "Y_UP"
+    out = tmp_path / "back.json"
+    assert bpy.ops.mimic.export_landmarks(filepath=str(out)) == {"FINISHED"}
+    a = json.loads(open(landmarks_path("S2_small_smile")).read())
+    b = json.loads(out.read_text())
+    assert [p["name"] for p in b["landmarks"]] == [p["name"] for p in a["landmarks"]]
+    assert b["units"] == "mm"
+    pa = np.array([p["position"] for p in a["landmarks"]])
+    pb = np.array([p["position"] for p in b["landmarks"]])
+    assert np.abs(pa - pb).max() < 1e-4  # float32 in Blender, mm
+
+
+def test_a_bad_landmark_file_changes_nothing(tmp_path):
+    scan_object("S1_neutral")
+    bpy.ops.mimic.import_landmarks(filepath=landmarks_path("S1_neutral"))
+    before = scene_state()
+    (tmp_path / "bad.json").write_text('{"units": "mm", "landmarks": [{"name": "a"}]}')
+    with pytest.raises(RuntimeError, match="landmark 0 needs a 'name' and a 'position'"):
+        bpy.ops.mimic.import_landmarks(filepath=str(tmp_path / "bad.json"))
+    assert scene_state() == before
+
+
+def test_fitting_from_the_scans_empties_matches_the_file():
+    scan = scan_object("S3_neutral")
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S3_neutral")
+    bpy.context.scene.mimic.landmark_source = "FILE"
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    from_file = mesh_vertices(bpy.data.objects["S3_neutral fitted"])
+    bpy.context.view_layer.objects.active = scan
+    bpy.ops.mimic.import_landmarks(filepath=landmarks_path("S3_neutral"))
+    bpy.context.scene.mimic.landmarks_path = ""
+    bpy.context.scene.mimic.landmark_source = "AUTO"
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    from_empties = mesh_vertices(bpy.data.objects["S3_neutral fitted.001"])
+    assert json.loads(bpy.data.objects["S3_neutral fitted.001"]["mimic_fit"])["landmark_axes"] == "empties"
+    # The empties hold float32 positions: the fits agree to that precision, except where a match
+    # or two tip over a rejection threshold.
+    d = np.linalg.norm(from_empties - from_file, axis=1)
+    assert np.median(d) < 0.01 and np.percentile(d, 99) < 0.1 and d.max() < 1.0
+
+
+def test_placement_session_snaps_names_steps_and_cancels():
+    from mimic.placement import PlacementSession
+    scan = scan_object("S1_neutral")
+    scan.location = (10.0, 0.0, 0.0)  # the ray is in world space, the landmark in the scan's
+    bpy.context.view_layer.update()
+    import mimic
+    t = mimic.operators.load_template()
+    names = t.landmark_sets["registration13"]
+    s = PlacementSession(scan, names, {n: t.landmark_info[n]["anatomy"] for n in names})
+    assert s.current == "ibug68_36" and "right eye, outer corner" in s.prompt()
+    # A ray from in front of the nose straight back (the scan is Y up, facing +Z).
+    truth = mimic.operators.read_landmarks(landmarks_path("S1_neutral")).positions[30]
+    origin = Vector((truth[0] + 10.0, truth[1], truth[2] + 200.0))
+    assert s.place(origin, Vector((0, 0, -1)))
+    mark = next(o for o in scan.children if o.get("mimic_landmark") == "ibug68_36")
+    hit = np.array(mark.location)
+    assert abs(hit[0] - truth[0]) < 1e-3 and abs(hit[1] - truth[1]) < 1e-3
+    assert abs(hit[2] - truth[2]) < 3.0  # on the scan's surface near the picked nose tip
+    assert s.current == "ibug68_39"
+    assert not s.place(origin + Vector((0, 500, 0)), Vector((0, 0, -1)))  # a miss: no step
+    assert s.current == "ibug68_39"
+    s.skip()
+    assert s.current == "ibug68_42"
+    s.back()
+    s.back()
+    assert s.current == "ibug68_36"
+    s.cancel()
+    assert not [o for o in scan.children if "mimic_landmark" in o]
