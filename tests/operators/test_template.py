@@ -72,5 +72,5 @@ def test_bad_templates(tmp_path, change, message):
 
 
 def test_unknown_template_names_the_shipped_ones():
-    with pytest.raises(ValueError, match="not one of the shipped templates \\(ict_skin\\)"):
+    with pytest.raises(ValueError, match="not one of the shipped templates \\(ict_skin, mediapipe_face\\)"):
         load_template("no_such_head")
