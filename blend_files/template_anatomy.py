@@ -144,8 +144,8 @@ class Anatomy:
         v = self.v
         jaw_end = self.P(0) if sign < 0 else self.P(16)
         centre = jaw_end + [sign * 12.0, -14.0, -45.0]
-        near = np.linalg.norm(v - centre, axis=1) < 33.0
-        out = sign * v[:, 0] > abs(jaw_end[0]) + 1.0
+        near = np.linalg.norm(v - centre, axis=1) < 30.0
+        out = sign * v[:, 0] > abs(jaw_end[0]) + 2.5
         return np.where(near & out)[0]
 
     # -- regions -------------------------------------------------------------------------------

@@ -169,13 +169,15 @@ class Template:
         return refined >= 0.5 - 1e-12
 
 
-def scanner_visible(vertices: np.ndarray, faces: np.ndarray, *,
-                    max_angle_deg: float = 120.0) -> np.ndarray:
-    """Vertices of a head (template space: +Y up, face toward +Z) that a cylindrical scanner
-    sees: the horizontal ray from the vertex away from the vertical axis through the head's
-    bounding-box centre leaves the head without hitting it again, and the surface does not face
-    away from that ray by more than `max_angle_deg`. Inner lips, nostrils, the eye sockets' inside
-    and the hidden folds of the ears are not; they take no data when fitting."""
+def scanner_visible(vertices: np.ndarray, faces: np.ndarray, *, max_angle_deg: float = 120.0,
+                    max_azimuth_deg: float = 110.0) -> np.ndarray:
+    """Vertices of a head (template space: +Y up, face toward +Z) that a cylindrical scanner in
+    front of it sees: within `max_azimuth_deg` of straight ahead around the vertical axis
+    through the head's bounding-box centre, the horizontal ray from the vertex away from that
+    axis leaves the head without hitting it again, and the surface does not face away from that
+    ray by more than `max_angle_deg`. The back of the head, the inner lips, the nostrils, the
+    eye sockets' inside and the hidden folds of the ears are not; they take no data when
+    fitting."""
     v = validate.points("vertices", vertices)
     bvh = core.TriangleBvh(v, validate.triangles("faces", faces, len(v)))
     normals = np.asarray(core.vertex_normals(v, faces))
@@ -186,7 +188,8 @@ def scanner_visible(vertices: np.ndarray, faces: np.ndarray, *,
     radial = np.divide(radial, length, out=np.zeros_like(radial), where=length > 0)
     escapes = np.asarray(bvh.ray_cast(v + 0.05 * normals, radial).triangle) < 0
     facing = (normals * radial).sum(axis=1) > np.cos(np.radians(max_angle_deg))
-    return escapes & facing & (length[:, 0] > 0)
+    azimuth = np.degrees(np.abs(np.arctan2(radial[:, 0], radial[:, 2])))
+    return escapes & facing & (azimuth <= max_azimuth_deg) & (length[:, 0] > 0)
 
 
 def load_template(name_or_path: str | os.PathLike = DEFAULT_TEMPLATE) -> Template:

@@ -47,7 +47,7 @@ def label_landmarks(t, mesh_path, out):
         raw = os.path.join(tmp, "dots.png")
         render({"panels": [{"mesh": mesh_path, "title": "", "points": pts.tolist(),
                             "point_radius": 0.004}],
-                "view": "front", "width": 2400, "height": 2400, "crop_to_face": True}, raw)
+                "view": "front", "width": 2000, "height": 2000, "crop_to_face": True}, raw)
         image = plt.imread(raw)
         where = json.load(open(raw + ".json"))["points"]
     h, w = image.shape[:2]
@@ -63,7 +63,7 @@ def label_landmarks(t, mesh_path, out):
                     fontsize=6.5 if ibug else 5.2, color="#1a237e" if ibug else "#004d40")
     fig.text(0.01, 0.005, "iBUG-68 points by number (dark blue); Mimic's 60 further feature "
              "points by name (green); 128 in all", fontsize=9)
-    fig.savefig(out, dpi=150)
+    fig.savefig(out, dpi=150, pil_kwargs={"optimize": True})
     plt.close(fig)
 
 
@@ -77,23 +77,37 @@ def main():
         mesh_path = os.path.join(tmp, "template.ply")
         write_mesh(mesh_path, Mesh(t.vertices, t.faces))
         rgba = np.tile(BASE + (1.0,), (t.num_vertices, 1))
-        rgba[~t.regions["fitted"]] = (0.55, 0.55, 0.58, 1.0)
-        rgba[t.regions["rigid"]] = (0.55, 0.8, 0.75, 1.0)
         for muscle, colour in PALETTE.items():
             for side in ("_R", "_L"):
                 rgba[t.regions[muscle + side]] = colour + (1.0,)
-        colours = os.path.join(tmp, "regions.npy")
+        colours = os.path.join(tmp, "muscles.npy")
         np.save(colours, rgba)
         legend = ("red orbicularis oris, orange zygomaticus major, yellow zygomaticus minor, purple "
                   "masseter, blue depressor anguli oris, green orbicularis oculi, light blue "
-                  "frontalis; teal rigid parts; dark grey outside the fitted region")
-        render({"panels": [{"mesh": mesh_path, "title": "front", "colours": colours},
-                           {"mesh": mesh_path, "title": "three-quarter", "colours": colours}],
-                "view": "front", "width": 1600, "height": 1000,
-                "views": ["front", "three_quarter"], "caption": legend},
+                  "frontalis (each split left and right)")
+        views = ["front", "three_quarter", "side"]
+        render({"panels": [{"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours}
+                           for v in views],
+                "views": views, "width": 2100, "height": 1000, "caption": legend},
                os.path.join(args.out_dir, "template_regions.png"))
+        # The structural regions: what takes data, where it meets the generic head, the
+        # analysis mask and the rigid parts.
+        rgba = np.tile((0.55, 0.55, 0.58, 1.0), (t.num_vertices, 1))
+        rgba[t.regions["fitted"]] = (0.93, 0.82, 0.7, 1.0)
+        rgba[t.regions["analysis"] & t.regions["fitted"]] = (0.95, 0.7, 0.55, 1.0)
+        rgba[t.regions["border"]] = (0.9, 0.3, 0.6, 1.0)
+        rgba[t.regions["rigid"]] = (0.3, 0.7, 0.65, 1.0)
+        colours = os.path.join(tmp, "structure.npy")
+        np.save(colours, rgba)
+        legend = ("orange: analysis mask (fitted); beige: rest of the fitted region; pink: border "
+                  "ring; teal: rigid (forehead, nose bridge, ears); grey: outside the fitted region")
+        render({"panels": [{"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours}
+                           for v in views],
+                "views": views, "width": 2100, "height": 1000, "caption": legend},
+               os.path.join(args.out_dir, "template_structure.png"))
         label_landmarks(t, mesh_path, os.path.join(args.out_dir, "template_landmarks.png"))
-    print("wrote", os.path.join(args.out_dir, "template_regions.png"), "and template_landmarks.png")
+    print("wrote template_regions.png, template_structure.png and template_landmarks.png in",
+          args.out_dir)
 
 
 if __name__ == "__main__":

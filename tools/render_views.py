@@ -71,6 +71,7 @@ def main():
     shading.light = "STUDIO"
     shading.color_type = "VERTEX"
     shading.show_specular_highlight = False
+    scene.view_settings.view_transform = "Standard"  # colours as given, not Filmic's
     scene.world = bpy.data.worlds.new("background")
     scene.world.color = (0.82, 0.83, 0.85)
     scene.render.resolution_x = spec.get("width", 1600)
@@ -130,11 +131,14 @@ def main():
     scene.collection.objects.link(cam)
     scene.camera = cam
     scene.render.filepath = os.path.abspath(out)
+    scene.render.image_settings.color_mode = "RGB"
+    scene.render.image_settings.compression = 100
     bpy.ops.render.render(write_still=True)
     from bpy_extras.object_utils import world_to_camera_view
-    where = [{"panel": k, "index": i,
-              "xy": list(world_to_camera_view(scene, cam, p))[:2]} for k, i, p in points_2d]
-    json.dump({"points": where}, open(os.path.abspath(out) + ".json", "w"))
+    if points_2d:  # where the points landed, for labels drawn over the image
+        where = [{"panel": k, "index": i,
+                  "xy": list(world_to_camera_view(scene, cam, p))[:2]} for k, i, p in points_2d]
+        json.dump({"points": where}, open(os.path.abspath(out) + ".json", "w"))
     print("rendered", out)
 
 
