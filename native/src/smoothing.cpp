@@ -109,9 +109,11 @@ Points border_smooth(const PointsRef& vertices, const MeshTopology& topology, co
 
 namespace mimic {
 
-UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
-                    const MeshTopology& topology, int max_rounds) {
-  const std::string where = __func__;
+namespace {
+
+UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
+                         const MeshTopology& topology, int max_rounds) {
+  const std::string where = "unfold";
   check(vertices, topology, Mask(), max_rounds, where);
   if (reference.rows() != vertices.rows()) {
     throw InvalidInput(where + ": the reference has " + std::to_string(reference.rows()) +
@@ -208,6 +210,23 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
   out.vertices = best;
   out.moved = best_moved;
   out.folded_after = best_folds;
+  return out;
+}
+
+}  // namespace
+
+UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
+                    const MeshTopology& topology, int max_rounds) {
+  // The rounds grow their regions from every fold seen so far; folds that are left when those
+  // regions stop helping usually go in a fresh pass that starts from them alone.
+  UnfoldResult out = unfold_once(vertices, reference, topology, max_rounds);
+  for (int pass = 1; pass < 4 && out.folded_after > 0; ++pass) {
+    const UnfoldResult again = unfold_once(out.vertices, reference, topology, max_rounds);
+    if (again.folded_after >= out.folded_after) break;
+    out.vertices = again.vertices;
+    out.moved = out.moved.array() || again.moved.array();
+    out.folded_after = again.folded_after;
+  }
   return out;
 }
 

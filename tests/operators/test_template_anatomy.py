@@ -74,8 +74,13 @@ def test_regions_are_where_the_anatomy_says(template):
     assert v[r["rigid_forehead"], 1].min() > brow
     assert r["analysis"].sum() < r["face"].sum() and not np.any(r["analysis"] & ~r["face"])
     assert np.all(r["rigid"] == (r["rigid_forehead"] | r["rigid_nose_bridge"] | r["rigid_ears"]))
-    # The fitted region leaves out what a front scanner cannot see: inside the nostrils and lips.
-    assert r["fitted"].mean() > 0.8
+    # The fitted region leaves out what a front scanner cannot see: inside the nostrils and lips,
+    # the back of the head.
+    assert r["fitted"][r["face"]].mean() > 0.8
+    assert not r["fitted"][np.argmin(v[:, 2])]
+    for point, mm in (("ibug68_60", 4.0), ("ibug68_32", 6.0)):  # inside a mouth corner, a nostril
+        around = np.linalg.norm(v - P[point], axis=1) < mm
+        assert r["fitted"][around].any() and not r["fitted"][around].all(), point
     assert r["border"].sum() > 0 and not np.all(r["border"])
 
 
