@@ -78,7 +78,7 @@ def test_regions_are_where_the_anatomy_says(template):
     # the back of the head.
     assert r["fitted"][r["face"]].mean() > 0.8
     assert not r["fitted"][np.argmin(v[:, 2])]
-    for point, mm in (("ibug68_60", 4.0), ("ibug68_32", 6.0)):  # inside a mouth corner, a nostril
+    for point, mm in (("ibug68_60", 4.0), ("ibug68_64", 4.0)):  # inside the mouth corners
         around = np.linalg.norm(v - P[point], axis=1) < mm
         assert r["fitted"][around].any() and not r["fitted"][around].all(), point
     assert r["border"].sum() > 0 and not np.all(r["border"])
