@@ -191,6 +191,9 @@ class Anatomy:
             ears[self._ear(sign)] = True
         out["rigid_ears"] = (ears, "rigid: the ears")
         out["rigid"] = (forehead | bridge | ears, "every rigid part (forehead, nose bridge, ears)")
+        out["upper_face"] = (self.visible & (v[:, 1] > P(33)[1]),
+                             "the scanned head above the base of the nose, out of the mouth's "
+                             "and the jaw's reach: expressions are stabilised on it")
         # Muscles (thesis 4.4, table 2.3), each from its origin to its insertion.
         # An ellipse around the mouth: up to just under the nose, down most of the way to the
         # chin's crease, and a little past the mouth corners.

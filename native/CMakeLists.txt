@@ -1,6 +1,7 @@
 # The core: plain C++17, no Python. One algorithm per header in include/mimic.
 add_library(mimic_core STATIC
   src/closest_point_bvh.cpp
+  src/expression_transfer.cpp
   src/kdtree.cpp
   src/loop_subdivision.cpp
   src/mesh_topology.cpp

@@ -77,6 +77,14 @@ class FitOptions:
     #: Stop after this stage.
     until: str = STAGES[-1]
     dense: DenseOptions = field(default_factory=DenseOptions)
+    #: The person's own fitted neutral (template vertices, any frame and units): fit an
+    #: expression scan from it instead of from the generic head, so that what does not move
+    #: keeps its place and only the motion is solved for.
+    neutral: np.ndarray | None = None
+    #: When fitting from the neutral: landmark motions (expression pick minus the neutral's
+    #: landmark) shorter than this (template mm) are taken as picking noise and shrunk to zero,
+    #: longer ones shortened by it (soft thresholding), so that still landmarks hold still.
+    landmark_motion_threshold: float = 2.0
 
     def validated(self) -> "FitOptions":
         validate.choice("method", self.method, METHODS)
@@ -142,6 +150,66 @@ class FitResult:
         return rows
 
 
+def person_template(template: Template, neutral: np.ndarray) -> Template:
+    """The template in the shape of a person's fitted neutral, brought into template space by
+    the similarity that best maps its face onto the generic face."""
+    from ._native import core
+
+    n = validate.points("neutral", neutral)
+    if len(n) != template.num_vertices:
+        raise ValueError(f"`neutral` has {len(n)} vertices but template {template.name} has "
+                         f"{template.num_vertices}: give the neutral fit at subdivision level 0, "
+                         "on the same template")
+    face = template.regions.get("face", np.ones(template.num_vertices, bool))
+    to_template = core.align_on_region(n, template.vertices, face, True)
+    return template.with_shape(np.asarray(to_template.apply(n)), f"{template.name} as the neutral")
+
+
+def shrink_landmark_motion(template: Template, targets: Landmarks, threshold: float) -> Landmarks:
+    """Targets moved toward the template's own landmarks: each motion m becomes
+    m * max(0, 1 - threshold / |m|). Two picks of a landmark that did not move differ by the
+    picking noise; this keeps that noise out of an expression fit."""
+    threshold = validate.scalar("landmark_motion_threshold", threshold, nonnegative=True)
+    base = template.landmark_positions(targets.names)
+    m = targets.positions - base
+    length2 = np.sum(m * m, axis=1, keepdims=True)
+    # The non-negative garrote: short motions vanish, long ones are hardly shortened.
+    keep = np.clip(1.0 - threshold ** 2 / np.maximum(length2, 1e-24), 0.0, None)
+    return Landmarks(list(targets.names), base + m * keep, targets.units, dict(targets.meta))
+
+
+def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
+                           regions=("rigid_forehead", "rigid_nose_bridge"),
+                           iterations: int = 6) -> Registration:
+    """Registration refined by rigid ICP of the template's rigid regions (forehead, nose bridge,
+    ears) onto the scan: for an expression scan fitted from the person's neutral, the parts that
+    do not move set the pose, not the landmarks of a moving mouth."""
+    from dataclasses import replace as _replace
+    from ._native import core
+
+    present = [r for r in regions if r in template.regions]
+    if not present or scan.num_faces == 0:
+        return reg
+    mask = np.any([template.regions[r] for r in present], axis=0) & template.fitted_region()
+    if mask.sum() < 10:
+        return reg
+    points = template.vertices[mask]
+    bvh = core.TriangleBvh(scan.vertices, scan.faces)
+    transform = reg.transform
+    for _ in range(iterations):
+        in_scan = np.asarray(transform.inverse().apply(points))
+        hits = bvh.closest_points(in_scan, 5.0 / transform.scale)
+        ok = (np.asarray(hits.triangle) >= 0) & ~np.asarray(hits.on_boundary)
+        if ok.sum() < 10:
+            return reg
+        # Scan points onto the template's, keeping the landmarks' scale (one person, one size).
+        r = core.procrustes(np.asarray(hits.points)[ok] * transform.scale, points[ok],
+                            allow_scale=False)
+        transform = core.SimilarityTransform(transform.scale, np.asarray(r.transform.rotation),
+                                             np.asarray(r.transform.translation))
+    return _replace(reg, transform=transform)
+
+
 def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         options: FitOptions | None = None, progress: ProgressCallback = None) -> FitResult:
     """Fits `template` (the default ICT skin if None) to `scan` guided by `scan_landmarks`.
@@ -151,6 +219,8 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     """
     options = (options or FitOptions()).validated()
     template = template or load_template()
+    if options.neutral is not None:
+        template = person_template(template, options.neutral)
     if not isinstance(scan, Mesh):
         raise ValueError(f"`scan` should be a Mesh, got {type(scan).__name__}")
     if not isinstance(scan_landmarks, Landmarks):
@@ -193,10 +263,15 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     stages.append("register")
     vertices, faces, level, sp = template.vertices, template.faces, 0, None
 
+    if options.neutral is not None:
+        reg = clock("register_rigid_regions", refine_on_rigid_region, reg, scan, template)
+
     # 2. Sparse adaptation.
+    targets = warp_landmarks.transformed(reg.matrix, "mm")
+    if options.neutral is not None:
+        targets = shrink_landmark_motion(template, targets, options.landmark_motion_threshold)
     if last >= STAGES.index("sparse"):
         report(progress, "rbf warp", 0.2)
-        targets = warp_landmarks.transformed(reg.matrix, "mm")
         sp = clock("rbf", sparse_fit, template, targets, kernel=method.kernel,
                    length_scale=method.length_scale, regularization=method.regularization,
                    affine=method.affine, exclude=check.inconsistent if check else ())
@@ -211,7 +286,6 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
                              "point cloud (use --until sparse for a landmark-only fit)")
         report(progress, "scan search structure", 0.3)
         surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
-        targets = warp_landmarks.transformed(reg.matrix, "mm")
         excluded = check.inconsistent if check else ()
         if method.dense == "nicp":
             report(progress, "non-rigid ICP", 0.35)

@@ -101,6 +101,24 @@ class Template:
             self._subdivisions[level] = core.LoopSubdivision(self.num_vertices, self.faces, level)
         return self._subdivisions[level]
 
+    def with_shape(self, vertices: np.ndarray, name: str | None = None) -> "Template":
+        """The same template (topology, landmarks, regions, mirror map) in another shape, such as
+        a person's fitted neutral, to fit that person's expressions from. Operators that depend
+        on the topology alone are shared with this template."""
+        v = validate.points("vertices", vertices, rows=self.num_vertices)
+        other = Template(name or f"{self.name} (person)", v, self.faces, list(self.landmark_names),
+                         self.landmark_corners, self.landmark_weights, dict(self.regions),
+                         dict(self.landmark_sets), dict(self.landmark_info), self.path,
+                         self.mirror, dict(self.region_info))
+        other._subdivisions = self._subdivisions
+        # The fitted region comes from the generic head, not the person's shape.
+        if "fitted" not in self.regions:
+            other.regions["fitted"] = self.fitted_region()
+        for key, value in self._cache.items():
+            if not (isinstance(key, tuple) and key[0] in ("rest",)) and key != "visible":
+                other._cache[key] = value
+        return other
+
     def prepare(self, level: int) -> None:
         """Builds everything a fit at `level` needs from the template alone (stencils, topology,
         rest shape, fitted region). The native parts release the GIL, so a thread can do this

@@ -9,5 +9,6 @@ void bind_subdivision(pybind11::module_& m);
 void bind_spatial(pybind11::module_& m);
 void bind_surface(pybind11::module_& m);
 void bind_fitting(pybind11::module_& m);
+void bind_expression(pybind11::module_& m);
 
 }  // namespace mimic::python

@@ -19,4 +19,5 @@ PYBIND11_MODULE(_core, m) {
   mimic::python::bind_spatial(m);
   mimic::python::bind_surface(m);
   mimic::python::bind_fitting(m);
+  mimic::python::bind_expression(m);
 }

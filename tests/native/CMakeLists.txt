@@ -1,6 +1,7 @@
 # GoogleTest tests of the core, one file per header (test_<header>.cpp), run by ctest.
 add_executable(mimic_native_tests
   fixtures.cpp
+  test_expression_transfer.cpp
   test_kdtree.cpp
   test_loop_subdivision.cpp
   test_mesh_topology.cpp

@@ -1,0 +1,214 @@
+#include "mimic/expression_transfer.h"
+
+#include <Eigen/CholmodSupport>
+#include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "mimic/errors.h"
+#include "mimic/smoothing.h"
+
+namespace mimic {
+
+namespace {
+
+void same_rows(const PointsRef& a, const PointsRef& b, const std::string& where,
+               const std::string& what) {
+  if (a.rows() != b.rows()) {
+    throw InvalidInput(where + ": " + what + " have " + std::to_string(a.rows()) + " and " +
+                       std::to_string(b.rows()) + " vertices; they must share one mesh");
+  }
+}
+
+// Sumner & Popović's frame of a triangle: its two edges and a normal scaled to their size.
+Eigen::Matrix3d triangle_frame(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                               const Eigen::Vector3d& c) {
+  const Eigen::Vector3d e1 = b - a, e2 = c - a, n = e1.cross(e2);
+  const double len = std::sqrt(n.norm());
+  Eigen::Matrix3d m;
+  m.col(0) = e1;
+  m.col(1) = e2;
+  m.col(2) = len > 0.0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
+  return m;
+}
+
+}  // namespace
+
+SimilarityTransform align_on_region(const PointsRef& moving, const PointsRef& fixed,
+                                    const Mask& region, bool allow_scale) {
+  const std::string where = __func__;
+  same_rows(moving, fixed, where, "the two shapes");
+  if (region.size() != moving.rows()) {
+    throw InvalidInput(where + ": the region needs one flag per vertex");
+  }
+  const Eigen::Index n = region.count();
+  if (n < 3) {
+    throw InvalidInput(where + ": the region has " + std::to_string(n) +
+                       " vertices; alignment needs at least 3");
+  }
+  Points a(n, 3), b(n, 3);
+  for (Eigen::Index i = 0, k = 0; i < moving.rows(); ++i) {
+    if (!region[i]) continue;
+    a.row(k) = moving.row(i);
+    b.row(k++) = fixed.row(i);
+  }
+  return procrustes(a, b, Eigen::VectorXd(), {allow_scale, false}).transform;
+}
+
+MotionVectors motion_vectors(const PointsRef& neutral, const PointsRef& expression,
+                             const Mask& region, bool stabilise) {
+  const std::string where = __func__;
+  same_rows(neutral, expression, where, "the neutral and the expression");
+  detail::require_finite(neutral, where, "neutral");
+  detail::require_finite(expression, where, "expression");
+  MotionVectors mv;
+  if (stabilise) {
+    if (region.size() != neutral.rows() || region.count() < 3) {
+      throw InvalidInput(where +
+                         ": the stabilisation region needs one flag per vertex and at "
+                         "least 3 vertices");
+    }
+    const Eigen::Index n = region.count();
+    Points a(n, 3), b(n, 3);
+    for (Eigen::Index i = 0, k = 0; i < neutral.rows(); ++i) {
+      if (!region[i]) continue;
+      a.row(k) = expression.row(i);
+      b.row(k++) = neutral.row(i);
+    }
+    RobustProcrustesOptions o;
+    o.fit = {false, false};
+    // Below this scale (the head's units) a difference counts as noise, not motion.
+    o.min_scale = 1e-3 * (b.colwise().maxCoeff() - b.colwise().minCoeff()).norm();
+    mv.stabilisation = robust_procrustes(a, b, Eigen::VectorXd(), o).transform;
+  }
+  mv.vectors = mv.stabilisation.apply(expression) - neutral;
+  return mv;
+}
+
+Points clone_thesis(const PointsRef& target_neutral, const PointsRef& motion,
+                    const PointsRef& source, const MeshTopology& topology, double intensity,
+                    double smoothing) {
+  const std::string where = __func__;
+  same_rows(target_neutral, motion, where, "the target and the motion vectors");
+  same_rows(target_neutral, source, where, "the target and the source");
+  detail::require_finite(motion, where, "motion vectors");
+  if (!std::isfinite(intensity)) throw InvalidInput(where + ": intensity must be finite");
+  const Eigen::RowVector3d t_size =
+      target_neutral.colwise().maxCoeff() - target_neutral.colwise().minCoeff();
+  const Eigen::RowVector3d s_size = source.colwise().maxCoeff() - source.colwise().minCoeff();
+  if (!(s_size.array() > 0.0).all()) {
+    throw InvalidInput(where + ": the source's bounding box is flat along an axis");
+  }
+  const Eigen::RowVector3d f = intensity * t_size.cwiseQuotient(s_size);  // eq. 3.10
+  const Points moved = target_neutral + (motion.array().rowwise() * f.array()).matrix();
+  return laplacian_smooth(moved, topology, smoothing, 1);  // eq. 3.12, once
+}
+
+struct DeformationTransfer::Factor {
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> llt;
+};
+
+DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
+                                         const TrianglesRef& triangles, const Mask& anchors,
+                                         double anchor_weight)
+    : target_(target_neutral),
+      triangles_(triangles),
+      anchors_(anchors),
+      anchor_weight_(anchor_weight),
+      factor_(std::make_unique<Factor>()) {
+  const std::string where = "DeformationTransfer";
+  const Eigen::Index n = target_.rows(), nf = triangles_.rows();
+  detail::require_finite(target_, where, "target neutral");
+  if (nf == 0) throw InvalidInput(where + ": the mesh has no triangles");
+  if (triangles_.minCoeff() < 0 || triangles_.maxCoeff() >= n) {
+    throw InvalidInput(where + ": a triangle refers to a vertex outside [0, " + std::to_string(n) +
+                       ")");
+  }
+  if (anchors_.size() != n || anchors_.count() == 0) {
+    throw InvalidInput(where + ": needs one anchor flag per vertex, and at least one anchor");
+  }
+  if (!(anchor_weight_ > 0.0) || !std::isfinite(anchor_weight_)) {
+    throw InvalidInput(where + ": anchor_weight must be positive");
+  }
+  // The gradient of a function linear on each triangle: 3 rows (x, y, z) per triangle.
+  std::vector<Eigen::Triplet<double>> g;
+  g.reserve(static_cast<size_t>(9 * nf));
+  area_.resize(nf);
+  for (Eigen::Index t = 0; t < nf; ++t) {
+    const Eigen::Vector3d p[3] = {target_.row(triangles_(t, 0)).transpose(),
+                                  target_.row(triangles_(t, 1)).transpose(),
+                                  target_.row(triangles_(t, 2)).transpose()};
+    const Eigen::Vector3d nrm = (p[1] - p[0]).cross(p[2] - p[0]);
+    const double twice_area = nrm.norm();
+    area_[t] = 0.5 * twice_area;
+    if (!(twice_area > 0.0)) continue;  // a degenerate triangle carries no gradient
+    const Eigen::Vector3d u = nrm / twice_area;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d grad = u.cross(p[(k + 2) % 3] - p[(k + 1) % 3]) / twice_area;
+      for (int d = 0; d < 3; ++d) {
+        g.emplace_back(static_cast<int>(3 * t + d), triangles_(t, k), grad[d]);
+      }
+    }
+  }
+  gradient_.resize(3 * nf, n);
+  gradient_.setFromTriplets(g.begin(), g.end());
+  target_gradients_ = gradient_ * target_;
+  Eigen::VectorXd w(3 * nf);
+  for (Eigen::Index t = 0; t < nf; ++t) w.segment<3>(3 * t).setConstant(area_[t]);
+  // L = Gᵀ A G: the cotangent Laplacian, positive semi-definite; the anchors make it definite.
+  Eigen::SparseMatrix<double> l = gradient_.transpose() * w.asDiagonal() * gradient_;
+  const double scale = area_.mean() > 0.0 ? l.diagonal().mean() : 1.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (anchors_[i]) l.coeffRef(i, i) += anchor_weight_ * scale;
+  }
+  factor_->llt.compute(l);
+  if (factor_->llt.info() != Eigen::Success) {
+    throw SolverError(where + ": the transfer system could not be factorised");
+  }
+  anchor_weight_ *= scale;
+}
+
+DeformationTransfer::~DeformationTransfer() = default;
+
+Points DeformationTransfer::transfer(const PointsRef& source_neutral,
+                                     const PointsRef& source_expression, double intensity) const {
+  const std::string where = "DeformationTransfer::transfer";
+  same_rows(target_, source_neutral, where, "the target and the source neutral");
+  same_rows(target_, source_expression, where, "the target and the source expression");
+  detail::require_finite(source_neutral, where, "source neutral");
+  detail::require_finite(source_expression, where, "source expression");
+  if (!std::isfinite(intensity)) throw InvalidInput(where + ": intensity must be finite");
+  const Eigen::Index nf = triangles_.rows();
+  // Desired gradients: each target triangle's gradients under its source triangle's
+  // deformation, D_t = J_t S_tᵀ.
+  Eigen::MatrixXd desired(3 * nf, 3);
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index t = 0; t < nf; ++t) {
+    const auto v = [&](const PointsRef& m, int k) {
+      return Eigen::Vector3d(m.row(triangles_(t, k)).transpose());
+    };
+    const Eigen::Matrix3d vn =
+        triangle_frame(v(source_neutral, 0), v(source_neutral, 1), v(source_neutral, 2));
+    const Eigen::Matrix3d ve =
+        triangle_frame(v(source_expression, 0), v(source_expression, 1), v(source_expression, 2));
+    Eigen::Matrix3d s = Eigen::Matrix3d::Identity();
+    Eigen::FullPivLU<Eigen::Matrix3d> lu(vn);
+    if (lu.isInvertible()) s = ve * lu.inverse();
+    s = Eigen::Matrix3d::Identity() + intensity * (s - Eigen::Matrix3d::Identity());
+    desired.middleRows<3>(3 * t) = target_gradients_.middleRows<3>(3 * t) * s.transpose();
+  }
+  Eigen::VectorXd w(3 * nf);
+  for (Eigen::Index t = 0; t < nf; ++t) w.segment<3>(3 * t).setConstant(area_[t]);
+  Eigen::MatrixXd rhs = gradient_.transpose() * (w.asDiagonal() * desired);
+  for (Eigen::Index i = 0; i < target_.rows(); ++i) {
+    if (anchors_[i]) rhs.row(i) += anchor_weight_ * target_.row(i);
+  }
+  Eigen::MatrixXd x = factor_->llt.solve(rhs);
+  if (!x.allFinite()) throw SolverError(where + ": the solve failed");
+  Points out = x;
+  return out;
+}
+
+}  // namespace mimic

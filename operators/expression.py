@@ -1,0 +1,175 @@
+"""Expressions between fitted heads (thesis 3.2): motion vectors of one person's expression, and
+cloning them onto another person's neutral face.
+
+Inputs are fitted heads on one template (any frame each, any head pose); the functions find the
+template's subdivision level from the vertex count, stabilise the expression on the template's
+rigid regions, and bring one person's motion into the other's orientation before transferring.
+
+Methods of cloning:
+- ``transfer`` (default): deformation transfer (Sumner & Popović 2004) in its gradient form. Each
+  triangle's deformation is applied to the target's own triangle, so motion follows the target's
+  shape and orientation rather than being copied as offsets. One factorisation per target.
+- ``thesis``: eq. 3.9-3.12, the motion vectors scaled per axis by the ratio of the target's
+  bounding box to the source's, then one Laplacian smoothing.
+- ``offsets``: the motion vectors rotated into the target's orientation and added, unscaled (a
+  baseline: what the thesis does without its scaling and smoothing).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import validate
+from ._native import core
+from .template import Template, load_template
+
+CLONE_METHODS = ("transfer", "thesis", "offsets")
+DEFAULT_CLONE = "transfer"
+#: The regions an expression is stabilised on (robustly: what moves loses its weight). The
+#: template's rigid parts alone (forehead, nose bridge, ears) are too few and not still enough: in
+#: the shared data the ears move 0.5-1.2 mm with a smile and the forehead up to 0.6 mm. The whole
+#: scanned head above the base of the nose, reweighted, gives the smallest errors (measured on
+#: the shared people); the mouth and the jaw are never used.
+RIGID_REGIONS = ("upper_face",)
+FALLBACK_REGIONS = ("rigid",)
+
+
+def head_level(template: Template, vertices: np.ndarray, name: str = "head") -> int:
+    """The subdivision level of `template` that has as many vertices as `vertices`."""
+    n = len(vertices)
+    for level in range(4):
+        if template.subdivision(level).num_refined_vertices == n:
+            return level
+    counts = ", ".join(str(template.subdivision(k).num_refined_vertices) for k in range(3))
+    raise ValueError(f"`{name}` has {n} vertices, which is no subdivision of template "
+                     f"{template.name} ({counts}, ...): was it fitted to another template?")
+
+
+def _check_pair(a: np.ndarray, b: np.ndarray, name_a: str, name_b: str) -> None:
+    if a.shape != b.shape:
+        raise ValueError(f"`{name_a}` has {len(a)} vertices and `{name_b}` {len(b)}: they must "
+                         "share one mesh (fitted to the same template at the same level)")
+
+
+def _rigid_mask(template: Template, level: int, regions) -> np.ndarray:
+    names = [regions] if isinstance(regions, str) else list(regions)
+    present = [r for r in names if r in template.regions]
+    if not present and tuple(names) == RIGID_REGIONS:
+        present = [r for r in FALLBACK_REGIONS if r in template.regions]
+    if not present:
+        raise ValueError(f"template {template.name} has none of the regions {', '.join(names)} "
+                         "to stabilise expressions on")
+    mask = np.zeros(template.subdivision(level).num_refined_vertices, bool)
+    for r in present:
+        mask |= template.region(r, level)
+    if "fitted" in template.regions:
+        mask &= template.region("fitted", level)
+    return mask
+
+
+@dataclass
+class MotionResult:
+    vectors: np.ndarray           #: (N,3) expression - neutral, in the neutral's frame
+    unstabilised: np.ndarray      #: (N,3) the plain subtraction, for comparison
+    stabilisation: object         #: core.SimilarityTransform applied to the expression
+    level: int
+    template: str
+
+    def as_dict(self) -> dict:
+        length = np.linalg.norm(self.vectors, axis=1)
+        diff = np.linalg.norm(self.vectors - self.unstabilised, axis=1)
+        t = self.stabilisation
+        angle = float(np.degrees(np.arccos(np.clip((np.trace(np.asarray(t.rotation)) - 1) / 2, -1, 1))))
+        return {"template": self.template, "level": self.level, "vertices": int(len(length)),
+                "length_median": float(np.median(length)), "length_p95": float(np.percentile(length, 95)),
+                "length_max": float(length.max()),
+                "stabilisation": {"rotation_deg": angle,
+                                  "translation": np.asarray(t.translation).tolist()},
+                "unstabilised_difference_median": float(np.median(diff)),
+                "unstabilised_difference_p95": float(np.percentile(diff, 95))}
+
+
+def motion_vectors(neutral, expression, template: Template | None = None, *,
+                   stabilise: bool = True, rigid_regions=RIGID_REGIONS) -> MotionResult:
+    """MV = expression - neutral (eq. 3.8) for two fitted heads of one person, in the neutral's
+    frame. With `stabilise`, the expression is first aligned rigidly onto the neutral over the
+    template's rigid regions (forehead, nose bridge, ears), so that head pose is not motion."""
+    template = template or load_template()
+    n = validate.points("neutral", neutral)
+    e = validate.points("expression", expression)
+    _check_pair(n, e, "neutral", "expression")
+    level = head_level(template, n, "neutral")
+    rigid = _rigid_mask(template, level, rigid_regions)
+    try:
+        mv = core.motion_vectors(n, e, rigid, stabilise)
+    except ValueError as err:
+        raise ValueError(f"motion vectors: {err}") from None
+    return MotionResult(np.asarray(mv.vectors), e - n, mv.stabilisation, level, template.name)
+
+
+@dataclass
+class Cloner:
+    """Clones expressions onto one target neutral. The target's deformation-transfer system is
+    factorised on first use and reused for every expression."""
+
+    target_neutral: np.ndarray
+    template: Template = field(default_factory=load_template)
+    rigid_regions: tuple = RIGID_REGIONS
+    #: Where deformation transfer holds the target to its neutral: the template's rigid parts
+    #: (forehead, nose bridge, ears). Holding the whole upper face instead would also hold a
+    #: squinting eye still (measured: up to 1.3 mm median error on the shared smiles, against
+    #: 0.94 with the rigid parts).
+    anchor_regions: tuple = ("rigid",)
+
+    def __post_init__(self):
+        self.target_neutral = validate.points("target_neutral", self.target_neutral)
+        self.level = head_level(self.template, self.target_neutral, "target_neutral")
+        self.rigid = _rigid_mask(self.template, self.level, self.rigid_regions)
+        self.anchors = _rigid_mask(self.template, self.level, self.anchor_regions)
+        self._transfer = None
+
+    def _solver(self):
+        if self._transfer is None:
+            faces = np.asarray(self.template.subdivision(self.level).refined_faces)
+            self._transfer = core.DeformationTransfer(self.target_neutral, faces, self.anchors, 1.0)
+        return self._transfer
+
+    def prepare(self) -> None:
+        """Factorises the target's system now (it is otherwise done by the first clone)."""
+        self._solver()
+
+    def clone(self, source_neutral, source_expression, *, method: str = DEFAULT_CLONE,
+              intensity: float = 1.0) -> np.ndarray:
+        """The target neutral with the source person's expression, in the target's frame."""
+        method = validate.choice("method", method, CLONE_METHODS)
+        intensity = validate.scalar("intensity", intensity)
+        sn = validate.points("source_neutral", source_neutral)
+        se = validate.points("source_expression", source_expression)
+        _check_pair(sn, se, "source_neutral", "source_expression")
+        _check_pair(sn, self.target_neutral, "source_neutral", "target_neutral")
+        # The source's expression, stabilised on its neutral, then both turned into the target's
+        # orientation (a similarity over the rigid regions of two different people).
+        mv = core.motion_vectors(sn, se, self.rigid, True)
+        to_target = core.align_on_region(sn, self.target_neutral, self.rigid, True)
+        sn_t = np.asarray(to_target.apply(sn))
+        rotation = np.asarray(to_target.rotation)
+        motion = np.asarray(mv.vectors) @ rotation.T
+        if method == "offsets":
+            return self.target_neutral + intensity * motion
+        if method == "thesis":
+            # The boxes of the target and of the source expression in its own size (eq. 3.10).
+            source = (sn + np.asarray(mv.vectors)) @ rotation.T
+            topo = self.template.topology(self.level)
+            return np.asarray(core.clone_thesis(self.target_neutral, motion, source, topo,
+                                                intensity, 0.5))
+        se_t = sn_t + motion * to_target.scale
+        return np.asarray(self._solver().transfer(sn_t, se_t, intensity))
+
+
+def clone(source_neutral, source_expression, target_neutral, template: Template | None = None,
+          *, method: str = DEFAULT_CLONE, intensity: float = 1.0) -> np.ndarray:
+    """One clone: `Cloner(target_neutral).clone(...)`. Keep a Cloner to clone several
+    expressions onto one target without factorising again."""
+    return Cloner(target_neutral, template or load_template()).clone(
+        source_neutral, source_expression, method=method, intensity=intensity)
