@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs every test tier, after installing what is missing and building:
 #   1. the C++ core (GoogleTest, ctest)
-#   2. the pipeline and command line under /usr/bin/python3 (pytest)
+#   2. the pipeline and command line under /usr/bin/python3 (pytest), and again under NumPy 2
 #   3. the add-on inside Blender 3.4 (blender -b), and its undo under a virtual display (Xvfb)
 #   4. the add-on inside Blender 4.5 LTS (PyPI's bpy module)
 set -uo pipefail
@@ -21,9 +21,11 @@ tier() {
 }
 tier "core (ctest)" ctest --test-dir "$build" --output-on-failure -j 2
 tier "pipeline (pytest, /usr/bin/python3)" /usr/bin/python3 -m pytest tests/operators -q -p no:cacheprovider
+numpy2_python=$(tools/venv numpy2) || failed+=("NumPy 2 set-up")
+[ -n "${numpy2_python:-}" ] && tier "pipeline (pytest, NumPy 2)" "$numpy2_python" -m pytest tests/operators -q -p no:cacheprovider
 tier "add-on in Blender 3.4 (background)" blender -b "${blender_args[@]}" -q
 tier "add-on in Blender 3.4 (window, undo)" xvfb-run -a -s "-screen 0 1280x720x24" blender "${blender_args[@]}" -q
-bpy_python=$(tools/bpy-venv) || failed+=("bpy 4.5 set-up")
+bpy_python=$(tools/venv bpy) || failed+=("bpy 4.5 set-up")
 [ -n "${bpy_python:-}" ] && tier "add-on in Blender 4.5 (bpy module)" "$bpy_python" tests/blender/run_in_blender.py -q
 
 if [ ${#failed[@]} -gt 0 ]; then

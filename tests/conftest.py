@@ -1,6 +1,7 @@
 """Shared set-up for the Python test tiers: the assembled add-on on sys.path, and the data the
 repository ships."""
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -17,6 +18,18 @@ SCAN_NAMES = tuple(f"{p}_{e}" for p in PEOPLE for e in EXPRESSIONS)
 if not (BUILD / "mimic" / "__init__.py").is_file():
     raise RuntimeError(f"the add-on is not assembled in {BUILD}; run ./setup.sh (or cmake --build)")
 sys.path.insert(0, str(BUILD))
+
+
+def run_blender(*args, timeout=300):
+    """`blender -b --factory-startup -noaudio ARGS`, captured. The folder of the interpreter
+    running the tests is taken off PATH: Blender would otherwise take its Python (without the
+    system's numpy) from a pyenv or venv python3 found there."""
+    env = dict(os.environ)
+    own = os.path.realpath(os.path.dirname(sys.executable))
+    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep)
+                                  if os.path.realpath(p) != own or own == "/usr/bin")
+    return subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", *args],
+                          capture_output=True, text=True, timeout=timeout, env=env)
 
 
 @pytest.fixture(scope="session")

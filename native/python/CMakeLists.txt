@@ -1,6 +1,7 @@
 # The thin binding: one bind_<topic>.cpp per header group, dispatched from module.cpp.
 pybind11_add_module(_core MODULE
   module.cpp
+  numpy_compat.cpp
   bind_registration.cpp
   bind_rbf.cpp
   bind_subdivision.cpp

@@ -13,6 +13,7 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "Mimic's native core: registration, RBF warps, Loop subdivision, spatial search.";
   m.attr("__version__") = MIMIC_VERSION;
   m.attr("built_for_python") = PY_VERSION;
+  mimic::python::adapt_to_numpy();
   mimic::python::bind_registration(m);
   mimic::python::bind_rbf(m);
   mimic::python::bind_subdivision(m);

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import ROOT, SCANS
+from conftest import ROOT, SCANS, run_blender
 from mimic.operators import read_mesh
 
 MIMIC = str(ROOT / "mimic")
@@ -98,15 +98,12 @@ def test_register_and_subdivide_commands(tmp_path):
 def test_the_same_command_inside_blender(tmp_path):
     out_py, out_bl = tmp_path / "py.ply", tmp_path / "bl.ply"
     assert run("fit", SCAN, "-l", LANDMARKS, "-o", str(out_py), "-q").returncode == 0
-    r = subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python", MIMIC, "--",
-                        "fit", SCAN, "-l", LANDMARKS, "-o", str(out_bl), "-q"],
-                       capture_output=True, text=True, timeout=300)
+    r = run_blender("--python", MIMIC, "--", "fit", SCAN, "-l", LANDMARKS, "-o", str(out_bl), "-q")
     assert r.returncode == 0, r.stdout + r.stderr
     # The same pipeline: equal up to the order of floating-point sums in threaded code.
     assert np.abs(read_mesh(out_bl).vertices - read_mesh(out_py).vertices).max() < 1e-6
-    r = subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python", MIMIC, "--",
-                        "fit", "/no/such/scan.ply", "-l", LANDMARKS, "-o", str(out_bl)],
-                       capture_output=True, text=True, timeout=300)
+    r = run_blender("--python", MIMIC, "--", "fit", "/no/such/scan.ply", "-l", LANDMARKS,
+                    "-o", str(out_bl))
     assert r.returncode == 2 and "no mesh file" in r.stderr
 
 
