@@ -17,6 +17,7 @@ from . import validate
 from ._native import core
 from .fit import DEFAULT_METHOD, METHODS, STAGES, FitOptions, fit
 from .landmarks import read_landmarks
+from .expression import CLONE_METHODS, DEFAULT_CLONE, clone, motion_vectors
 from .mesh_io import Mesh, read_mesh, write_mesh
 from .progress import TerminalBar
 from .registration import register
@@ -56,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--length-scale", type=float, help="RBF length scale, mm")
     f.add_argument("--regularization", type=float, help="RBF smoothing (0 interpolates)")
     f.add_argument("--until", choices=STAGES, default=STAGES[-1], help="stop after this stage")
+    f.add_argument("--neutral", type=Path, metavar="NEUTRAL_FIT",
+                   help="the person's fitted neutral (any frame): fit this expression scan from "
+                        "it, so that what does not move keeps its place")
     f.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
 
     r = sub.add_parser("register", help="move a scan into template space by its landmarks")
@@ -65,6 +69,29 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--template", "-t", default="ict_skin")
     r.add_argument("--plain", action="store_true", help="plain least squares, not robust")
     r.add_argument("--report", type=Path, help="write the transform as JSON here")
+
+    x = sub.add_parser("expression", help="motion vectors of a fitted expression",
+                       description="Motion vectors (expression - neutral) of two fitted heads of "
+                                   "one person, stabilised on the still parts of the head, in the "
+                                   "neutral's frame.")
+    x.add_argument("--neutral", type=Path, required=True, help="the fitted neutral head")
+    x.add_argument("--expression", type=Path, required=True, help="the fitted expression head")
+    x.add_argument("--out", "-o", type=Path, required=True, help="MV.npz")
+    x.add_argument("--template", "-t", default=None, help="template (default: recorded in the files)")
+    x.add_argument("--no-stabilise", action="store_true", help="plain subtraction, no alignment")
+
+    c = sub.add_parser("clone", help="put one person's expression on another's neutral",
+                       description="Clone an expression onto another person's fitted neutral; the "
+                                   "result is in the target neutral's frame.")
+    c.add_argument("--source-neutral", type=Path, required=True)
+    c.add_argument("--source-expression", type=Path, required=True)
+    c.add_argument("--target-neutral", type=Path, required=True)
+    c.add_argument("--out", "-o", type=Path, required=True)
+    c.add_argument("--method", choices=CLONE_METHODS, default=DEFAULT_CLONE,
+                   help=f"cloning method (default {DEFAULT_CLONE})")
+    c.add_argument("--intensity", type=float, default=1.0,
+                   help="0.5 is about a small smile made from a big one; above 1 exaggerates")
+    c.add_argument("--template", "-t", default=None, help="template (default: recorded in the files)")
 
     s = sub.add_parser("subdivide", help="Loop-subdivide a triangle mesh")
     s.add_argument("mesh", type=Path)
@@ -79,7 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return {"fit": _fit, "register": _register, "subdivide": _subdivide,
-                "templates": _templates}[args.command](args)
+                "templates": _templates, "expression": _expression,
+                "clone": _clone}[args.command](args)
     except (ValueError, FileNotFoundError) as e:
         print(f"mimic {args.command}: error: {e}", file=sys.stderr)
         return 2
@@ -101,8 +129,13 @@ def _fit(args) -> int:
     template = load_template(args.template)
     scan = read_mesh(args.scan)
     lm = read_landmarks(args.landmarks)
+    neutral = None
+    if args.neutral:
+        neutral_mesh = read_mesh(args.neutral)
+        _same_template([neutral_mesh], [str(args.neutral)], template)
+        neutral = neutral_mesh.vertices
     t_read = (time.perf_counter() - t0) * 1e3
-    options = FitOptions(method=args.method, subdivisions=args.subdivisions,
+    options = FitOptions(method=args.method, subdivisions=args.subdivisions, neutral=neutral,
                          landmarks_used=_landmark_names(args.landmarks_used, template, lm.names),
                          registration_landmarks=_landmark_names(args.registration_landmarks, template),
                          kernel=args.kernel, length_scale=args.length_scale,
@@ -124,6 +157,54 @@ def _fit(args) -> int:
           + (f"; outlying landmarks: {', '.join(outliers)}" if outliers else ""))
     for w in reg.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    return 0
+
+
+def _same_template(meshes, names, template=None):
+    """The template the fitted heads were made with (from the files, or `template`); a clear
+    error if they disagree with each other or with it."""
+    recorded = {n: m.meta.get("template") for m, n in zip(meshes, names) if m.meta.get("template")}
+    kinds = set(recorded.values())
+    if len(kinds) > 1:
+        raise ValueError("the heads were fitted to different templates: " +
+                         ", ".join(f"{n} on {t}" for n, t in recorded.items()))
+    if template is not None and kinds and template.name not in kinds:
+        raise ValueError(f"{', '.join(recorded)} were fitted to {kinds.pop()}, not to "
+                         f"template {template.name}")
+    return template or load_template(kinds.pop() if kinds else "ict_skin")
+
+
+def _expression(args) -> int:
+    neutral, expression = read_mesh(args.neutral), read_mesh(args.expression)
+    template = _same_template([neutral, expression], [str(args.neutral), str(args.expression)],
+                              load_template(args.template) if args.template else None)
+    mv = motion_vectors(neutral.vertices, expression.vertices, template,
+                        stabilise=not args.no_stabilise)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    t = mv.stabilisation
+    np.savez_compressed(args.out, motion_vectors=mv.vectors, unstabilised=mv.unstabilised,
+                        stabilisation=np.asarray(t.matrix()), template=template.name,
+                        level=mv.level)
+    d = mv.as_dict()
+    print(f"{args.out}: {d['vertices']} motion vectors in the neutral's frame; length median "
+          f"{d['length_median']:.2f}, p95 {d['length_p95']:.2f}; stabilisation turned the head "
+          f"{d['stabilisation']['rotation_deg']:.2f} degrees (plain subtraction differs by "
+          f"{d['unstabilised_difference_median']:.2f} median)")
+    return 0
+
+
+def _clone(args) -> int:
+    paths = [args.source_neutral, args.source_expression, args.target_neutral]
+    meshes = [read_mesh(p) for p in paths]
+    template = _same_template(meshes, [str(p) for p in paths],
+                              load_template(args.template) if args.template else None)
+    sn, se, tn = meshes
+    out = clone(sn.vertices, se.vertices, tn.vertices, template, method=args.method,
+                intensity=validate.scalar("intensity", args.intensity))
+    write_mesh(args.out, Mesh(out, tn.faces, dict(tn.meta)))
+    moved = np.linalg.norm(out - tn.vertices, axis=1)
+    print(f"{args.out}: {len(out)} vertices in the target's frame ({args.method}, intensity "
+          f"{args.intensity:g}); displacement median {np.median(moved):.2f}, max {moved.max():.2f}")
     return 0
 
 

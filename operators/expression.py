@@ -8,7 +8,9 @@ rigid regions, and bring one person's motion into the other's orientation before
 Methods of cloning:
 - ``transfer`` (default): deformation transfer (Sumner & Popović 2004) in its gradient form. Each
   triangle's deformation is applied to the target's own triangle, so motion follows the target's
-  shape and orientation rather than being copied as offsets. One factorisation per target.
+  shape, size and orientation rather than being copied as offsets; a weak pull toward the
+  source's motion keeps it from drifting far from the still parts it is anchored on. One
+  factorisation per target.
 - ``thesis``: eq. 3.9-3.12, the motion vectors scaled per axis by the ratio of the target's
   bounding box to the source's, then one Laplacian smoothing.
 - ``offsets``: the motion vectors rotated into the target's orientation and added, unscaled (a
@@ -121,19 +123,36 @@ class Cloner:
     #: squinting eye still (measured: up to 1.3 mm median error on the shared smiles, against
     #: 0.94 with the rigid parts).
     anchor_regions: tuple = ("rigid",)
+    #: Deformation transfer's weak pull of each vertex toward the source's motion (rotated and
+    #: scaled into the target), relative to the Laplacian: gradients set the shape of the
+    #: motion on the target's own triangles, this keeps it from drifting far from the anchors.
+    #: Measured on the shared smiles (12 clones): median error at most 1.00 mm with none,
+    #: 0.83 at 0.03, 0.81 at 0.1 and beyond (where it becomes the offsets).
+    motion_weight: float = 0.03
 
     def __post_init__(self):
         self.target_neutral = validate.points("target_neutral", self.target_neutral)
         self.level = head_level(self.template, self.target_neutral, "target_neutral")
         self.rigid = _rigid_mask(self.template, self.level, self.rigid_regions)
         self.anchors = _rigid_mask(self.template, self.level, self.anchor_regions)
+        self.motion_weight = validate.scalar("motion_weight", self.motion_weight, nonnegative=True)
         self._transfer = None
+        self._to_head = None
 
     def _solver(self):
         if self._transfer is None:
             faces = np.asarray(self.template.subdivision(self.level).refined_faces)
-            self._transfer = core.DeformationTransfer(self.target_neutral, faces, self.anchors, 1.0)
+            self._transfer = core.DeformationTransfer(self.target_neutral, faces, self.anchors,
+                                                      1.0, self.motion_weight)
         return self._transfer
+
+    def _head_axes(self) -> np.ndarray:
+        """The rotation that turns the target into the template's orientation."""
+        if getattr(self, "_to_head", None) is None:
+            rest = self.template.rest_shape(self.level)
+            t = core.align_on_region(self.target_neutral, rest, self.rigid, False)
+            self._to_head = np.asarray(t.rotation)
+        return self._to_head
 
     def prepare(self) -> None:
         """Factorises the target's system now (it is otherwise done by the first clone)."""
@@ -158,11 +177,15 @@ class Cloner:
         if method == "offsets":
             return self.target_neutral + intensity * motion
         if method == "thesis":
-            # The boxes of the target and of the source expression in its own size (eq. 3.10).
+            # The boxes of the target and of the source expression in its own size (eq. 3.10),
+            # measured along the head's own axes (the template's: across, up, forward), so that
+            # the result does not depend on the frame the heads come in.
+            to_head = self._head_axes()
             source = (sn + np.asarray(mv.vectors)) @ rotation.T
             topo = self.template.topology(self.level)
-            return np.asarray(core.clone_thesis(self.target_neutral, motion, source, topo,
-                                                intensity, 0.5))
+            out = core.clone_thesis(self.target_neutral @ to_head.T, motion @ to_head.T,
+                                    source @ to_head.T, topo, intensity, 0.5)
+            return np.asarray(out) @ to_head
         se_t = sn_t + motion * to_target.scale
         return np.asarray(self._solver().transfer(sn_t, se_t, intensity))
 

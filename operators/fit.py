@@ -17,6 +17,7 @@ from . import validate
 from .landmarks import Landmarks
 from .mesh_io import Mesh
 from .progress import ProgressCallback, report
+from .expression import head_level
 from .dense import DenseOptions, DenseResult, ScanSurface, nicp_fit, thesis_projection
 from .registration import Registration, register
 from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
@@ -82,16 +83,36 @@ class FitOptions:
     #: keeps its place and only the motion is solved for.
     neutral: np.ndarray | None = None
     #: When fitting from the neutral: landmark motions (expression pick minus the neutral's
-    #: landmark) shorter than this (template mm) are taken as picking noise and shrunk to zero,
-    #: longer ones shortened by it (soft thresholding), so that still landmarks hold still.
-    landmark_motion_threshold: float = 2.0
+    #: landmark, template mm) shorter than the first value are taken as picking noise and
+    #: dropped, those longer than the second kept whole, and those between scaled linearly, so
+    #: that still landmarks hold still and moving ones pull.
+    landmark_motion_ramp: tuple = (1.5, 3.0)
+    #: The dense stage when fitting from the neutral. The person's own shape is already close,
+    #: so the ICP runs longer (12 iterations a stage, down to stiffness 0.3) and the landmarks
+    #: that moved hold harder. Measured on the shared smiles against 4 iterations and
+    #: stiffness 1: motion-vector error median 0.59-0.77 mm (was 0.62-0.87) and 1.12-1.41 mm
+    #: where the face moves more than 3 mm (was 1.15-1.57).
+    dense_from_neutral: DenseOptions = field(default_factory=lambda: DenseOptions(
+        stiffness=(100.0, 30.0, 10.0, 3.0, 1.0, 0.3), iterations_per_stage=12,
+        landmark_weight=3.0))
 
     def validated(self) -> "FitOptions":
         validate.choice("method", self.method, METHODS)
         validate.integer("subdivisions", self.subdivisions, low=0, high=3)
         validate.choice("until", self.until, STAGES)
         self.dense.validated()
+        self.dense_from_neutral.validated()
+        ramp = [validate.scalar("landmark_motion_ramp", x, nonnegative=True)
+                for x in self.landmark_motion_ramp]
+        if len(ramp) != 2 or ramp[1] < ramp[0]:
+            raise ValueError(f"`landmark_motion_ramp` should be (start, end) with start <= end, "
+                             f"got {self.landmark_motion_ramp!r}")
+        self.landmark_motion_ramp = tuple(ramp)
         return self
+
+    def dense_options(self) -> DenseOptions:
+        """The dense stage's settings: `dense`, or `dense_from_neutral` with a neutral."""
+        return self.dense if self.neutral is None else self.dense_from_neutral
 
     def resolved_method(self) -> Method:
         m = METHODS[self.method]
@@ -122,7 +143,10 @@ class FitResult:
         return self.vertices if frame == "template" else self.registration.to_scan(self.vertices)
 
     def mesh(self, frame: str = "template") -> Mesh:
-        return Mesh(self.vertices_in(frame), self.faces)
+        """The fitted head as a Mesh, recording its template, level and frame (kept in the files
+        Mimic writes, so that expressions can check what they are given)."""
+        return Mesh(self.vertices_in(frame), self.faces,
+                    {"template": self.template.name, "level": self.level, "frame": frame})
 
     def landmark_table(self) -> list[dict]:
         """Per scan landmark: its distance to the template's landmark after registration, after
@@ -156,25 +180,23 @@ def person_template(template: Template, neutral: np.ndarray) -> Template:
     from ._native import core
 
     n = validate.points("neutral", neutral)
-    if len(n) != template.num_vertices:
-        raise ValueError(f"`neutral` has {len(n)} vertices but template {template.name} has "
-                         f"{template.num_vertices}: give the neutral fit at subdivision level 0, "
-                         "on the same template")
+    # A subdivided fit keeps the template's vertices first (on the scan, where it was fitted).
+    n = n[: template.num_vertices] if head_level(template, n, "neutral") else n
     face = template.regions.get("face", np.ones(template.num_vertices, bool))
     to_template = core.align_on_region(n, template.vertices, face, True)
-    return template.with_shape(np.asarray(to_template.apply(n)), f"{template.name} as the neutral")
+    return template.with_shape(np.asarray(to_template.apply(n)))
 
 
-def shrink_landmark_motion(template: Template, targets: Landmarks, threshold: float) -> Landmarks:
-    """Targets moved toward the template's own landmarks: each motion m becomes
-    m * max(0, 1 - threshold / |m|). Two picks of a landmark that did not move differ by the
-    picking noise; this keeps that noise out of an expression fit."""
-    threshold = validate.scalar("landmark_motion_threshold", threshold, nonnegative=True)
+def shrink_landmark_motion(template: Template, targets: Landmarks, ramp=(1.5, 3.0)) -> Landmarks:
+    """Targets moved toward the template's own landmarks: a motion m (target minus the
+    template's landmark) of length |m| is kept in the proportion clip((|m| - a) / (b - a), 0, 1)
+    for ramp (a, b). Two picks of a landmark that did not move differ by picking noise (about
+    1 mm on the shared scans); this keeps that noise out of an expression fit."""
+    a, b = (validate.scalar("landmark_motion_ramp", x, nonnegative=True) for x in ramp)
     base = template.landmark_positions(targets.names)
     m = targets.positions - base
-    length2 = np.sum(m * m, axis=1, keepdims=True)
-    # The non-negative garrote: short motions vanish, long ones are hardly shortened.
-    keep = np.clip(1.0 - threshold ** 2 / np.maximum(length2, 1e-24), 0.0, None)
+    length = np.linalg.norm(m, axis=1, keepdims=True)
+    keep = (length > a).astype(float) if b <= a else np.clip((length - a) / (b - a), 0.0, 1.0)
     return Landmarks(list(targets.names), base + m * keep, targets.units, dict(targets.meta))
 
 
@@ -269,7 +291,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     # 2. Sparse adaptation.
     targets = warp_landmarks.transformed(reg.matrix, "mm")
     if options.neutral is not None:
-        targets = shrink_landmark_motion(template, targets, options.landmark_motion_threshold)
+        targets = shrink_landmark_motion(template, targets, options.landmark_motion_ramp)
     if last >= STAGES.index("sparse"):
         report(progress, "rbf warp", 0.2)
         sp = clock("rbf", sparse_fit, template, targets, kernel=method.kernel,
@@ -295,7 +317,8 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
             helper.start()
             try:
                 dense = nicp_fit(template, vertices, surface, targets, options.subdivisions,
-                                 options.dense, excluded, clock, progress, before_refine=helper.join)
+                                 options.dense_options(), excluded, clock, progress,
+                                 before_refine=helper.join)
             finally:
                 helper.join()
         else:
@@ -304,7 +327,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
             refined = clock("subdivide", loop.refine, vertices)
             report(progress, "cylindrical projection", 0.6)
             dense = thesis_projection(template, refined, options.subdivisions, surface,
-                                      options.dense, clock)
+                                      options.dense_options(), clock)
         vertices, faces, level = dense.vertices, dense.faces, dense.level
         stages.append("dense")
     else:

@@ -11,7 +11,7 @@ import gzip
 import io
 import lzma
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +30,12 @@ _PLY_TYPES = {
 @dataclass
 class Mesh:
     """A triangle mesh. ``vertices`` (N,3) float64; ``faces`` (F,3) int32, possibly empty for a
-    point cloud."""
+    point cloud. ``meta`` holds what Mimic records in the files it writes (the template and the
+    subdivision level of a fitted head), and reads back."""
 
     vertices: np.ndarray
     faces: np.ndarray
+    meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.vertices = validate.points("vertices", self.vertices)
@@ -67,6 +69,7 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
         data = _COMPRESSION[suffixes[-1]](data)
         suffixes = suffixes[:-1]
     kind = suffixes[-1] if suffixes else ""
+    meta = _read_meta(data)
     try:
         if kind == ".ply":
             vertices, polygons = _read_ply(data)
@@ -79,9 +82,39 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
     if len(vertices) == 0:
         raise ValueError(f"{path.name}: the mesh is empty (no vertices)")
     try:
-        return Mesh(vertices, triangulate(polygons, vertices))
+        return Mesh(vertices, triangulate(polygons, vertices), meta)
     except ValueError as e:
         raise ValueError(f"{path.name}: {e}") from None
+
+
+_META_TAG = "mimic:"
+
+
+def _read_meta(data: bytes) -> dict:
+    """`key=value` pairs from the "mimic:" comment lines at the top of a PLY or OBJ file."""
+    head = data[:4096].decode("ascii", "replace")
+    meta = {}
+    for line in head.splitlines():
+        if line.startswith("comment "):          # PLY
+            text = line[len("comment "):]
+        elif line.startswith("#"):               # OBJ
+            text = line[1:].strip()
+        else:
+            text = ""
+        if text.startswith(_META_TAG):
+            for pair in text[len(_META_TAG):].split():
+                key, _, value = pair.partition("=")
+                meta[key] = int(value) if value.isdigit() else value
+        if line.startswith("end_header"):
+            break
+    return meta
+
+
+def _meta_lines(mesh: Mesh) -> list[str]:
+    if not mesh.meta:
+        return []
+    return [_META_TAG + " " + " ".join(f"{k}={v}" for k, v in mesh.meta.items()
+                                       if " " not in str(v))]
 
 
 def write_mesh(path: str | os.PathLike, mesh: Mesh) -> None:
@@ -309,7 +342,8 @@ def _read_ply_ascii(body: bytes, elements):
 
 def _ply_bytes(mesh: Mesh) -> bytes:
     header = ("ply\nformat binary_little_endian 1.0\ncomment written by Mimic\n"
-              f"element vertex {mesh.num_vertices}\n"
+              + "".join(f"comment {line}\n" for line in _meta_lines(mesh))
+              + f"element vertex {mesh.num_vertices}\n"
               "property double x\nproperty double y\nproperty double z\n"
               f"element face {mesh.num_faces}\n"
               "property list uchar int vertex_indices\nend_header\n").encode("ascii")
@@ -345,6 +379,8 @@ def _read_obj(data: bytes):
 def _obj_bytes(mesh: Mesh) -> bytes:
     out = io.StringIO()
     out.write("# written by Mimic\n")
+    for line in _meta_lines(mesh):
+        out.write(f"# {line}\n")
     np.savetxt(out, mesh.vertices, fmt="v %.6f %.6f %.6f")
     np.savetxt(out, mesh.faces + 1, fmt="f %d %d %d")
     return out.getvalue().encode("ascii")

@@ -106,7 +106,7 @@ class Template:
         a person's fitted neutral, to fit that person's expressions from. Operators that depend
         on the topology alone are shared with this template."""
         v = validate.points("vertices", vertices, rows=self.num_vertices)
-        other = Template(name or f"{self.name} (person)", v, self.faces, list(self.landmark_names),
+        other = Template(name or self.name, v, self.faces, list(self.landmark_names),
                          self.landmark_corners, self.landmark_weights, dict(self.regions),
                          dict(self.landmark_sets), dict(self.landmark_info), self.path,
                          self.mirror, dict(self.region_info))

@@ -72,3 +72,26 @@ def scan_data():
             _cache[name] = ScanData(name)
         return _cache[name]
     return load
+
+
+_fits = {}
+
+
+@pytest.fixture(scope="session")
+def fitted(scan_data, template):
+    """fitted("S1_big_smile", from_neutral=True) -> FitResult, fitted once per session. With
+    from_neutral, an expression scan is fitted from the person's own fitted neutral (scan frame),
+    as a user fits expressions."""
+    from mimic.operators import FitOptions, fit
+
+    def get(name, method="nicp", from_neutral=False):
+        key = (name, method, from_neutral)
+        if key not in _fits:
+            neutral = None
+            if from_neutral:
+                neutral = get(name.split("_")[0] + "_neutral", method).vertices_in("scan")
+            s = scan_data(name)
+            _fits[key] = fit(s.mesh, s.landmarks, template, FitOptions(method=method, neutral=neutral))
+        return _fits[key]
+    return get
+

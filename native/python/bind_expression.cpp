@@ -22,9 +22,10 @@ void bind_expression(py::module_& m) {
         py::arg("smoothing") = 0.5, py::call_guard<py::gil_scoped_release>());
   py::class_<DeformationTransfer>(m, "DeformationTransfer",
                                   "Deformation transfer onto one target, factorised once.")
-      .def(py::init<const PointsRef&, const TrianglesRef&, const Mask&, double>(),
+      .def(py::init<const PointsRef&, const TrianglesRef&, const Mask&, double, double>(),
            py::arg("target_neutral"), py::arg("triangles"), py::arg("anchors"),
-           py::arg("anchor_weight") = 1.0, py::call_guard<py::gil_scoped_release>())
+           py::arg("anchor_weight") = 1.0, py::arg("motion_weight") = 0.0,
+           py::call_guard<py::gil_scoped_release>())
       .def("transfer", &DeformationTransfer::transfer, py::arg("source_neutral"),
            py::arg("source_expression"), py::arg("intensity") = 1.0,
            py::call_guard<py::gil_scoped_release>())

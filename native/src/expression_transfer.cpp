@@ -112,7 +112,7 @@ struct DeformationTransfer::Factor {
 
 DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
                                          const TrianglesRef& triangles, const Mask& anchors,
-                                         double anchor_weight)
+                                         double anchor_weight, double motion_weight)
     : target_(target_neutral),
       triangles_(triangles),
       anchors_(anchors),
@@ -131,6 +131,9 @@ DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
   }
   if (!(anchor_weight_ > 0.0) || !std::isfinite(anchor_weight_)) {
     throw InvalidInput(where + ": anchor_weight must be positive");
+  }
+  if (!(motion_weight >= 0.0) || !std::isfinite(motion_weight)) {
+    throw InvalidInput(where + ": motion_weight must be non-negative");
   }
   // The gradient of a function linear on each triangle: 3 rows (x, y, z) per triangle.
   std::vector<Eigen::Triplet<double>> g;
@@ -162,6 +165,16 @@ DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
   const double scale = area_.mean() > 0.0 ? l.diagonal().mean() : 1.0;
   for (Eigen::Index i = 0; i < n; ++i) {
     if (anchors_[i]) l.coeffRef(i, i) += anchor_weight_ * scale;
+  }
+  // The motion term: each vertex's area (a third of its triangles'), relative to the mean.
+  motion_weights_ = Eigen::VectorXd::Zero(n);
+  if (motion_weight > 0.0) {
+    for (Eigen::Index t = 0; t < nf; ++t) {
+      for (int k = 0; k < 3; ++k) motion_weights_[triangles_(t, k)] += area_[t] / 3.0;
+    }
+    const double mean = motion_weights_.mean();
+    motion_weights_ *= mean > 0.0 ? motion_weight * scale / mean : 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) l.coeffRef(i, i) += motion_weights_[i];
   }
   factor_->llt.compute(l);
   if (factor_->llt.info() != Eigen::Success) {
@@ -204,6 +217,10 @@ Points DeformationTransfer::transfer(const PointsRef& source_neutral,
   Eigen::MatrixXd rhs = gradient_.transpose() * (w.asDiagonal() * desired);
   for (Eigen::Index i = 0; i < target_.rows(); ++i) {
     if (anchors_[i]) rhs.row(i) += anchor_weight_ * target_.row(i);
+    if (motion_weights_[i] > 0.0) {
+      rhs.row(i) += motion_weights_[i] *
+                    (target_.row(i) + intensity * (source_expression.row(i) - source_neutral.row(i)));
+    }
   }
   Eigen::MatrixXd x = factor_->llt.solve(rhs);
   if (!x.allFinite()) throw SolverError(where + ": the solve failed");

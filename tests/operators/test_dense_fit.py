@@ -10,15 +10,17 @@ from mimic.operators.evaluate import fidelity
 # all-vertex correspondence p95, flipped triangles.
 MARKS = {"scanned_median": 1.2, "scanned_p95": 4.0, "surface_median": 0.1, "all_p95": 6.0}
 
-_fits = {}
+_fidelity = {}
 
 
-def _fit(scan_data, template, name, method="nicp"):
-    if (name, method) not in _fits:
-        s = scan_data(name)
-        r = fit(s.mesh, s.landmarks, template, FitOptions(method=method))
-        _fits[name, method] = (r, fidelity(r, s.truth))
-    return _fits[name, method]
+@pytest.fixture
+def _fit(fitted, scan_data):
+    def get(name, method="nicp"):
+        if (name, method) not in _fidelity:
+            r = fitted(name, method)
+            _fidelity[name, method] = (r, fidelity(r, scan_data(name).truth))
+        return _fidelity[name, method]
+    return get
 
 
 def _figures(f):
@@ -29,8 +31,8 @@ def _figures(f):
 
 
 @pytest.mark.parametrize("name", ["S1_neutral", "S2_neutral", "S3_small_smile"])
-def test_default_method_meets_the_pass_marks(scan_data, template, name):
-    r, f = _fit(scan_data, template, name)
+def test_default_method_meets_the_pass_marks(_fit, name):
+    r, f = _fit(name)
     figures = _figures(f)
     for key, mark in MARKS.items():
         assert figures[key] <= mark, (key, figures[key])
@@ -39,9 +41,9 @@ def test_default_method_meets_the_pass_marks(scan_data, template, name):
 
 
 @pytest.mark.parametrize("name", ["S1_neutral", "S2_neutral", "S3_small_smile"])
-def test_default_beats_the_thesis_method_on_every_figure(scan_data, template, name):
-    _, ours = _fit(scan_data, template, name)
-    _, thesis = _fit(scan_data, template, name, "thesis")
+def test_default_beats_the_thesis_method_on_every_figure(_fit, name):
+    _, ours = _fit(name)
+    _, thesis = _fit(name, "thesis")
     a, b = _figures(ours), _figures(thesis)
     for key in MARKS:
         assert a[key] < b[key], (key, a[key], b[key])
@@ -64,9 +66,9 @@ def _damaged(scan, landmarks, kind):
 
 
 @pytest.mark.parametrize("kind", ["holes", "outliers", "reversed"])
-def test_a_damaged_scan_still_fits(scan_data, template, kind):
+def test_a_damaged_scan_still_fits(_fit, scan_data, template, kind):
     s = scan_data("S1_neutral")
-    clean, clean_f = _fit(scan_data, template, "S1_neutral")
+    clean, clean_f = _fit("S1_neutral")
     damaged = _damaged(s.mesh, s.landmarks, kind)
     if kind == "holes":
         assert 1500 < s.mesh.num_faces - damaged.num_faces < 3000  # five discs of 10 mm
@@ -102,9 +104,9 @@ def test_a_point_cloud_is_refused_for_the_dense_stage(scan_data, template):
     assert len(fit(cloud, s.landmarks, template, FitOptions(until="sparse")).vertices) == 11248
 
 
-def test_a_scan_in_metres_fits_the_same(scan_data, template):
+def test_a_scan_in_metres_fits_the_same(_fit, scan_data, template):
     s = scan_data("S2_neutral")
-    clean, _ = _fit(scan_data, template, "S2_neutral")
+    clean, _ = _fit("S2_neutral")
     lm = Landmarks(s.landmarks.names, s.landmarks.positions / 1000.0, "m")
     r = fit(Mesh(s.mesh.vertices / 1000.0, s.mesh.faces), lm, template)
     assert np.abs(r.vertices_in("scan") * 1000.0 - clean.vertices_in("scan")).max() < 0.1

@@ -48,10 +48,16 @@ Points clone_thesis(const PointsRef& target_neutral, const PointsRef& motion,
 /// Deformation transfer onto one target neutral. The deformation of each source triangle (its
 /// 3 by 3 deformation gradient, Sumner & Popović) is applied to the matching target triangle,
 /// and the target vertices that best agree with all of them are solved for:
-///     min Σ_t area_t |∇_t x − S_t ∇_t x_target|²  +  w Σ_anchors |x_a − x_target,a|²,
-/// a Poisson system L x = b whose matrix (the target's cotangent Laplacian and the anchors)
-/// depends on the target alone. It is factorised once, here; each expression is then a
-/// right-hand side and two triangular solves.
+///     min Σ_t area_t |∇_t x − S_t ∇_t x_target|²  +  w Σ_anchors |x_a − x_target,a|²
+///         + μ Σ_v area_v |x_v − (x_target,v + m_v)|²,
+/// a Poisson system L x = b whose matrix (the target's cotangent Laplacian, the anchors and the
+/// motion term) depends on the target alone. It is factorised once, here; each expression is
+/// then a right-hand side and two triangular solves.
+///
+/// The last term (weight μ, off by default) holds each vertex weakly to the source's motion m
+/// (source expression − source neutral, as given in the target's orientation): gradients fix
+/// the motion's shape but not its place, and integrated from anchors far away (the forehead and
+/// the ears for a mouth) small errors in them add up to a drift that a weak pull removes.
 class DeformationTransfer {
  public:
   /// @param[in] target_neutral  #V by 3
@@ -59,8 +65,9 @@ class DeformationTransfer {
   /// @param[in] anchors         #V flags of vertices held near the target (the rigid regions),
   ///                            at least one
   /// @param[in] anchor_weight   w, relative to the mean diagonal of the Laplacian
+  /// @param[in] motion_weight   μ, the same way (0: gradients and anchors alone)
   DeformationTransfer(const PointsRef& target_neutral, const TrianglesRef& triangles,
-                      const Mask& anchors, double anchor_weight = 1.0);
+                      const Mask& anchors, double anchor_weight = 1.0, double motion_weight = 0.0);
   ~DeformationTransfer();
   DeformationTransfer(const DeformationTransfer&) = delete;
   DeformationTransfer& operator=(const DeformationTransfer&) = delete;
@@ -83,6 +90,7 @@ class DeformationTransfer {
   Eigen::SparseMatrix<double> gradient_;  // 3F by V
   Eigen::VectorXd area_;                  // F
   Eigen::MatrixXd target_gradients_;      // 3F by 3: ∇ of the target's x, y, z per triangle
+  Eigen::VectorXd motion_weights_;        // V: the motion term's weight per vertex
   std::unique_ptr<Factor> factor_;
 };
 
