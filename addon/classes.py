@@ -1,7 +1,7 @@
 """Registers the add-on's classes and its scene settings."""
 import bpy
 
-from . import ops, properties, ui
+from . import expression_ops, ops, properties, ui
 
 classes = (
     properties.MimicSettings,
@@ -10,8 +10,13 @@ classes = (
     ops.MIMIC_OT_import_landmarks,
     ops.MIMIC_OT_export_landmarks,
     ops.MIMIC_OT_place_landmarks,
+    ops.MIMIC_OT_import_head,
+    expression_ops.MIMIC_OT_add_expression_key,
+    expression_ops.MIMIC_OT_clone_expression,
+    expression_ops.MIMIC_OT_exchange_expressions,
     ui.VIEW3D_PT_mimic_fit,
     ui.VIEW3D_PT_mimic_landmarks,
+    ui.VIEW3D_PT_mimic_expressions,
 )
 
 

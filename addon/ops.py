@@ -8,37 +8,20 @@ import numpy as np
 from bpy_extras import view3d_utils
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from . import blender_mesh, landmark_objects
-from .operators import Landmarks, Mesh, read_landmarks, write_landmarks
+from . import blender_mesh, landmark_objects, shape_keys
+from .operators import Landmarks, Mesh, read_landmarks, read_mesh, write_landmarks
 from .operators.fit import FitOptions, fit
 from .operators.landmarks import choose_frame
 from .operators.quality import error_colours, measure
 from .operators.template import DEFAULT_TEMPLATE, load_template
 from .placement import PlacementSession
+from .progress import WindowProgress
 
 #: Landmarks farther than this fraction of the scan's size from it mean the file does not belong
 #: to the mesh (or to any axis convention of it).
 _LANDMARKS_OFF_SCAN = 0.05
 _BLEND_FILE = Path(__file__).resolve().parent / "blend_files" / "generic_head.blend"
 _ERRORS = (ValueError, FileNotFoundError, RuntimeError)
-
-
-class _Progress:
-    """Maps the pipeline's progress(stage, fraction) onto the window manager's progress bar."""
-
-    def __init__(self, context):
-        self.wm = context.window_manager
-
-    def __enter__(self):
-        self.wm.progress_begin(0, 100)
-        return self
-
-    def __call__(self, stage, fraction):
-        self.wm.progress_update(int(round(100 * fraction)))
-
-    def __exit__(self, *exc):
-        self.wm.progress_end()
-        return False
 
 
 def _template(context):
@@ -91,9 +74,18 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             vertices, tris = blender_mesh.mesh_arrays(scan_obj)
             lm, axes = _scan_landmarks(settings, scan_obj, vertices)
             template = _template(context)
+            neutral_obj = settings.neutral_object
+            if neutral_obj is not None and neutral_obj.name not in context.scene.objects:
+                neutral_obj = None  # deleted since it was chosen
+            if neutral_obj == scan_obj:
+                raise ValueError(f"{scan_obj.name} cannot be fitted from itself: choose the "
+                                 "person's fitted neutral under \"From neutral\", or none")
+            neutral = None if neutral_obj is None else shape_keys.world_vertices_in(
+                scan_obj, neutral_obj, shape_keys.neutral_vertices(neutral_obj))
             options = FitOptions(method=settings.method, subdivisions=settings.subdivisions,
-                                 landmarks_used=[n for n in lm.names if n in template.landmark_names])
-            with _Progress(context) as progress:
+                                 landmarks_used=[n for n in lm.names if n in template.landmark_names],
+                                 neutral=neutral)
+            with WindowProgress(context) as progress:
                 result = fit(Mesh(vertices, tris), lm, template, options, progress)
             fitted = result.vertices_in("scan")
             quality = measure(result) if result.scan_surface is not None else None
@@ -122,11 +114,14 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         info = {"scan": scan_obj.name, "method": result.method.name, "subdivisions": result.level,
                 "template": result.template.name, "landmark_axes": axes,
                 "landmarks_used": list(result.scan_landmarks.names),
-                "scale_mm_per_unit": reg.scale, "outliers": outliers}
+                "scale_mm_per_unit": reg.scale, "outliers": outliers,
+                "from_neutral": neutral_obj.name if neutral_obj is not None else None}
         if quality is not None:
             info["quality"] = quality.as_dict()
         obj["mimic_fit"] = json.dumps(info)
-        obj["mimic_template"] = result.template.name
+        obj[shape_keys.TEMPLATE_PROPERTY] = result.template.name
+        if neutral_obj is not None:
+            obj[shape_keys.PERSON_PROPERTY] = shape_keys.person_name(neutral_obj)
         for o in context.selected_objects:
             o.select_set(False)
         obj.select_set(True)
@@ -136,6 +131,61 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         if outliers:
             msg += f"; left out mis-placed landmarks {', '.join(outliers)}"
         self.report({"WARNING"} if outliers or reg.warnings else {"INFO"}, msg)
+        return {"FINISHED"}
+
+
+class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
+    """Import heads fitted on the command line (PLY or OBJ, compressed or not), keeping their
+    vertex order and the template they were fitted to"""
+
+    bl_idname = "mimic.import_head"
+    bl_label = "Import Fitted Heads"
+    bl_options = {"REGISTER", "UNDO"}
+    filter_glob: bpy.props.StringProperty(default="*.ply;*.obj;*.gz;*.xz", options={"HIDDEN"})
+    files: bpy.props.CollectionProperty(type=bpy.types.OperatorFileListElement,
+                                        options={"HIDDEN", "SKIP_SAVE"})
+    directory: bpy.props.StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
+    axes: bpy.props.EnumProperty(
+        name="Axes", default="Y_UP",
+        items=[("Y_UP", "Y up", "The file is +Y up (Mimic's template frame and the shared "
+                                "scans): turn it to Blender's +Z up"),
+               ("AS_IS", "As in the file", "Keep the file's coordinates")])
+
+    def execute(self, context):
+        paths = [Path(self.directory) / f.name for f in self.files if f.name] or [Path(self.filepath)]
+        collection = context.collection or context.scene.collection
+        try:
+            # Read every file before making anything.
+            heads = []
+            for path in paths:
+                mesh = read_mesh(path)
+                v = blender_mesh.y_up_to_z_up(mesh.vertices) if self.axes == "Y_UP" else mesh.vertices
+                name = path.name.split(".")[0]
+                heads.append((name, v, mesh.faces, mesh.meta.get("template")))
+        except _ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        made = []
+        try:
+            for name, v, faces, template in heads:
+                obj = blender_mesh.new_mesh_object(name, v, faces, collection)
+                made.append(obj)
+                if template:
+                    obj[shape_keys.TEMPLATE_PROPERTY] = template
+        except _ERRORS as e:
+            for obj in made:
+                me = obj.data
+                bpy.data.objects.remove(obj)
+                bpy.data.meshes.remove(me)
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        for o in context.selected_objects:
+            o.select_set(False)
+        for obj in made:
+            obj.select_set(True)
+        context.view_layer.objects.active = made[-1]
+        self.report({"INFO"}, f"Imported {len(made)} head{'s' if len(made) != 1 else ''}: "
+                              + ", ".join(o.name for o in made))
         return {"FINISHED"}
 
 

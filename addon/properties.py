@@ -1,12 +1,18 @@
 """Settings of the add-on, kept on the scene (bpy.types.Scene.mimic)."""
 import bpy
 
+from .expression_ops import METHOD_ITEMS as _CLONE_ITEMS
+from .operators.expression import DEFAULT_CLONE
 from .operators.fit import DEFAULT_METHOD, METHODS
 from .operators.template import DEFAULT_TEMPLATE, load_template
 
 AXES = [("AUTO", "Auto", "Use whichever of the two conventions puts the landmarks on the scan"),
         ("AS_IS", "As in the mesh", "The file's coordinates are the mesh's own"),
         ("Y_UP", "Y up", "The file is Y-up and the mesh was converted to Blender's Z-up on import")]
+
+
+def _is_mesh(self, obj):
+    return obj.type == "MESH"
 
 
 _set_items = []  # Blender needs the enum's strings to outlive the callback
@@ -48,3 +54,14 @@ class MimicSettings(bpy.types.PropertyGroup):
     placement_set: bpy.props.EnumProperty(
         name="Set", items=_landmark_set_items,
         description="The landmarks to place, in order")
+    neutral_object: bpy.props.PointerProperty(
+        name="From neutral", type=bpy.types.Object, poll=_is_mesh,
+        description="For an expression scan: the person's fitted neutral head to fit it from, so "
+                    "that what does not move keeps its place (empty: fit the generic head)")
+    clone_method: bpy.props.EnumProperty(
+        name="Method", items=_CLONE_ITEMS, default=DEFAULT_CLONE,
+        description="How an expression is put on another person's face")
+    clone_intensity: bpy.props.FloatProperty(
+        name="Intensity", default=1.0, soft_min=0.0, soft_max=2.0,
+        description="A factor on the cloned motion: 0.5 is about a small smile made from a big "
+                    "one; above 1 exaggerates")

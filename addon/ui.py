@@ -1,7 +1,7 @@
 """The add-on's panels, in the 3D view's sidebar under "Mimic"."""
 import bpy
 
-from . import landmark_objects
+from . import landmark_objects, shape_keys
 
 
 class VIEW3D_PT_mimic_fit(bpy.types.Panel):
@@ -22,8 +22,11 @@ class VIEW3D_PT_mimic_fit(bpy.types.Panel):
         layout.prop(settings, "landmark_axes")
         layout.prop(settings, "method")
         layout.prop(settings, "subdivisions")
+        layout.prop(settings, "neutral_object")
         layout.operator("mimic.fit_template", icon="MOD_SHRINKWRAP")
-        layout.operator("mimic.add_generic_head", icon="USER")
+        row = layout.row(align=True)
+        row.operator("mimic.add_generic_head", icon="USER")
+        row.operator("mimic.import_head", icon="IMPORT")
 
 
 class VIEW3D_PT_mimic_landmarks(bpy.types.Panel):
@@ -43,3 +46,35 @@ class VIEW3D_PT_mimic_landmarks(bpy.types.Panel):
         row.operator("mimic.export_landmarks", icon="EXPORT")
         layout.prop(settings, "placement_set")
         layout.operator("mimic.place_landmarks", icon="PIVOT_CURSOR")
+
+
+class VIEW3D_PT_mimic_expressions(bpy.types.Panel):
+    bl_label = "Expressions"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Mimic"
+
+    def draw(self, context):
+        layout = self.layout
+        settings = context.scene.mimic
+        heads = shape_keys.head_objects(context)
+        obj = context.active_object
+        if obj is not None and obj.type == "MESH":
+            own = shape_keys.own_expressions(obj)
+            layout.label(text=f"{shape_keys.person_name(obj)}: {len(own)} expression"
+                              f"{'s' if len(own) != 1 else ''} of their own", icon="SHAPEKEY_DATA")
+        else:
+            layout.label(text="Select fitted heads")
+        col = layout.column(align=True)
+        col.operator("mimic.add_expression_key", icon="ADD")
+        col.label(text="Active: the neutral; selected: the expression")
+        layout.prop(settings, "clone_method")
+        layout.prop(settings, "clone_intensity")
+        for idname, icon in (("mimic.clone_expression", "DUPLICATE"),
+                             ("mimic.exchange_expressions", "FILE_REFRESH")):
+            op = layout.operator(idname, icon=icon)
+            op.method = settings.clone_method
+            op.intensity = settings.clone_intensity
+        if len(heads) == 2 and shape_keys.active_key_name(heads[1]) is None:
+            layout.label(text="Clone takes the selected head's active shape key", icon="INFO")
+

@@ -1,0 +1,231 @@
+"""Expressions as shape keys in Blender, end to end: heads fitted on the command line are
+imported, a person's smile becomes a shape key, it is cloned onto another person and matches the
+command line's clone, survives a save and reload, animates, and failures leave nothing behind."""
+import json
+
+import bpy
+import numpy as np
+import pytest
+
+from conftest import SCANS, landmarks_path, mesh_vertices, scan_object, scene_state
+
+HEADS = ("S1_neutral", "S1_big_smile", "S2_neutral", "S2_small_smile")
+
+
+@pytest.fixture(scope="module")
+def head_files(tmp_path_factory):
+    """The heads, fitted by `mimic fit` (expressions from the person's fitted neutral)."""
+    from mimic.operators.cli import main
+    out = tmp_path_factory.mktemp("heads")
+    for name in HEADS:
+        person, expression = name.split("_", 1)
+        args = ["fit", str(SCANS / f"{name}.ply.xz"), "-l", landmarks_path(name), "-o",
+                str(out / f"{name}.ply"), "--frame", "scan", "-q"]
+        if expression != "neutral":
+            args += ["--neutral", str(out / f"{person}_neutral.ply")]
+        assert main(args) == 0
+    return out
+
+
+def _import(head_files, *names):
+    files = [{"name": f"{n}.ply"} for n in names]
+    assert bpy.ops.mimic.import_head(directory=str(head_files), files=files) == {"FINISHED"}
+    return [bpy.data.objects[n] for n in names]
+
+
+def _select(active, *others):
+    for o in bpy.context.view_layer.objects:
+        o.select_set(False)
+    for o in (active, *others):
+        o.select_set(True)
+    bpy.context.view_layer.objects.active = active
+
+
+def _key(obj, name):
+    block = obj.data.shape_keys.key_blocks[name]
+    co = np.empty(len(block.data) * 3, np.float32)
+    block.data.foreach_get("co", co)
+    return co.reshape(-1, 3).astype(np.float64)
+
+
+def _z_up(points):
+    from mimic.blender_mesh import y_up_to_z_up
+    return y_up_to_z_up(points)
+
+
+def test_import_keeps_the_heads_and_their_template(head_files):
+    from mimic.operators import read_mesh
+    n, e = _import(head_files, "S1_neutral", "S1_big_smile")
+    assert n["mimic_template"] == "ict_skin" and len(n.data.vertices) == 11248
+    expected = _z_up(read_mesh(head_files / "S1_neutral.ply").vertices)
+    assert np.abs(mesh_vertices(n) - expected).max() < 1e-4
+    assert bpy.context.view_layer.objects.active == e
+
+
+def test_shape_key_clone_matches_the_command_line_and_survives_a_reload(head_files, tmp_path):
+    from mimic.operators import cli, motion_vectors, read_mesh
+    s1, s1_smile, s2 = _import(head_files, "S1_neutral", "S1_big_smile", "S2_neutral")
+    # 1. The smile as a shape key of S1, stabilised, at value 0.
+    _select(s1, s1_smile)
+    assert bpy.ops.mimic.add_expression_key() == {"FINISHED"}
+    keys = s1.data.shape_keys.key_blocks
+    assert keys.keys() == ["Basis", "big_smile"]
+    assert keys["big_smile"].value == 0.0 and keys["big_smile"].relative_key == keys["Basis"]
+    mv = motion_vectors(mesh_vertices(s1), mesh_vertices(s1_smile))
+    assert np.abs(_key(s1, "big_smile") - (mesh_vertices(s1) + mv.vectors)).max() < 1e-4
+    assert json.loads(s1["mimic_shape_keys"])["big_smile"]["kind"] == "expression"
+    # 2. Cloned onto S2.
+    _select(s2, s1)
+    assert bpy.ops.mimic.clone_expression() == {"FINISHED"}
+    assert s2.data.shape_keys.key_blocks.keys() == ["Basis", "big_smile from S1"]
+    cloned = _key(s2, "big_smile from S1")
+    # 3. The same as the command line's clone of the fitted files, within 1e-4 mm.
+    out = tmp_path / "clone.ply"
+    assert cli.main(["clone", "--source-neutral", str(head_files / "S1_neutral.ply"),
+                     "--source-expression", str(head_files / "S1_big_smile.ply"),
+                     "--target-neutral", str(head_files / "S2_neutral.ply"),
+                     "--out", str(out)]) == 0
+    expected = _z_up(read_mesh(out).vertices)
+    assert np.abs(cloned - expected).max() < 1e-4
+    assert np.linalg.norm(cloned - mesh_vertices(s2), axis=1).max() > 8.0  # it smiles
+    # 4. Saved and reopened, the keys are intact.
+    path = str(tmp_path / "heads.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
+    s2 = bpy.data.objects["S2_neutral"]
+    assert s2.data.shape_keys.key_blocks.keys() == ["Basis", "big_smile from S1"]
+    assert np.array_equal(_key(s2, "big_smile from S1"), cloned)
+    assert bpy.data.objects["S1_neutral"].data.shape_keys.key_blocks.keys() == ["Basis", "big_smile"]
+
+
+def test_a_keyframed_key_moves_the_face(head_files):
+    s1, s1_smile = _import(head_files, "S1_neutral", "S1_big_smile")
+    _select(s1, s1_smile)
+    assert bpy.ops.mimic.add_expression_key() == {"FINISHED"}
+    block = s1.data.shape_keys.key_blocks["big_smile"]
+    scene = bpy.context.scene
+    for frame, value in ((1, 0.0), (11, 1.0)):
+        block.value = value
+        block.keyframe_insert("value", frame=frame)
+
+    def evaluated():
+        scene.frame_set(scene.frame_current)
+        mesh = s1.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
+        co = np.empty(len(mesh.vertices) * 3, np.float32)
+        mesh.vertices.foreach_get("co", co)
+        s1.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh_clear()
+        return co.reshape(-1, 3).astype(np.float64)
+
+    basis, smile = _key(s1, "Basis"), _key(s1, "big_smile")
+    scene.frame_set(1)
+    assert np.abs(evaluated() - basis).max() < 1e-5
+    scene.frame_set(6)
+    assert np.abs(evaluated() - (basis + 0.5 * (smile - basis))).max() < 1e-3  # eased halfway-ish
+    scene.frame_set(11)
+    assert np.abs(evaluated() - smile).max() < 1e-5
+
+
+def test_exchange_all_puts_every_expression_on_every_other_person(head_files):
+    s1, s1_smile, s2, s2_smile = _import(head_files, *HEADS)
+    _select(s1, s1_smile)
+    assert bpy.ops.mimic.add_expression_key() == {"FINISHED"}
+    _select(s2, s2_smile)
+    assert bpy.ops.mimic.add_expression_key() == {"FINISHED"}
+    _select(s1, s2)
+    assert bpy.ops.mimic.exchange_expressions(method="transfer") == {"FINISHED"}
+    assert s1.data.shape_keys.key_blocks.keys() == ["Basis", "big_smile", "small_smile from S2"]
+    assert s2.data.shape_keys.key_blocks.keys() == ["Basis", "small_smile", "big_smile from S1"]
+    # The same as cloning one by one; run again, the keys are updated, not doubled.
+    first = _key(s2, "big_smile from S1")
+    assert bpy.ops.mimic.exchange_expressions(method="transfer", intensity=0.5) == {"FINISHED"}
+    assert len(s2.data.shape_keys.key_blocks) == 3
+    half = _key(s2, "big_smile from S1")
+    basis = _key(s2, "Basis")
+    assert np.abs((half - basis) - 0.5 * (first - basis)).max() < 1e-4
+
+
+def test_failures_leave_the_heads_as_they_were(head_files):
+    s1, s1_smile, s2 = _import(head_files, "S1_neutral", "S1_big_smile", "S2_neutral")
+    # An expression with another topology.
+    small = bpy.data.meshes.new("small")
+    small.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    other = bpy.data.objects.new("other", small)
+    bpy.context.scene.collection.objects.link(other)
+    _select(s1, other)
+    before = scene_state()
+    with pytest.raises(RuntimeError, match="share one mesh"):
+        bpy.ops.mimic.add_expression_key()
+    assert scene_state() == before and s1.data.shape_keys is None
+    # Heads fitted to different templates.
+    s1_smile["mimic_template"] = "mediapipe_face"
+    _select(s1, s1_smile)
+    with pytest.raises(RuntimeError, match="different templates"):
+        bpy.ops.mimic.add_expression_key()
+    assert s1.data.shape_keys is None
+    s1_smile["mimic_template"] = "ict_skin"
+    # A neutral with a vertex at NaN.
+    s1_smile.data.vertices[5].co.x = float("nan")
+    with pytest.raises(RuntimeError, match="NaN"):
+        bpy.ops.mimic.add_expression_key()
+    assert s1.data.shape_keys is None
+    # Nothing to exchange, and a clone needs a key to clone.
+    _select(s1, s2)
+    with pytest.raises(RuntimeError, match="none of the selected heads has an expression"):
+        bpy.ops.mimic.exchange_expressions()
+    assert not bpy.ops.mimic.clone_expression.poll()
+    assert s1.data.shape_keys is None and s2.data.shape_keys is None
+
+
+def test_fit_from_the_neutral_in_blender(head_files):
+    from mimic.operators import read_mesh
+    (neutral,) = _import(head_files, "S1_neutral")
+    scan = scan_object("S1_big_smile")
+    settings = bpy.context.scene.mimic
+    settings.landmarks_path = landmarks_path("S1_big_smile")
+    settings.neutral_object = neutral
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    fitted = bpy.data.objects["S1_big_smile fitted"]
+    assert json.loads(fitted["mimic_fit"])["from_neutral"] == "S1_neutral"
+    assert fitted["mimic_person"] == "S1"
+    # The pipeline's fit from the neutral as Blender holds it (float32, turned Z up: the fit does
+    # not depend on the neutral's frame, but rounding to float32 alone moves it by up to 0.3 mm
+    # here and there, where a match is accepted or rejected differently).
+    from mimic.operators import FitOptions, fit, read_landmarks
+    expected = fit(read_mesh(SCANS / "S1_big_smile.ply.xz"), read_landmarks(landmarks_path("S1_big_smile")),
+                   options=FitOptions(neutral=mesh_vertices(neutral))).vertices_in("scan")
+    assert np.abs(mesh_vertices(fitted) - expected).max() < 1e-4
+    cli = read_mesh(head_files / "S1_big_smile.ply").vertices
+    assert np.median(np.linalg.norm(mesh_vertices(fitted) - cli, axis=1)) < 0.02
+    _select(scan)
+    settings.neutral_object = scan
+    before = scene_state()
+    with pytest.raises(RuntimeError, match="cannot be fitted from itself"):
+        bpy.ops.mimic.fit_template()
+    # A neutral that is not a fitted head.
+    settings.neutral_object = fitted
+    fitted.data.vertices.add(1)
+    with pytest.raises(RuntimeError, match="11249 vertices, which is no subdivision"):
+        bpy.ops.mimic.fit_template()
+    assert sorted(o.name for o in bpy.data.objects) == before["objects"]
+
+
+@pytest.mark.window
+def test_undo_takes_the_shape_keys_back(head_files):
+    s1, s1_smile, s2 = _import(head_files, "S1_neutral", "S1_big_smile", "S2_neutral")
+    _select(s1, s1_smile)
+    bpy.ops.ed.undo_push(message="heads imported")
+    assert bpy.ops.mimic.add_expression_key() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="key added")
+    _select(bpy.data.objects["S2_neutral"], bpy.data.objects["S1_neutral"])
+    assert bpy.ops.mimic.clone_expression() == {"FINISHED"}
+    bpy.ops.ed.undo_push(message="key cloned")
+    cloned = _key(bpy.data.objects["S2_neutral"], "big_smile from S1")
+    bpy.ops.ed.undo()
+    assert bpy.data.objects["S2_neutral"].data.shape_keys is None
+    assert bpy.data.objects["S1_neutral"].data.shape_keys.key_blocks.keys() == ["Basis", "big_smile"]
+    bpy.ops.ed.undo()
+    assert bpy.data.objects["S1_neutral"].data.shape_keys is None
+    assert "mimic_shape_keys" not in bpy.data.objects["S1_neutral"]
+    bpy.ops.ed.redo()
+    bpy.ops.ed.redo()
+    assert np.array_equal(_key(bpy.data.objects["S2_neutral"], "big_smile from S1"), cloned)
