@@ -49,10 +49,17 @@ def main():
             err = np.linalg.norm(mv.vectors - true, axis=1)[m]
             err_u = np.linalg.norm(mv.unstabilised - true, axis=1)[m]
             big = np.linalg.norm(true, axis=1)[m] > 3.0
+            # Beyond the face, where a smile moves little or nothing: confined and not.
+            out = ~face
+            whole = motion_vectors(fits[p, "neutral"], fits[p, e], t, confine=False).vectors
+            err_out = np.linalg.norm(mv.vectors - true, axis=1)[out]
+            err_whole = np.linalg.norm(whole - true, axis=1)[out]
             rows["motion"].append({"person": p, "expression": e, "median": float(np.median(err)),
                                    "p95": float(np.percentile(err, 95)),
                                    "moving_median": float(np.median(err[big])),
                                    "unstabilised_median": float(np.median(err_u)),
+                                   "outside_face_median": float(np.median(err_out)),
+                                   "outside_face_unconfined_median": float(np.median(err_whole)),
                                    "true_motion_median": float(np.median(np.linalg.norm(true, axis=1)[m]))})
     for b in PEOPLE:
         cloner = Cloner(fits[b, "neutral"], t)

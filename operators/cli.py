@@ -79,6 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
     x.add_argument("--out", "-o", type=Path, required=True, help="MV.npz")
     x.add_argument("--template", "-t", default=None, help="template (default: recorded in the files)")
     x.add_argument("--no-stabilise", action="store_true", help="plain subtraction, no alignment")
+    x.add_argument("--whole-head", action="store_true",
+                   help="keep motion everywhere (by default it fades out beyond the face)")
 
     c = sub.add_parser("clone", help="put one person's expression on another's neutral",
                        description="Clone an expression onto another person's fitted neutral; the "
@@ -179,7 +181,7 @@ def _expression(args) -> int:
     template = _same_template([neutral, expression], [str(args.neutral), str(args.expression)],
                               load_template(args.template) if args.template else None)
     mv = motion_vectors(neutral.vertices, expression.vertices, template,
-                        stabilise=not args.no_stabilise)
+                        stabilise=not args.no_stabilise, confine=not args.whole_head)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     t = mv.stabilisation
     np.savez_compressed(args.out, motion_vectors=mv.vectors, unstabilised=mv.unstabilised,

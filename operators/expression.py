@@ -35,6 +35,13 @@ DEFAULT_CLONE = "transfer"
 #: the shared people); the mouth and the jaw are never used.
 RIGID_REGIONS = ("upper_face",)
 FALLBACK_REGIONS = ("rigid",)
+#: Where expressions move the head: motion is kept whole on the face and on the parts it is
+#: stabilised on (so that stabilising a confined expression again changes nothing), and dies
+#: out over CONFINE_FALLOFF mm beyond (harmonically, see confine_motion). In the shared truth a
+#: smile moves nothing more than 40 mm outside ICT's face area; there the fits' own noise and
+#: the stabilisation's error (0.1-0.3 degrees) alone would move the back of the head by 1-2.5 mm.
+CONFINE_REGIONS = ("face",) + RIGID_REGIONS
+CONFINE_FALLOFF = 30.0
 
 
 def head_level(template: Template, vertices: np.ndarray, name: str = "head") -> int:
@@ -92,11 +99,26 @@ class MotionResult:
                 "unstabilised_difference_p95": float(np.percentile(diff, 95))}
 
 
+def confine_motion(template: Template, level: int, motion: np.ndarray) -> np.ndarray:
+    """`motion` kept on CONFINE_REGIONS, zero CONFINE_FALLOFF mm beyond them, and harmonic
+    between (it dies out smoothly from the face's border). Confining twice is confining once,
+    so an expression read back from a shape key clones as the fitted one does."""
+    present = [r for r in CONFINE_REGIONS if r in template.regions]
+    if not present:
+        return motion
+    extension, far = template.region_extension(present, CONFINE_FALLOFF, level)
+    m = np.array(motion, np.float64)
+    m[far] = 0.0
+    return np.asarray(extension.apply(m))
+
+
 def motion_vectors(neutral, expression, template: Template | None = None, *,
-                   stabilise: bool = True, rigid_regions=RIGID_REGIONS) -> MotionResult:
+                   stabilise: bool = True, confine: bool = True,
+                   rigid_regions=RIGID_REGIONS) -> MotionResult:
     """MV = expression - neutral (eq. 3.8) for two fitted heads of one person, in the neutral's
     frame. With `stabilise`, the expression is first aligned rigidly onto the neutral over the
-    template's rigid regions (forehead, nose bridge, ears), so that head pose is not motion."""
+    still parts of the head, so that head pose is not motion. With `confine`, motion fades out
+    beyond the face (see CONFINE_REGIONS), so that what an expression does not move stays put."""
     template = template or load_template()
     n = validate.points("neutral", neutral)
     e = validate.points("expression", expression)
@@ -107,7 +129,10 @@ def motion_vectors(neutral, expression, template: Template | None = None, *,
         mv = core.motion_vectors(n, e, rigid, stabilise)
     except ValueError as err:
         raise ValueError(f"motion vectors: {err}") from None
-    return MotionResult(np.asarray(mv.vectors), e - n, mv.stabilisation, level, template.name)
+    vectors = np.asarray(mv.vectors)
+    if confine:
+        vectors = confine_motion(template, level, vectors)
+    return MotionResult(vectors, e - n, mv.stabilisation, level, template.name)
 
 
 @dataclass
@@ -169,11 +194,13 @@ class Cloner:
         _check_pair(sn, self.target_neutral, "source_neutral", "target_neutral")
         # The source's expression, stabilised on its neutral, then both turned into the target's
         # orientation (a similarity over the rigid regions of two different people).
-        mv = core.motion_vectors(sn, se, self.rigid, True)
+        mv = np.asarray(core.motion_vectors(sn, se, self.rigid, True).vectors)
         to_target = core.align_on_region(sn, self.target_neutral, self.rigid, True)
         sn_t = np.asarray(to_target.apply(sn))
         rotation = np.asarray(to_target.rotation)
-        motion = np.asarray(mv.vectors) @ rotation.T
+        if method != "thesis":  # the thesis moves the whole head
+            mv = confine_motion(self.template, self.level, mv)
+        motion = mv @ rotation.T
         if method == "offsets":
             return self.target_neutral + intensity * motion
         if method == "thesis":
@@ -181,7 +208,7 @@ class Cloner:
             # measured along the head's own axes (the template's: across, up, forward), so that
             # the result does not depend on the frame the heads come in.
             to_head = self._head_axes()
-            source = (sn + np.asarray(mv.vectors)) @ rotation.T
+            source = (sn + mv) @ rotation.T
             topo = self.template.topology(self.level)
             out = core.clone_thesis(self.target_neutral @ to_head.T, motion @ to_head.T,
                                     source @ to_head.T, topo, intensity, 0.5)

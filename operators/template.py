@@ -173,6 +173,21 @@ class Template:
             return np.asarray(idx, np.int64)
         return self._cached(("mirror", level), make)
 
+    def region_extension(self, names, distance: float, level: int = 0):
+        """(core.HarmonicExtension, far mask), cached: the band of vertices within `distance` mm
+        of the region(s) `names` (along the surface of the template's own shape), to be
+        interpolated harmonically between the region and the vertices beyond it (`far`)."""
+        names = (names,) if isinstance(names, str) else tuple(names)
+        distance = validate.scalar("distance", distance, positive=True)
+
+        def make():
+            region = np.any([self.region(n, level) for n in names], axis=0)
+            d = np.asarray(core.distance_from_region(self.topology(level), self.rest_shape(level),
+                                                     region, distance))
+            band = ~region & np.isfinite(d)
+            return core.HarmonicExtension(self.topology(level), band), ~region & ~band
+        return self._cached(("extension", names, distance, level), make)
+
     def region(self, name: str, level: int = 0) -> np.ndarray:
         """Boolean mask of a region on the template refined `level` times. A refined vertex belongs
         to a region when at least half of its linear parents do (an edge's midpoint joins when

@@ -119,7 +119,9 @@ def main():
     cam_data = bpy.data.cameras.new("cam")
     cam_data.type = "ORTHO"
     aspect = scene.render.resolution_x / scene.render.resolution_y
-    cam_data.ortho_scale = max(ncols * cell_w, len(rows) * cell_h * aspect)
+    # The orthographic scale spans the longer side of the image.
+    need_w, need_h = ncols * cell_w, len(rows) * cell_h + (0.08 * size[2] if spec.get("caption") else 0)
+    cam_data.ortho_scale = max(need_w, need_h * aspect) if aspect >= 1 else max(need_w / aspect, need_h)
     if spec.get("crop_to_face"):
         cam_data.ortho_scale *= 0.62  # the face, not the neck and crown
         cam_data.shift_y = 0.08

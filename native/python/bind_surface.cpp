@@ -37,6 +37,8 @@ void bind_surface(py::module_& m) {
   m.def("vertex_normals", &vertex_normals, py::arg("vertices"), py::arg("triangles"));
   m.def("count_flipped_triangles", &count_flipped_triangles, py::arg("reference"),
         py::arg("deformed"), py::arg("triangles"));
+  m.def("distance_from_region", &distance_from_region, py::arg("topology"), py::arg("vertices"),
+        py::arg("region"), py::arg("limit"), py::call_guard<py::gil_scoped_release>());
 
   py::class_<SurfaceHits>(m, "SurfaceHits", "Where queries met a surface; triangle -1: nothing.")
       .def_readonly("points", &SurfaceHits::points)
@@ -119,6 +121,13 @@ void bind_surface(py::module_& m) {
   m.def("taubin_smooth", &taubin_smooth, py::arg("vertices"), py::arg("topology"), py::arg("lam"),
         py::arg("mu"), py::arg("iterations"), py::arg("mask") = Mask(),
         py::call_guard<py::gil_scoped_release>());
+  py::class_<HarmonicExtension>(m, "HarmonicExtension",
+                                "Harmonic interpolation over a band of vertices, factorised once.")
+      .def(py::init<const MeshTopology&, const Mask&>(), py::arg("topology"), py::arg("band"),
+           py::call_guard<py::gil_scoped_release>())
+      .def("apply", &HarmonicExtension::apply, py::arg("values"),
+           py::call_guard<py::gil_scoped_release>())
+      .def_property_readonly("band", &HarmonicExtension::band);
   m.def("border_ring", &border_ring, py::arg("topology"), py::arg("region"), py::arg("width") = 1);
   m.def("border_smooth", &border_smooth, py::arg("vertices"), py::arg("topology"),
         py::arg("region"), py::arg("passes") = 2, py::arg("width") = 1,

@@ -3,6 +3,8 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cstdint>
+#include <limits>
+#include <queue>
 #include <string>
 #include <utility>
 
@@ -176,6 +178,44 @@ Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef
     if (!(a.row(f).dot(b.row(f)) > 0.0)) ++flipped;
   }
   return flipped;
+}
+
+Eigen::VectorXd distance_from_region(const MeshTopology& topology, const PointsRef& vertices,
+                                     const Mask& sources, double limit) {
+  const std::string where = __func__;
+  const Eigen::Index n = topology.num_vertices();
+  if (vertices.rows() != n || sources.size() != n) {
+    throw InvalidInput(where + ": the topology has " + std::to_string(n) + " vertices, the "
+                       "vertices " + std::to_string(vertices.rows()) + " and the region " +
+                       std::to_string(sources.size()));
+  }
+  if (!(limit >= 0.0)) throw InvalidInput(where + ": limit must be non-negative");
+  detail::require_finite(vertices, where, "vertices");
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd dist = Eigen::VectorXd::Constant(n, inf);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  for (Eigen::Index v = 0; v < n; ++v) {
+    if (sources[v]) {
+      dist[v] = 0.0;
+      queue.emplace(0.0, static_cast<int>(v));
+    }
+  }
+  const auto& nb = topology.neighbour_indices();
+  while (!queue.empty()) {
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (d > dist[v]) continue;
+    for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+      const int u = nb[static_cast<size_t>(k)];
+      const double du = d + (vertices.row(u) - vertices.row(v)).norm();
+      if (du < dist[u] && du <= limit) {
+        dist[u] = du;
+        queue.emplace(du, u);
+      }
+    }
+  }
+  return dist;
 }
 
 }  // namespace mimic

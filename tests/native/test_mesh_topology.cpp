@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cmath>
 
 #include "fixtures.h"
 #include "mimic/errors.h"
@@ -61,6 +62,26 @@ TEST(MeshTopology, CountsFlippedTriangles) {
   Points mirrored = v;
   mirrored.col(0) *= -1.0;  // a mirror image turns every triangle over
   EXPECT_EQ(count_flipped_triangles(v, mirrored, f), f.rows());
+}
+
+TEST(MeshTopology, DistanceFromARegionAlongTheEdges) {
+  Points v;
+  Triangles f;
+  grid(3, v, f);  // 4 by 4 vertices, spacing 1, row-major
+  const MeshTopology t(v.rows(), f);
+  Mask column0 = Mask::Constant(v.rows(), false);
+  for (int r = 0; r < 4; ++r) column0[4 * r] = true;
+  const Eigen::VectorXd d = distance_from_region(t, v, column0, 10.0);
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) EXPECT_NEAR(d[4 * r + c], c, 1e-12) << r << "," << c;
+  }
+  // Beyond the limit: infinity; with no region, everything is.
+  const Eigen::VectorXd near = distance_from_region(t, v, column0, 1.5);
+  EXPECT_EQ(near[1], 1.0);
+  EXPECT_TRUE(std::isinf(near[2]) && std::isinf(near[3]));
+  EXPECT_TRUE(distance_from_region(t, v, Mask::Constant(v.rows(), false), 10.0).array().isInf().all());
+  EXPECT_THROW(distance_from_region(t, v.topRows(5), column0, 1.0), InvalidInput);
+  EXPECT_THROW(distance_from_region(t, v, column0, std::nan("")), InvalidInput);
 }
 
 TEST(MeshTopology, RefusesBadTriangles) {

@@ -62,6 +62,25 @@ def test_motion_vectors_meet_the_pass_marks(fitted, scan_data, template, person,
     assert np.linalg.norm(corners, axis=1).min() > (8.0 if expression == "big_smile" else 3.0)
 
 
+def test_motion_fades_out_beyond_the_face(fitted, template):
+    neutral, smile = _heads(fitted, "S3", "big_smile")
+    confined = motion_vectors(neutral, smile, template).vectors
+    whole = motion_vectors(neutral, smile, template, confine=False).vectors
+    kept = template.regions["face"] | template.regions["upper_face"]
+    assert np.array_equal(confined[kept], whole[kept])
+    far = np.asarray(_core.distance_from_region(template.topology(0), template.vertices, kept,
+                                                1e9)) > 30.0
+    assert far.sum() > 300 and np.abs(confined[far]).max() == 0.0
+    # Out there the fits' noise alone moved the whole-head vectors by a millimetre or more.
+    assert np.median(np.linalg.norm(whole[far], axis=1)) > 1.0
+    # The neutral plus its motion (a shape key) is the same expression again: its motion is the
+    # same, and so is any clone of it.
+    key = neutral + confined
+    assert np.abs(motion_vectors(neutral, key, template).vectors - confined).max() < 1e-6
+    cloner = Cloner(fitted("S1_neutral").vertices_in("scan"), template)
+    assert np.abs(cloner.clone(neutral, key) - cloner.clone(neutral, smile)).max() < 1e-6
+
+
 def test_motion_vectors_do_not_see_head_pose(fitted):
     neutral, smile = _heads(fitted, "S1", "big_smile")
     mv = motion_vectors(neutral, smile)

@@ -63,4 +63,12 @@ Points vertex_normals(const PointsRef& vertices, const TrianglesRef& triangles);
 Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef& deformed,
                                      const TrianglesRef& triangles);
 
+/// Distance from a region along the mesh's edges (Dijkstra, edge lengths in `vertices`): 0 on
+/// the region, +infinity beyond `limit` and where the region cannot be reached.
+/// @param[in] vertices  #V by 3
+/// @param[in] sources   #V flags, the region
+/// @throws InvalidInput for mismatched sizes or a negative or NaN limit
+Eigen::VectorXd distance_from_region(const MeshTopology& topology, const PointsRef& vertices,
+                                     const Mask& sources, double limit);
+
 }  // namespace mimic
