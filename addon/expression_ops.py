@@ -160,12 +160,17 @@ class MIMIC_OT_exchange_expressions(bpy.types.Operator, _CloneSettings):
                                  "expressions as shape keys first")
             writer = shape_keys.KeyWriter()
             with WindowProgress(context, len(jobs)) as progress:
-                cloners = {}
+                cloners, motion = {}, {}
                 for t, p, e in jobs:
                     if t not in cloners:
                         cloners[t] = Cloner(shape_keys.neutral_vertices(people[t]), template)
-                    se, sn = shape_keys.key_vertices(people[p], e)
-                    out = cloners[t].clone(sn, se, method=self.method, intensity=self.intensity)
+                    if (p, e) not in motion:  # each expression stabilised once, for every target
+                        se, sn = shape_keys.key_vertices(people[p], e)
+                        motion[p, e] = sn, motion_vectors(sn, se, template,
+                                                          confine=self.method != "thesis").vectors
+                    sn, mv = motion[p, e]
+                    out = cloners[t].clone_motion(sn, mv, method=self.method,
+                                                  intensity=self.intensity)
                     writer.add(people[t], f"{e} from {p}", out,
                                {"kind": "clone", "person": p, "expression": e,
                                 "from": people[p].name, "method": self.method,

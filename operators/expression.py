@@ -74,6 +74,9 @@ def _rigid_mask(template: Template, level: int, regions) -> np.ndarray:
         mask |= template.region(r, level)
     if "fitted" in template.regions:
         mask &= template.region("fitted", level)
+    # A refined head's first vertices are the template's own, spread over the same parts: they
+    # set the pose as well as all of them would, sixteen times faster at level 2.
+    mask[template.num_vertices:] = False
     return mask
 
 
@@ -145,8 +148,8 @@ class Cloner:
     rigid_regions: tuple = RIGID_REGIONS
     #: Where deformation transfer holds the target to its neutral: the template's rigid parts
     #: (forehead, nose bridge, ears). Holding the whole upper face instead would also hold a
-    #: squinting eye still (measured: up to 1.3 mm median error on the shared smiles, against
-    #: 0.94 with the rigid parts).
+    #: squinting eye still (measured without the motion term: up to 1.3 mm median error on the
+    #: shared smiles, against 0.94 with the rigid parts).
     anchor_regions: tuple = ("rigid",)
     #: Deformation transfer's weak pull of each vertex toward the source's motion (rotated and
     #: scaled into the target), relative to the Laplacian: gradients set the shape of the
@@ -187,22 +190,34 @@ class Cloner:
               intensity: float = 1.0) -> np.ndarray:
         """The target neutral with the source person's expression, in the target's frame."""
         method = validate.choice("method", method, CLONE_METHODS)
-        intensity = validate.scalar("intensity", intensity)
         sn = validate.points("source_neutral", source_neutral)
         se = validate.points("source_expression", source_expression)
         _check_pair(sn, se, "source_neutral", "source_expression")
         _check_pair(sn, self.target_neutral, "source_neutral", "target_neutral")
-        # The source's expression, stabilised on its neutral, then both turned into the target's
-        # orientation (a similarity over the rigid regions of two different people).
+        # The source's expression stabilised on its neutral; confined to the face, except for
+        # the thesis, which moves the whole head.
         mv = np.asarray(core.motion_vectors(sn, se, self.rigid, True).vectors)
-        to_target = core.align_on_region(sn, self.target_neutral, self.rigid, True)
-        sn_t = np.asarray(to_target.apply(sn))
-        rotation = np.asarray(to_target.rotation)
-        if method != "thesis":  # the thesis moves the whole head
+        if method != "thesis":
             mv = confine_motion(self.template, self.level, mv)
-        motion = mv @ rotation.T
+        return self.clone_motion(sn, mv, method=method, intensity=intensity)
+
+    def clone_motion(self, source_neutral, motion, *, method: str = DEFAULT_CLONE,
+                     intensity: float = 1.0) -> np.ndarray:
+        """Like clone, from the source's motion vectors as motion_vectors gives them (stabilised,
+        in the source neutral's frame), for cloning one expression onto many targets."""
+        method = validate.choice("method", method, CLONE_METHODS)
+        intensity = validate.scalar("intensity", intensity)
+        sn = validate.points("source_neutral", source_neutral)
+        mv = validate.points("motion", motion)
+        _check_pair(sn, mv, "source_neutral", "motion")
+        _check_pair(sn, self.target_neutral, "source_neutral", "target_neutral")
+        # Both turned into the target's orientation (a similarity over the still parts of two
+        # different people).
+        to_target = core.align_on_region(sn, self.target_neutral, self.rigid, True)
+        rotation = np.asarray(to_target.rotation)
+        moved = mv @ rotation.T
         if method == "offsets":
-            return self.target_neutral + intensity * motion
+            return self.target_neutral + intensity * moved
         if method == "thesis":
             # The boxes of the target and of the source expression in its own size (eq. 3.10),
             # measured along the head's own axes (the template's: across, up, forward), so that
@@ -210,11 +225,11 @@ class Cloner:
             to_head = self._head_axes()
             source = (sn + mv) @ rotation.T
             topo = self.template.topology(self.level)
-            out = core.clone_thesis(self.target_neutral @ to_head.T, motion @ to_head.T,
+            out = core.clone_thesis(self.target_neutral @ to_head.T, moved @ to_head.T,
                                     source @ to_head.T, topo, intensity, 0.5)
             return np.asarray(out) @ to_head
-        se_t = sn_t + motion * to_target.scale
-        return np.asarray(self._solver().transfer(sn_t, se_t, intensity))
+        sn_t = np.asarray(to_target.apply(sn))
+        return np.asarray(self._solver().transfer(sn_t, sn_t + moved * to_target.scale, intensity))
 
 
 def clone(source_neutral, source_expression, target_neutral, template: Template | None = None,
