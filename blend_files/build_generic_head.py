@@ -62,6 +62,7 @@ def main():
         e["mimic_landmark"] = name
         e["mimic_anatomy"] = t.landmark_info.get(name, {}).get("anatomy", "")
         bpy.context.scene.collection.objects.link(e)
+    bpy.context.preferences.filepaths.save_version = 0  # no .blend1 backup beside it
     bpy.ops.wm.save_as_mainfile(filepath=str(out.resolve()), compress=True)
     print(f"{out}: {len(v)} vertices, {len(polys)} faces, {len(t.regions)} vertex groups, "
           f"{len(t.landmark_names)} landmarks")

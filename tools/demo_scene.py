@@ -24,5 +24,6 @@ bpy.context.scene.mimic.landmarks_path = landmarks_path
 bpy.context.scene.mimic.subdivisions = 1
 if bpy.ops.mimic.fit_template() != {"FINISHED"}:
     sys.exit("demo: the fit failed")
+bpy.context.preferences.filepaths.save_version = 0  # no .blend1 backup beside it
 bpy.ops.wm.save_as_mainfile(filepath=out_path)
 print(f"demo: saved {out_path}")

@@ -20,6 +20,7 @@ def test_add_generic_head():
     import mimic
     t = mimic.operators.load_template()
     assert count == int(t.regions["masseter_R"].sum())
+    assert set(groups) == set(t.regions)  # the shipped .blend is rebuilt with the template
     marks = [o for o in head.children if "mimic_landmark" in o]
     assert len(marks) == 128
     # Blender is Z up and the face looks toward -Y: the nose tip is the frontmost point.
