@@ -120,6 +120,27 @@ def landmark_constraints(template: Template, targets: Landmarks, exclude=()):
             targets.subset(names).positions)
 
 
+def keep_snap_from_folding(before: np.ndarray, after: np.ndarray, rest: np.ndarray,
+                           faces: np.ndarray, rings: int = 2, rounds: int = 4) -> np.ndarray:
+    """The snapped head, except around triangles the snap folded (against the template at rest,
+    where they were not folded before it): there, `rings` rings around them keep their place
+    from before the snap. Where the scan's surface creases (a big smile's mouth corner), the
+    closest points of neighbouring vertices can cross."""
+    ref = np.asarray(core.face_normals(rest, faces))
+    ok_before = np.sum(np.asarray(core.face_normals(before, faces)) * ref, axis=1) > 0
+    x = np.array(after)
+    for _ in range(rounds):
+        folded = ok_before & ~(np.sum(np.asarray(core.face_normals(x, faces)) * ref, axis=1) > 0)
+        if not folded.any():
+            break
+        keep = np.zeros(len(x), bool)
+        keep[faces[folded]] = True
+        for _ in range(rings):
+            keep[faces[keep[faces].any(axis=1)]] = True
+        x[keep] = before[keep]
+    return x
+
+
 def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets: Landmarks,
              level: int, options: DenseOptions, exclude=(), clock=None, progress=None,
              before_refine=None) -> DenseResult:
@@ -159,7 +180,7 @@ def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets
             progress("snap onto the scan", 0.85)
         sn = clock("snap", core.snap_to_surface, x, topo, scan.bvh, res.orientation, o.rejection(),
                    candidates, o.diffusion_passes)
-        x, matched, rej = np.asarray(sn.vertices), np.asarray(sn.matched), sn.rejection
+        unsnapped, x, matched, rej = x, np.asarray(sn.vertices), np.asarray(sn.matched), sn.rejection
     else:
         normals = core.vertex_normals(x, faces)
         hits = scan.bvh.closest_points(x, o.max_distance)
@@ -167,6 +188,13 @@ def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets
         matched = np.asarray(rej.accepted)
     rest = template.rest_shape(level)
     uf = clock("unfold", core.unfold, x, rest, topo)
+    if uf.folded_after > 0 and o.snap:
+        # Folds the repair could not take out were usually made by the snap, where the scan's
+        # surface creases: keep those places where the ICP left them, and repair the rest.
+        kept = clock("snap_folds", keep_snap_from_folding, unsnapped, x, rest, faces)
+        again = clock("unfold", core.unfold, kept, rest, topo)
+        if again.folded_after < uf.folded_after:
+            uf = again
     return DenseResult(np.asarray(uf.vertices), faces, level, matched, candidates, _rejected(rej),
                        folds_removed=int(uf.folded_before - uf.folded_after),
                        folds_left=int(uf.folded_after), unfolded_vertices=int(np.sum(uf.moved)),

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from mimic.operators import FitOptions, fit, load_template
+from mimic.operators import FitOptions, Landmarks, fit, load_template
 from mimic.operators.evaluate import correspondence_errors, fidelity
 from mimic.operators.perturb import simulated_picks
 
@@ -126,3 +126,17 @@ def test_fitting_with_each_landmark_set(scan_data, template, landmark_set, name)
     # 13 points fit; 68 do better; more points do better still where they are seen.
     assert med < {"registration13": 2.5, "ibug68": 1.2, "full128": 1.0}[landmark_set], med
     assert f["flipped_triangles"] == 0
+
+
+def test_many_landmarks_on_a_big_smile_leave_no_fold(scan_data, template):
+    # The file's 68 points and the other 60 picked from truth: the lip-region points pull the
+    # mouth corner into the scan's crease, where the snap onto the scan used to fold 13 triangles.
+    s = scan_data("S2_big_smile")
+    extra = [n for n in template.landmark_sets["full128"] if n not in s.landmarks.names]
+    sim = simulated_picks(s.truth, template, extra, s.mesh, noise=1.0, seed=11)
+    lm = Landmarks(list(s.landmarks.names) + sim.names,
+                   np.vstack([s.landmarks.positions, sim.positions]), "mm")
+    r = fit(s.mesh, lm, template, FitOptions(landmarks_used=lm.names))
+    f = fidelity(r, s.truth)
+    assert f["flipped_triangles"] == 0 and r.dense.folds_left == 0
+    assert f["scanned"]["correspondence"]["median"] < 1.1
