@@ -2,8 +2,9 @@
 cloning them onto another person's neutral face.
 
 Inputs are fitted heads on one template (any frame each, any head pose); the functions find the
-template's subdivision level from the vertex count, stabilise the expression on the template's
-rigid regions, and bring one person's motion into the other's orientation before transferring.
+template's subdivision level from the vertex count, stabilise the expression on the still parts
+of the head, keep its motion to the face, and bring one person's motion into the other's
+orientation before transferring.
 
 Methods of cloning:
 - ``transfer`` (default): deformation transfer (Sumner & Popović 2004) in its gradient form. Each
