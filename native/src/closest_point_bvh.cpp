@@ -4,138 +4,47 @@
 #include <cmath>
 #include <limits>
 
-#include "mimic/errors.h"
 #include "mimic/triangle_bvh.h"
 
 namespace mimic::detail {
 
-// A node is either inner (two children with their boxes) or a leaf (a few triangles).
-struct ClosestPointBvh::Node {
-  bool leaf;
-};
-
 namespace {
 
-constexpr int kWidth = 4;
+constexpr float kHuge = 1e30f;
 
-struct Inner : ClosestPointBvh::Node {
-  float lo[3][kWidth], hi[3][kWidth];  // per axis, per child: a layout the compiler vectorises
-  ClosestPointBvh::Node* child[kWidth];
-};
-
-// A leaf keeps its triangles' corners (in float) beside their ids, so that a query reads one
-// contiguous block instead of chasing indices into the vertex array.
-struct LeafTriangle {
-  int id;
-  float corner[3][3];
-};
-
-struct Leaf : ClosestPointBvh::Node {
-  int count;
-  LeafTriangle tri[1];  // `count` entries follow in the same allocation
-};
-
-struct BuildContext {
-  const Points* vertices;
-  const Triangles* triangles;
-};
-
-void* create_node(RTCThreadLocalAllocator alloc, unsigned int, void*) {
-  auto* n = static_cast<Inner*>(rtcThreadLocalAlloc(alloc, sizeof(Inner), 16));
-  n->leaf = false;
-  return n;
+// The 10 low bits of x spread out to every third bit: one axis of a 30-bit Morton code.
+std::uint32_t spread_bits(std::uint32_t x) {
+  x &= 0x3ffu;
+  x = (x | (x << 16)) & 0x030000ffu;
+  x = (x | (x << 8)) & 0x0300f00fu;
+  x = (x | (x << 4)) & 0x030c30c3u;
+  x = (x | (x << 2)) & 0x09249249u;
+  return x;
 }
 
-void set_children(void* node, void** children, unsigned int count, void*) {
-  auto* n = static_cast<Inner*>(node);
-  for (unsigned int i = 0; i < kWidth; ++i) {
-    n->child[i] = i < count ? static_cast<ClosestPointBvh::Node*>(children[i]) : nullptr;
-  }
-}
-
-void set_bounds(void* node, const RTCBounds** bounds, unsigned int count, void*) {
-  auto* n = static_cast<Inner*>(node);
-  for (unsigned int i = 0; i < kWidth; ++i) {
-    // An empty slot gets an inverted box, which is never nearer than anything.
-    const bool used = i < count;
-    n->lo[0][i] = used ? bounds[i]->lower_x : 1e30f;
-    n->lo[1][i] = used ? bounds[i]->lower_y : 1e30f;
-    n->lo[2][i] = used ? bounds[i]->lower_z : 1e30f;
-    n->hi[0][i] = used ? bounds[i]->upper_x : 1e30f;
-    n->hi[1][i] = used ? bounds[i]->upper_y : 1e30f;
-    n->hi[2][i] = used ? bounds[i]->upper_z : 1e30f;
-  }
-}
-
-void* create_leaf(RTCThreadLocalAllocator alloc, const RTCBuildPrimitive* prims, size_t count,
-                  void* user) {
-  const auto* ctx = static_cast<const BuildContext*>(user);
-  auto* l = static_cast<Leaf*>(rtcThreadLocalAlloc(
-      alloc, sizeof(Leaf) + (count > 0 ? count - 1 : 0) * sizeof(LeafTriangle), 16));
-  l->leaf = true;
-  l->count = static_cast<int>(count);
-  for (size_t i = 0; i < count; ++i) {
-    const int t = static_cast<int>(prims[i].primID);
-    l->tri[i].id = t;
-    for (int c = 0; c < 3; ++c) {
-      for (int k = 0; k < 3; ++k) {
-        l->tri[i].corner[c][k] = static_cast<float>((*ctx->vertices)((*ctx->triangles)(t, c), k));
-      }
-    }
-  }
-  return l;
-}
-
-// Squared distance from q to a box (0 inside); the float box is widened by its rounding.
-inline double box_distance2(const Eigen::Vector3d& q, const float* lo, const float* hi) {
-  double d2 = 0.0;
-  for (int k = 0; k < 3; ++k) {
-    const double a = lo[k], b = hi[k];
-    const double slack = 1e-6 * (std::abs(a) + std::abs(b)) + 1e-12;
-    if (q[k] < a - slack) {
-      d2 += (a - slack - q[k]) * (a - slack - q[k]);
-    } else if (q[k] > b + slack) {
-      d2 += (q[k] - b - slack) * (q[k] - b - slack);
-    }
-  }
-  return d2;
-}
+// Runs longer than this are built as tasks of their own, near the root.
+constexpr int kTaskSize = 1 << 14;
 
 }  // namespace
 
-ClosestPointBvh::ClosestPointBvh(RTCDevice device, const Points& vertices,
-                                 const Triangles& triangles)
-    : vertices_(vertices), triangles_(triangles) {
+ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triangles) {
   const Eigen::Index nf = triangles.rows();
-  std::vector<RTCBuildPrimitive> prims(static_cast<size_t>(nf));
-  float lo[3] = {std::numeric_limits<float>::max(), std::numeric_limits<float>::max(),
-                 std::numeric_limits<float>::max()};
-  float hi[3] = {-lo[0], -lo[1], -lo[2]};
+  // Morton codes of the centroids over their bounding cube, 10 bits per axis.
+  std::vector<float> centroid(static_cast<size_t>(3 * nf));
+  float lo[3] = {kHuge, kHuge, kHuge}, hi[3] = {-kHuge, -kHuge, -kHuge};
 #pragma omp parallel
   {
-    float tlo[3] = {lo[0], lo[1], lo[2]}, thi[3] = {hi[0], hi[1], hi[2]};
+    float tlo[3] = {kHuge, kHuge, kHuge}, thi[3] = {-kHuge, -kHuge, -kHuge};
 #pragma omp for schedule(static) nowait
     for (Eigen::Index f = 0; f < nf; ++f) {
-      RTCBuildPrimitive& p = prims[static_cast<size_t>(f)];
-      float b[2][3];
       for (int k = 0; k < 3; ++k) {
-        const double x0 = vertices(triangles(f, 0), k), x1 = vertices(triangles(f, 1), k),
-                     x2 = vertices(triangles(f, 2), k);
-        b[0][k] = std::nextafter(static_cast<float>(std::min({x0, x1, x2})),
-                                 -std::numeric_limits<float>::infinity());
-        b[1][k] = std::nextafter(static_cast<float>(std::max({x0, x1, x2})),
-                                 std::numeric_limits<float>::infinity());
-        tlo[k] = std::min(tlo[k], b[0][k]);
-        thi[k] = std::max(thi[k], b[1][k]);
+        const auto c = static_cast<float>(
+            (vertices(triangles(f, 0), k) + vertices(triangles(f, 1), k) +
+             vertices(triangles(f, 2), k)) / 3.0);
+        centroid[static_cast<size_t>(3 * f + k)] = c;
+        tlo[k] = std::min(tlo[k], c);
+        thi[k] = std::max(thi[k], c);
       }
-      p.lower_x = b[0][0];
-      p.lower_y = b[0][1];
-      p.lower_z = b[0][2];
-      p.upper_x = b[1][0];
-      p.upper_y = b[1][1];
-      p.upper_z = b[1][2];
-      p.geomID = 0;
-      p.primID = static_cast<unsigned>(f);
     }
 #pragma omp critical
     for (int k = 0; k < 3; ++k) {
@@ -143,80 +52,187 @@ ClosestPointBvh::ClosestPointBvh(RTCDevice device, const Points& vertices,
       hi[k] = std::max(hi[k], thi[k]);
     }
   }
-  std::copy(lo, lo + 3, root_lo_);
-  std::copy(hi, hi + 3, root_hi_);
-  bvh_ = rtcNewBVH(device);
-  RTCBuildArguments args = rtcDefaultBuildArguments();
-  // The Morton builder: several times faster to build than binned SAH, and its trees answer
-  // closest-point queries about as fast here (measured on a 810k-triangle scan).
-  args.buildQuality = RTC_BUILD_QUALITY_LOW;
-  args.maxBranchingFactor = kWidth;
-  args.maxDepth = 64;
-  args.maxLeafSize = 4;
-  args.bvh = bvh_;
-  args.primitives = prims.data();
-  args.primitiveCount = prims.size();
-  args.primitiveArrayCapacity = prims.size();
-  args.createNode = create_node;
-  args.setNodeChildren = set_children;
-  args.setNodeBounds = set_bounds;
-  args.createLeaf = create_leaf;
-  BuildContext ctx{&vertices, &triangles};
-  args.userPtr = &ctx;
-  root_ = static_cast<Node*>(rtcBuildBVH(&args));
-  if (!root_) throw SolverError("TriangleBvh: Embree could not build the closest-point BVH");
+  const float extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2],
+                                 std::numeric_limits<float>::min()});
+  // (code, triangle) in one word, so that the sort moves both.
+  std::vector<std::uint64_t> key(static_cast<size_t>(nf)), scratch(static_cast<size_t>(nf));
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    std::uint32_t code = 0;
+    for (int k = 0; k < 3; ++k) {
+      const float c = centroid[static_cast<size_t>(3 * f + k)];
+      const auto cell =
+          static_cast<std::uint32_t>(std::clamp((c - lo[k]) / extent * 1023.0f + 0.5f, 0.0f, 1023.0f));
+      code |= spread_bits(cell) << k;
+    }
+    key[static_cast<size_t>(f)] = (std::uint64_t{code} << 32) | static_cast<std::uint32_t>(f);
+  }
+  // Least significant digit first radix sort on the 30 code bits, 10 at a time.
+  for (int pass = 0; pass < 3; ++pass) {
+    const int shift = 32 + 10 * pass;
+    std::vector<size_t> start(1025, 0);
+    for (std::uint64_t k : key) ++start[((k >> shift) & 1023u) + 1];
+    for (size_t d = 1; d <= 1024; ++d) start[d] += start[d - 1];
+    for (std::uint64_t k : key) scratch[start[(k >> shift) & 1023u]++] = k;
+    key.swap(scratch);
+  }
+  triangles_.resize(static_cast<size_t>(nf));
+  codes_.resize(static_cast<size_t>(nf));
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index i = 0; i < nf; ++i) {
+    const std::uint64_t k = key[static_cast<size_t>(i)];
+    const auto f = static_cast<int>(k & 0xffffffffu);
+    codes_[static_cast<size_t>(i)] = static_cast<std::uint32_t>(k >> 32);
+    Triangle& t = triangles_[static_cast<size_t>(i)];
+    t.id = f;
+    for (int c = 0; c < 3; ++c) {
+      for (int d = 0; d < 3; ++d) t.corner[c][d] = static_cast<float>(vertices(triangles(f, c), d));
+    }
+  }
+  // Every inner node has at least two children, so there are fewer than nf of them; the array
+  // is left uninitialised, and only the nodes made are touched.
+  nodes_.reset(new Node[static_cast<size_t>(std::max<Eigen::Index>(nf, 1))]);
+  next_node_ = 1;
+  const auto n = static_cast<int>(nf);
+#pragma omp parallel
+#pragma omp single
+  root_ = build(0, 0, n, 0);
+  num_nodes_ = next_node_.load();
+  codes_.clear();
+  codes_.shrink_to_fit();
 }
 
-ClosestPointBvh::~ClosestPointBvh() {
-  if (bvh_) rtcReleaseBVH(bvh_);
+ClosestPointBvh::Box ClosestPointBvh::leaf_box(int begin, int end) const {
+  Box b{{kHuge, kHuge, kHuge}, {-kHuge, -kHuge, -kHuge}};
+  for (int i = begin; i < end; ++i) {
+    for (const auto& corner : triangles_[static_cast<size_t>(i)].corner) {
+      for (int k = 0; k < 3; ++k) {
+        b.lo[k] = std::min(b.lo[k], corner[k]);
+        b.hi[k] = std::max(b.hi[k], corner[k]);
+      }
+    }
+  }
+  return b;
+}
+
+int ClosestPointBvh::split(int begin, int end) const {
+  // The first triangle whose code differs from the run's first in the highest bit that differs
+  // across the run; the middle when the whole run shares one code.
+  const std::uint32_t first = codes_[static_cast<size_t>(begin)];
+  const std::uint32_t last = codes_[static_cast<size_t>(end - 1)];
+  if (first == last) return begin + (end - begin) / 2;
+  const int bit = 31 - __builtin_clz(first ^ last);
+  const std::uint32_t prefix = first >> bit;
+  int a = begin, b = end - 1;  // codes_[a] has the prefix, codes_[b] does not
+  while (b - a > 1) {
+    const int m = a + (b - a) / 2;
+    (codes_[static_cast<size_t>(m)] >> bit == prefix ? a : b) = m;
+  }
+  return b;
+}
+
+ClosestPointBvh::Box ClosestPointBvh::build(int node, int begin, int end, int depth) {
+  // Up to four runs: the two halves, each split again when it is too long for a leaf.
+  int bounds[kWidth + 1];
+  int runs = 0;
+  if (end - begin <= kLeaf) {
+    bounds[runs++] = begin;  // a tree of a few triangles: one leaf under the root
+  } else {
+    const int m = split(begin, end);
+    for (const auto& [b, e] : {std::pair{begin, m}, std::pair{m, end}}) {
+      bounds[runs++] = b;
+      if (e - b > kLeaf) bounds[runs++] = split(b, e);
+    }
+  }
+  bounds[runs] = end;
+  Node& nd = nodes_[static_cast<size_t>(node)];
+  Box boxes[kWidth];
+  for (int j = 0; j < runs; ++j) {
+    const int b = bounds[j], e = bounds[j + 1];
+    if (e - b <= kLeaf) {
+      nd.child[j] = b;
+      nd.count[j] = static_cast<std::uint8_t>(e - b);
+      boxes[j] = leaf_box(b, e);
+      continue;
+    }
+    const int child = next_node_.fetch_add(1, std::memory_order_relaxed);
+    nd.child[j] = child;
+    nd.count[j] = 0;
+    if (e - b > kTaskSize && depth < 8) {
+#pragma omp task default(none) shared(boxes) firstprivate(j, child, b, e, depth)
+      boxes[j] = build(child, b, e, depth + 1);
+    } else {
+      boxes[j] = build(child, b, e, depth + 1);
+    }
+  }
+#pragma omp taskwait
+  Box all{{kHuge, kHuge, kHuge}, {-kHuge, -kHuge, -kHuge}};
+  for (int j = 0; j < kWidth; ++j) {
+    const bool used = j < runs;
+    if (!used) {
+      nd.child[j] = -1;
+      nd.count[j] = 0;
+    }
+    for (int k = 0; k < 3; ++k) {
+      // An empty slot gets a box at infinity, which is never nearer than anything.
+      nd.lo[k][j] = used ? boxes[j].lo[k] : kHuge;
+      nd.hi[k][j] = used ? boxes[j].hi[k] : kHuge;
+      if (used) {
+        all.lo[k] = std::min(all.lo[k], boxes[j].lo[k]);
+        all.hi[k] = std::max(all.hi[k], boxes[j].hi[k]);
+      }
+    }
+  }
+  return all;
 }
 
 double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& triangle,
                                 Eigen::Vector3d& weights) const {
   double best = max_d2;
   triangle = -1;
-  if (box_distance2(q, root_lo_, root_hi_) >= best) return best;
   struct Entry {
-    const Node* node;
+    int index;  // an inner node, or a leaf's first triangle
+    int count;  // 0 for an inner node
     double d2;
   };
-  Entry stack[3 * 64 + 4];  // depth-first: at most (width - 1) per level, plus one
+  // Depth-first: at most (width - 1) entries wait per level. Each level halves a run at least
+  // twice, and a run of one Morton code is halved by position, so 64 levels are never reached.
+  Entry stack[(kWidth - 1) * 64 + 1];
   int top = 0;
-  stack[top++] = {root_, 0.0};
+  stack[top++] = {0, 0, 0.0};
+  const auto qx = static_cast<float>(q[0]), qy = static_cast<float>(q[1]),
+             qz = static_cast<float>(q[2]);
   while (top > 0) {
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
-    if (e.node->leaf) {
-      const auto* l = static_cast<const Leaf*>(e.node);
-      for (int i = 0; i < l->count; ++i) {
-        const LeafTriangle& lt = l->tri[i];
-        const Eigen::Vector3d a(lt.corner[0][0], lt.corner[0][1], lt.corner[0][2]);
-        const Eigen::Vector3d b(lt.corner[1][0], lt.corner[1][1], lt.corner[1][2]);
-        const Eigen::Vector3d c(lt.corner[2][0], lt.corner[2][1], lt.corner[2][2]);
+    if (e.count > 0) {
+      for (int i = e.index; i < e.index + e.count; ++i) {
+        const Triangle& t = triangles_[static_cast<size_t>(i)];
+        const Eigen::Vector3d a(t.corner[0][0], t.corner[0][1], t.corner[0][2]);
+        const Eigen::Vector3d b(t.corner[1][0], t.corner[1][1], t.corner[1][2]);
+        const Eigen::Vector3d c(t.corner[2][0], t.corner[2][1], t.corner[2][2]);
         const Eigen::Vector3d w = closest_point_on_triangle(q, a, b, c);
         const double d2 = (w[0] * a + w[1] * b + w[2] * c - q).squaredNorm();
         if (d2 < best) {
           best = d2;
-          triangle = lt.id;
+          triangle = t.id;
           weights = w;
         }
       }
       continue;
     }
-    const auto* n = static_cast<const Inner*>(e.node);
-    // Squared distances to the children's boxes, in float (the boxes were rounded outward).
-    const float qx = static_cast<float>(q[0]), qy = static_cast<float>(q[1]),
-                qz = static_cast<float>(q[2]);
+    const Node& n = nodes_[static_cast<size_t>(e.index)];
+    // Squared distances to the children's boxes, in float; the boxes are exact (the corners are
+    // floats), and the distance is shrunk by its rounding before it prunes.
     float d[kWidth];
     for (int i = 0; i < kWidth; ++i) {
-      const float dx = std::max({n->lo[0][i] - qx, 0.0f, qx - n->hi[0][i]});
-      const float dy = std::max({n->lo[1][i] - qy, 0.0f, qy - n->hi[1][i]});
-      const float dz = std::max({n->lo[2][i] - qz, 0.0f, qz - n->hi[2][i]});
+      const float dx = std::max({n.lo[0][i] - qx, 0.0f, qx - n.hi[0][i]});
+      const float dy = std::max({n.lo[1][i] - qy, 0.0f, qy - n.hi[1][i]});
+      const float dz = std::max({n.lo[2][i] - qz, 0.0f, qz - n.hi[2][i]});
       d[i] = dx * dx + dy * dy + dz * dz;
     }
     // Push the farther children first, so that the nearest is searched first and shrinks
-    // `best` early. A child is kept unless its box is surely beyond `best`.
-    // Farthest first: a five-comparator sorting network on (distance, child).
+    // `best` early: a five-comparator sorting network on (distance, child).
     int idx[kWidth] = {0, 1, 2, 3};
     auto order = [&](int a, int b) {
       if (d[idx[a]] < d[idx[b]]) std::swap(idx[a], idx[b]);
@@ -228,7 +244,7 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
     order(1, 2);
     for (int j : idx) {
       const double dj = static_cast<double>(d[j]) * (1.0 - 1e-5);
-      if (n->child[j] && dj < best) stack[top++] = {n->child[j], dj};
+      if (n.child[j] >= 0 && dj < best) stack[top++] = {n.child[j], n.count[j], dj};
     }
   }
   return best;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -82,6 +83,31 @@ MatchRejection reject_matches(const SurfaceHits& hits, const PointsRef& vertex_n
 
 namespace mimic {
 
+namespace {
+
+SurfaceHits no_hits(Eigen::Index n) {
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  SurfaceHits h;
+  h.points.setConstant(n, 3, nan);
+  h.triangle.setConstant(n, -1);
+  h.barycentric.setConstant(n, 3, nan);
+  h.distance.setConstant(n, nan);
+  h.normals.setConstant(n, 3, nan);
+  h.on_boundary.setConstant(n, false);
+  return h;
+}
+
+void copy_hit(const SurfaceHits& from, Eigen::Index i, SurfaceHits& to, Eigen::Index j) {
+  to.points.row(j) = from.points.row(i);
+  to.triangle[j] = from.triangle[i];
+  to.barycentric.row(j) = from.barycentric.row(i);
+  to.distance[j] = from.distance[i];
+  to.normals.row(j) = from.normals.row(i);
+  to.on_boundary[j] = from.on_boundary[i];
+}
+
+}  // namespace
+
 SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topology,
                            const TriangleBvh& scan, double orientation,
                            const RejectionOptions& rejection, const Mask& candidates,
@@ -93,29 +119,35 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
                        std::to_string(topology.num_vertices()));
   }
   if (diffusion_passes < 0) throw InvalidInput(where + ": diffusion_passes must be >= 0");
-  const Points normals = vertex_normals(vertices, topology.triangles());
-  // Most vertices are already near the scan: search a tenth of the range first, then the whole
-  // range for the few that found nothing so close.
-  SurfaceHits hits = scan.closest_points(
-      vertices, rejection.max_distance, Eigen::VectorXd::Constant(n, 0.1 * rejection.max_distance));
-  std::vector<Eigen::Index> again;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (hits.triangle[i] < 0 && (candidates.size() == 0 || candidates[i])) again.push_back(i);
+  if (candidates.size() != 0 && candidates.size() != n) {
+    throw InvalidInput(where + ": " + std::to_string(candidates.size()) + " candidate flags for " +
+                       std::to_string(n) + " vertices");
   }
-  if (!again.empty()) {
-    Points q(static_cast<Eigen::Index>(again.size()), 3);
-    for (size_t k = 0; k < again.size(); ++k)
-      q.row(static_cast<Eigen::Index>(k)) = vertices.row(again[k]);
-    const SurfaceHits far = scan.closest_points(q, rejection.max_distance);
-    for (size_t k = 0; k < again.size(); ++k) {
-      const Eigen::Index i = again[k], j = static_cast<Eigen::Index>(k);
-      hits.points.row(i) = far.points.row(j);
-      hits.triangle[i] = far.triangle[j];
-      hits.barycentric.row(i) = far.barycentric.row(j);
-      hits.distance[i] = far.distance[j];
-      hits.normals.row(i) = far.normals.row(j);
-      hits.on_boundary[i] = far.on_boundary[j];
+  const Points normals = vertex_normals(vertices, topology.triangles());
+  // Only candidates are searched. Most are already near the scan: search a tenth of the range
+  // first, then the whole range for the few that found nothing so close.
+  SurfaceHits hits = no_hits(n);
+  std::vector<Eigen::Index> ask;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (candidates.size() == 0 || candidates[i]) ask.push_back(i);
+  }
+  for (double radius : {0.1 * rejection.max_distance, rejection.max_distance}) {
+    if (ask.empty()) break;
+    Points q(static_cast<Eigen::Index>(ask.size()), 3);
+    for (size_t k = 0; k < ask.size(); ++k) {
+      q.row(static_cast<Eigen::Index>(k)) = vertices.row(ask[k]);
     }
+    const SurfaceHits found = scan.closest_points(q, radius);
+    std::vector<Eigen::Index> missed;
+    for (size_t k = 0; k < ask.size(); ++k) {
+      const auto j = static_cast<Eigen::Index>(k);
+      if (found.triangle[j] < 0) {
+        missed.push_back(ask[k]);
+      } else {
+        copy_hit(found, j, hits, ask[k]);
+      }
+    }
+    ask.swap(missed);
   }
   SnapResult out;
   out.rejection = reject_matches(hits, normals, orientation, rejection, candidates);

@@ -73,8 +73,8 @@ std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
 
 struct TriangleBvh::Scene {
   RTCDevice device = nullptr;
-  RTCScene scene = nullptr;                         // for rays
-  std::unique_ptr<detail::ClosestPointBvh> points;  // for closest points
+  RTCScene scene = nullptr;                         // for rays (Embree)
+  std::unique_ptr<detail::ClosestPointBvh> points;  // for closest points (our own)
   std::once_flag scene_once, points_once;
   ~Scene() {
     points.reset();
@@ -129,8 +129,6 @@ TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangle
   }
   find_boundary(vertices_.rows(), triangles_, boundary_edge_bits_, boundary_vertex_);
   normals_ = mimic::vertex_normals(vertices_, triangles_);
-  scene_->device = rtcNewDevice("verbose=0");
-  if (!scene_->device) throw SolverError(where + ": Embree could not create a device");
 }
 
 void TriangleBvh::prepare(bool closest_points, bool rays) const {
@@ -140,6 +138,8 @@ void TriangleBvh::prepare(bool closest_points, bool rays) const {
 
 const TriangleBvh::Scene& TriangleBvh::ray_scene() const {
   std::call_once(scene_->scene_once, [this] {
+    scene_->device = rtcNewDevice("verbose=0");
+    if (!scene_->device) throw SolverError("TriangleBvh: Embree could not create a device");
     RTCScene scene = rtcNewScene(scene_->device);
     rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_LOW);
     rtcSetSceneFlags(scene, RTC_SCENE_FLAG_COMPACT);
@@ -175,7 +175,7 @@ const TriangleBvh::Scene& TriangleBvh::ray_scene() const {
 const TriangleBvh::Scene& TriangleBvh::point_bvh() const {
   std::call_once(scene_->points_once, [this] {
     scene_->points =
-        std::make_unique<detail::ClosestPointBvh>(scene_->device, vertices_, triangles_);
+        std::make_unique<detail::ClosestPointBvh>(vertices_, triangles_);
   });
   return *scene_;
 }

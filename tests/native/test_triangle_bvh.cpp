@@ -108,5 +108,40 @@ TEST(TriangleBvh, ClosestPointsMatchBruteForce) {
   }
 }
 
+// The tree splits runs of triangles where their Morton codes differ; a run that shares one
+// code (a dense patch far smaller than one cell of the curve's grid) is halved by position,
+// and a mesh of a single triangle is a root with one leaf.
+TEST(TriangleBvh, ClosestPointsWhenTrianglesShareAMortonCell) {
+  Points v;
+  Triangles f;
+  grid(30, v, f);        // 1800 triangles over [0, 30]^2 ...
+  v *= 1e-6;             // ... shrunk into one cell of the grid below
+  const Eigen::Index n = v.rows();
+  v.conservativeResize(n + 3, 3);
+  v.bottomRows(3) << 1000.0, 0.0, 0.0, 1001.0, 0.0, 0.0, 1000.0, 1.0, 0.0;  // spans the grid
+  f.conservativeResize(f.rows() + 1, 3);
+  f.bottomRows(1) << static_cast<int>(n), static_cast<int>(n + 1), static_cast<int>(n + 2);
+  const TriangleBvh bvh(v, f);
+  Points q(4, 3);
+  q << 12e-6, 7e-6, 2.0, 31e-6, 15e-6, -1.0, 1000.25, 0.25, 3.0, 500.0, 0.0, 0.0;
+  const SurfaceHits h = bvh.closest_points(q);
+  EXPECT_NEAR(h.distance[0], 2.0, 1e-9);
+  EXPECT_TRUE(h.points.row(0).isApprox(Eigen::RowVector3d(12e-6, 7e-6, 0.0), 1e-6));
+  EXPECT_NEAR(h.distance[1], std::hypot(1e-6, 1.0), 1e-9);
+  EXPECT_TRUE(h.on_boundary[1]);
+  EXPECT_EQ(h.triangle[2], f.rows() - 1);
+  EXPECT_NEAR(h.distance[2], 3.0, 1e-9);
+  EXPECT_NEAR(h.distance[3], 500.0 - 30e-6, 1e-6);  // the patch's far corner, not the triangle
+
+  Points one(3, 3);
+  one << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  Triangles tri(1, 3);
+  tri << 0, 1, 2;
+  const TriangleBvh single(one, tri);
+  const SurfaceHits s = single.closest_points(Points(Eigen::RowVector3d(2.0, 2.0, 1.0)));
+  EXPECT_EQ(s.triangle[0], 0);
+  EXPECT_NEAR(s.distance[0], std::sqrt(1.5 * 1.5 * 2 + 1.0), 1e-12);
+}
+
 }  // namespace
 }  // namespace mimic

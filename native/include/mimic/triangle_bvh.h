@@ -1,8 +1,8 @@
 #pragma once
 /// @file triangle_bvh.h
 /// Ray casting and closest-point queries against one triangle mesh (a scan), built once and
-/// queried from many threads: an Embree 3 scene for rays, and a BVH of our own (built by
-/// Embree's builder) for closest points, each made on first use. Exact ray–triangle hits;
+/// queried from many threads: an Embree 3 scene for rays, and a BVH of our own (a linear BVH
+/// over a Morton order) for closest points, each made on first use. Exact ray–triangle hits;
 /// exact closest points over triangles, not only vertices.
 
 #include <Eigen/Core>
@@ -28,7 +28,8 @@ struct SurfaceHits {
 
 class TriangleBvh {
  public:
-  /// Builds the BVH (Embree, low build quality: fast to build, fast enough to trace).
+  /// Takes the mesh and finds its boundary and vertex normals; the search structures are built
+  /// on first use, or by prepare().
   /// @param[in] vertices   #V by 3
   /// @param[in] triangles  #F by 3
   /// @pre #F ≥ 1, finite vertices, valid indices
