@@ -32,18 +32,6 @@ void validate(const NonrigidIcpOptions& o, const std::string& where) {
 
 }  // namespace
 
-SurfaceHits unmatched_hits(Eigen::Index n) {
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  SurfaceHits h;
-  h.points = Points::Constant(n, 3, nan);
-  h.triangle = Eigen::VectorXi::Constant(n, -1);
-  h.barycentric = Points::Constant(n, 3, nan);
-  h.distance = Eigen::VectorXd::Constant(n, nan);
-  h.normals = Points::Constant(n, 3, nan);
-  h.on_boundary = Mask::Constant(n, false);
-  return h;
-}
-
 // The state of one fit: the fixed parts of the normal equations and the current solution.
 struct NonrigidIcp::Problem {
   const NonrigidIcp& icp;
@@ -87,16 +75,9 @@ struct NonrigidIcp::Problem {
                                                 : o.rejection.max_distance;
     }
     const SurfaceHits found = scan.closest_points(queries, o.rejection.max_distance, hints);
-    SurfaceHits hits = unmatched_hits(n);
+    SurfaceHits hits = SurfaceHits::none(n);
     for (size_t k = 0; k < candidate_ids.size(); ++k) {
-      const int i = candidate_ids[k];
-      const auto q = static_cast<Eigen::Index>(k);
-      hits.points.row(i) = found.points.row(q);
-      hits.triangle[i] = found.triangle[q];
-      hits.barycentric.row(i) = found.barycentric.row(q);
-      hits.distance[i] = found.distance[q];
-      hits.normals.row(i) = found.normals.row(q);
-      hits.on_boundary[i] = found.on_boundary[q];
+      hits.set_row(candidate_ids[k], found, static_cast<Eigen::Index>(k));
     }
     last_points = hits.points;
     if (!oriented) {

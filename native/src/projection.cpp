@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <string>
 #include <vector>
 
@@ -83,31 +82,6 @@ MatchRejection reject_matches(const SurfaceHits& hits, const PointsRef& vertex_n
 
 namespace mimic {
 
-namespace {
-
-SurfaceHits no_hits(Eigen::Index n) {
-  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-  SurfaceHits h;
-  h.points.setConstant(n, 3, nan);
-  h.triangle.setConstant(n, -1);
-  h.barycentric.setConstant(n, 3, nan);
-  h.distance.setConstant(n, nan);
-  h.normals.setConstant(n, 3, nan);
-  h.on_boundary.setConstant(n, false);
-  return h;
-}
-
-void copy_hit(const SurfaceHits& from, Eigen::Index i, SurfaceHits& to, Eigen::Index j) {
-  to.points.row(j) = from.points.row(i);
-  to.triangle[j] = from.triangle[i];
-  to.barycentric.row(j) = from.barycentric.row(i);
-  to.distance[j] = from.distance[i];
-  to.normals.row(j) = from.normals.row(i);
-  to.on_boundary[j] = from.on_boundary[i];
-}
-
-}  // namespace
-
 SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topology,
                            const TriangleBvh& scan, double orientation,
                            const RejectionOptions& rejection, const Mask& candidates,
@@ -126,7 +100,7 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
   const Points normals = vertex_normals(vertices, topology.triangles());
   // Only candidates are searched. Most are already near the scan: search a tenth of the range
   // first, then the whole range for the few that found nothing so close.
-  SurfaceHits hits = no_hits(n);
+  SurfaceHits hits = SurfaceHits::none(n);
   std::vector<Eigen::Index> ask;
   for (Eigen::Index i = 0; i < n; ++i) {
     if (candidates.size() == 0 || candidates[i]) ask.push_back(i);
@@ -144,7 +118,7 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
       if (found.triangle[j] < 0) {
         missed.push_back(ask[k]);
       } else {
-        copy_hit(found, j, hits, ask[k]);
+        hits.set_row(ask[k], found, j);
       }
     }
     ask.swap(missed);

@@ -117,6 +117,26 @@ Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen:
   return {1.0 - v - w, v, w};
 }
 
+SurfaceHits SurfaceHits::none(Eigen::Index n) {
+  SurfaceHits h;
+  h.points.setConstant(n, 3, kNaN);
+  h.triangle.setConstant(n, -1);
+  h.barycentric.setConstant(n, 3, kNaN);
+  h.distance.setConstant(n, kNaN);
+  h.normals.setConstant(n, 3, kNaN);
+  h.on_boundary.setConstant(n, false);
+  return h;
+}
+
+void SurfaceHits::set_row(Eigen::Index to, const SurfaceHits& other, Eigen::Index from) {
+  points.row(to) = other.points.row(from);
+  triangle[to] = other.triangle[from];
+  barycentric.row(to) = other.barycentric.row(from);
+  distance[to] = other.distance[from];
+  normals.row(to) = other.normals.row(from);
+  on_boundary[to] = other.on_boundary[from];
+}
+
 TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangles)
     : vertices_(vertices), triangles_(triangles), scene_(std::make_unique<Scene>()) {
   const std::string where = "TriangleBvh";

@@ -24,6 +24,11 @@ struct SurfaceHits {
   Eigen::VectorXd distance;  ///< #Q distance from the query (|t| for rays)
   Points normals;            ///< #Q by 3 interpolated unit vertex normals
   Eigen::Matrix<bool, Eigen::Dynamic, 1> on_boundary;  ///< the point lies on a boundary edge
+
+  /// n rows that found nothing.
+  static SurfaceHits none(Eigen::Index n);
+  /// Row `to` becomes row `from` of `other`.
+  void set_row(Eigen::Index to, const SurfaceHits& other, Eigen::Index from);
 };
 
 class TriangleBvh {
