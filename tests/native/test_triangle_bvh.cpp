@@ -85,13 +85,13 @@ TEST(TriangleBvh, RefusesEmptyAndBadInput) {
 namespace mimic {
 namespace {
 
-TEST(TriangleBvh, ClosestPointsMatchBruteForce) {
+void expect_closest_points_match_brute_force(int segments, int rings, int queries) {
   Points v;
   Triangles f;
-  testing::cylinder(10.0, 30.0, 48, 20, v, f);
+  testing::cylinder(10.0, 30.0, segments, rings, v, f);
   for (Eigen::Index i = 0; i < v.rows(); ++i) v(i, 0) += 0.3 * std::sin(0.7 * v(i, 1));  // a kink
   const TriangleBvh bvh(v, f);
-  Points q = Points::Random(2000, 3) * 25.0;  // inside, outside, above, below
+  Points q = Points::Random(queries, 3) * 25.0;  // inside, outside, above, below
   const SurfaceHits h = bvh.closest_points(q);
   Eigen::VectorXd hint = Eigen::VectorXd::Constant(q.rows(), 40.0);
   const SurfaceHits hinted = bvh.closest_points(q, 50.0, hint);
@@ -106,6 +106,12 @@ TEST(TriangleBvh, ClosestPointsMatchBruteForce) {
     ASSERT_NEAR((h.points.row(i) - q.row(i)).norm(), best, 1e-5) << i;
     if (best < 40.0) ASSERT_NEAR(hinted.distance[i], best, 1e-5) << i;
   }
+}
+
+TEST(TriangleBvh, ClosestPointsMatchBruteForce) {
+  expect_closest_points_match_brute_force(48, 20, 2000);
+  // Big enough that the tree's top is built by parallel tasks.
+  expect_closest_points_match_brute_force(400, 120, 150);
 }
 
 // The tree splits runs of triangles where their Morton codes differ; a run that shares one
