@@ -97,8 +97,7 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
   const auto n = static_cast<int>(nf);
 #pragma omp parallel
 #pragma omp single
-  root_ = build(0, 0, n, 0);
-  num_nodes_ = next_node_.load();
+  build(0, 0, n, 0);
   codes_.clear();
   codes_.shrink_to_fit();
 }
@@ -196,13 +195,15 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
     int count;  // 0 for an inner node
     double d2;
   };
-  // Depth-first: at most (width - 1) entries wait per level. Each level halves a run at least
-  // twice, and a run of one Morton code is halved by position, so 64 levels are never reached.
+  // Depth-first: at most (width - 1) entries wait per level. Along any path a split by code
+  // fixes at least one more of the 30 bits, and a split by position halves a run of one code,
+  // so there are fewer than 30 + 31 levels.
   Entry stack[(kWidth - 1) * 64 + 1];
   int top = 0;
   stack[top++] = {0, 0, 0.0};
   const auto qx = static_cast<float>(q[0]), qy = static_cast<float>(q[1]),
              qz = static_cast<float>(q[2]);
+  const float slack = 1e-6f * (std::abs(qx) + std::abs(qy) + std::abs(qz)) + 1e-30f;
   while (top > 0) {
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
@@ -223,13 +224,14 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
       continue;
     }
     const Node& n = nodes_[static_cast<size_t>(e.index)];
-    // Squared distances to the children's boxes, in float; the boxes are exact (the corners are
-    // floats), and the distance is shrunk by its rounding before it prunes.
+    // Squared distances to the children's boxes, in float. The boxes are exact (the corners are
+    // floats); `slack` covers the rounding of q and of the differences, and the factor below
+    // that of the squares, so that no box that may hold a nearer point is pruned.
     float d[kWidth];
     for (int i = 0; i < kWidth; ++i) {
-      const float dx = std::max({n.lo[0][i] - qx, 0.0f, qx - n.hi[0][i]});
-      const float dy = std::max({n.lo[1][i] - qy, 0.0f, qy - n.hi[1][i]});
-      const float dz = std::max({n.lo[2][i] - qz, 0.0f, qz - n.hi[2][i]});
+      const float dx = std::max({n.lo[0][i] - qx - slack, 0.0f, qx - n.hi[0][i] - slack});
+      const float dy = std::max({n.lo[1][i] - qy - slack, 0.0f, qy - n.hi[1][i] - slack});
+      const float dz = std::max({n.lo[2][i] - qz - slack, 0.0f, qz - n.hi[2][i] - slack});
       d[i] = dx * dx + dy * dy + dz * dz;
     }
     // Push the farther children first, so that the nearest is searched first and shrinks

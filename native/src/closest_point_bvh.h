@@ -30,8 +30,6 @@ class ClosestPointBvh {
   double closest(const Eigen::Vector3d& q, double max_d2, int& triangle,
                  Eigen::Vector3d& weights) const;
 
-  /// Inner nodes in the tree (for tests and benchmarks).
-  int num_nodes() const { return num_nodes_; }
 
  private:
   struct Triangle {
@@ -55,8 +53,6 @@ class ClosestPointBvh {
   std::vector<std::uint32_t> codes_;
   std::unique_ptr<Node[]> nodes_;  // nodes_[0] is the root
   std::atomic<int> next_node_{1};
-  int num_nodes_ = 0;
-  Box root_{};
 };
 
 }  // namespace mimic::detail
