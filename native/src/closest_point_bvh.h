@@ -20,7 +20,7 @@ namespace mimic::detail {
 class ClosestPointBvh {
  public:
   static constexpr int kWidth = 4;  // children per node
-  static constexpr int kLeaf = 4;   // at most this many triangles in a leaf
+  static constexpr int kLeaf = 8;   // at most this many triangles in a leaf
 
   /// @pre vertices finite; triangles index into vertices; at least one triangle
   ClosestPointBvh(const Points& vertices, const Triangles& triangles);
