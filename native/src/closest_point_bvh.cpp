@@ -4,6 +4,10 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "mimic/triangle_bvh.h"
 
 namespace mimic::detail {
@@ -227,13 +231,29 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
     // Squared distances to the children's boxes, in float. The boxes are exact (the corners are
     // floats); `slack` covers the rounding of q and of the differences, and the factor below
     // that of the squares, so that no box that may hold a nearer point is pruned.
-    float d[kWidth];
+    alignas(16) float d[kWidth];
+#if defined(__SSE2__)
+    {
+      const __m128 zero = _mm_setzero_ps(), s = _mm_set1_ps(slack);
+      __m128 sum = zero;
+      const float qs[3] = {qx, qy, qz};
+      for (int k = 0; k < 3; ++k) {
+        const __m128 qk = _mm_set1_ps(qs[k]);
+        const __m128 below = _mm_sub_ps(_mm_sub_ps(_mm_loadu_ps(n.lo[k]), qk), s);
+        const __m128 above = _mm_sub_ps(_mm_sub_ps(qk, _mm_loadu_ps(n.hi[k])), s);
+        const __m128 dk = _mm_max_ps(_mm_max_ps(below, above), zero);
+        sum = _mm_add_ps(sum, _mm_mul_ps(dk, dk));
+      }
+      _mm_store_ps(d, sum);
+    }
+#else
     for (int i = 0; i < kWidth; ++i) {
       const float dx = std::max({n.lo[0][i] - qx - slack, 0.0f, qx - n.hi[0][i] - slack});
       const float dy = std::max({n.lo[1][i] - qy - slack, 0.0f, qy - n.hi[1][i] - slack});
       const float dz = std::max({n.lo[2][i] - qz - slack, 0.0f, qz - n.hi[2][i] - slack});
       d[i] = dx * dx + dy * dy + dz * dz;
     }
+#endif
     // Push the farther children first, so that the nearest is searched first and shrinks
     // `best` early: a five-comparator sorting network on (distance, child).
     int idx[kWidth] = {0, 1, 2, 3};
