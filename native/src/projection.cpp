@@ -98,31 +98,16 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
                        std::to_string(n) + " vertices");
   }
   const Points normals = vertex_normals(vertices, topology.triangles());
-  // Only candidates are searched. Most are already near the scan: search a tenth of the range
-  // first, then the whole range for the few that found nothing so close.
-  SurfaceHits hits = SurfaceHits::none(n);
+  // Only candidates are searched.
   std::vector<Eigen::Index> ask;
   for (Eigen::Index i = 0; i < n; ++i) {
     if (candidates.size() == 0 || candidates[i]) ask.push_back(i);
   }
-  for (double radius : {0.1 * rejection.max_distance, rejection.max_distance}) {
-    if (ask.empty()) break;
-    Points q(static_cast<Eigen::Index>(ask.size()), 3);
-    for (size_t k = 0; k < ask.size(); ++k) {
-      q.row(static_cast<Eigen::Index>(k)) = vertices.row(ask[k]);
-    }
-    const SurfaceHits found = scan.closest_points(q, radius);
-    std::vector<Eigen::Index> missed;
-    for (size_t k = 0; k < ask.size(); ++k) {
-      const auto j = static_cast<Eigen::Index>(k);
-      if (found.triangle[j] < 0) {
-        missed.push_back(ask[k]);
-      } else {
-        hits.set_row(ask[k], found, j);
-      }
-    }
-    ask.swap(missed);
-  }
+  Points q(static_cast<Eigen::Index>(ask.size()), 3);
+  for (size_t k = 0; k < ask.size(); ++k) q.row(static_cast<Eigen::Index>(k)) = vertices.row(ask[k]);
+  const SurfaceHits found = scan.closest_points(q, rejection.max_distance);
+  SurfaceHits hits = SurfaceHits::none(n);
+  for (size_t k = 0; k < ask.size(); ++k) hits.set_row(ask[k], found, static_cast<Eigen::Index>(k));
   SnapResult out;
   out.rejection = reject_matches(hits, normals, orientation, rejection, candidates);
   out.matched = out.rejection.accepted;

@@ -100,7 +100,7 @@ TEST(Projection, SnapMovesAlongTheScanNormalAndFillsHoles) {
   EXPECT_FALSE(s.matched[3 * 7 + 3]);
   EXPECT_LT((s.vertices.col(2).array() - 1.0).abs().maxCoeff(), 1e-9);  // the hole follows too
   EXPECT_LT((s.vertices.col(0) - tv.col(0)).cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_EQ(s.rejection.accepted.count(), tv.rows() - 1);  // 1 away: found by the wider search
+  EXPECT_EQ(s.rejection.accepted.count(), tv.rows() - 1);
   EXPECT_THROW(snap_to_surface(tv, topo, scan, 1.0, o, Mask::Constant(3, true), 50), InvalidInput);
 }
 
