@@ -123,21 +123,44 @@ def landmark_constraints(template: Template, targets: Landmarks, exclude=()):
 def keep_snap_from_folding(before: np.ndarray, after: np.ndarray, rest: np.ndarray,
                            faces: np.ndarray, rings: int = 2, rounds: int = 4) -> np.ndarray:
     """The snapped head, except around triangles the snap folded (against the template at rest,
-    where they were not folded before it): there, `rings` rings around them keep their place
-    from before the snap. Where the scan's surface creases (a big smile's mouth corner), the
-    closest points of neighbouring vertices can cross."""
+    where they were not folded before it): there the head goes back to where the ICP left it,
+    fully on the folds and fading out over the rings around them (`rings` more each round, so
+    that a seam the blend leaves folded moves out to where the snap moved less). Where the
+    scan's surface creases (a big smile's mouth corner) or ends (an eyelid rim at the eye's
+    hole), the snap of neighbouring vertices can cross."""
     ref = np.asarray(core.face_normals(rest, faces))
-    ok_before = np.sum(np.asarray(core.face_normals(before, faces)) * ref, axis=1) > 0
+
+    def unfolded(x):
+        return np.sum(np.asarray(core.face_normals(x, faces)) * ref, axis=1) > 0
+
+    ok_before = unfolded(before)
     x = np.array(after)
-    for _ in range(rounds):
-        folded = ok_before & ~(np.sum(np.asarray(core.face_normals(x, faces)) * ref, axis=1) > 0)
+
+    def blend(w):
+        return w[:, None] * before + (1.0 - w[:, None]) * after
+
+    seed = np.zeros(len(x), bool)
+    for r in range(1, rounds + 1):
+        folded = ok_before & ~unfolded(x)
         if not folded.any():
             break
-        keep = np.zeros(len(x), bool)
-        keep[faces[folded]] = True
-        for _ in range(rings):
-            keep[faces[keep[faces].any(axis=1)]] = True
-        x[keep] = before[keep]
+        seed[faces[folded]] = True
+        # Rings from the folds so far: weight 1 on them, falling linearly to 0 past `reach`.
+        reach = rings * r
+        dist = np.where(seed, 0, reach + 1)
+        for k in range(1, reach + 1):
+            near = faces[(dist[faces] == k - 1).any(axis=1)]
+            dist[near] = np.minimum(dist[near], k)
+        w = 1.0 - dist / (reach + 1.0)
+        x = blend(w)
+        # A triangle thinner than the blend's slope across it (an eyelid rim) can fold between
+        # corners blended differently: it takes its corners' largest weight, all three alike.
+        for _ in range(4 * reach):
+            bad = ok_before & ~unfolded(x)
+            if not bad.any():
+                break
+            np.maximum.at(w, faces[bad].ravel(), np.repeat(w[faces[bad]].max(axis=1), 3))
+            x = blend(w)
     return x
 
 
@@ -166,6 +189,12 @@ def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets
     iterations = [{"stiffness": it.stiffness, "accepted": int(it.accepted),
                    "rms_distance_mm": float(it.rms_distance)} for it in res.iterations]
     x = np.asarray(res.vertices)
+    if level > 0:
+        # Refinement carries a fold of the coarse head (the ICP can fold a big smile's mouth
+        # corner) into many small ones, more than the repair after the snap takes out: repair
+        # it here, where it is one.
+        x = np.asarray(clock("unfold_coarse", core.unfold, x, template.rest_shape(0),
+                             template.topology(0)).vertices)
     if progress:
         progress("subdivision", 0.7)
     if before_refine is not None:

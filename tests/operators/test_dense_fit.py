@@ -3,6 +3,7 @@ the thesis method as the baseline, and robustness to damaged scans."""
 import numpy as np
 import pytest
 
+from mimic import _core as core
 from mimic.operators import FitOptions, Landmarks, Mesh, fit, perturb
 from mimic.operators.evaluate import fidelity
 
@@ -94,6 +95,21 @@ def test_both_methods_fit_subdivided_heads(scan_data, template, method, level):
     assert np.median(d) < (0.01 if method == "nicp" else 0.2)
     e = np.linalg.norm(r.vertices_in("scan")[:template.num_vertices] - s.truth, axis=1)
     assert np.median(e[template.regions["face"]]) < (1.5 if method == "nicp" else 2.2)
+
+
+@pytest.mark.parametrize("name, level", [("S2_big_smile", 2), ("S2_small_smile", 1),
+                                         ("S1_neutral", 2)])
+def test_refined_heads_do_not_fold(scan_data, template, name, level):
+    # The ICP folds a smile's mouth corner a little at level 0; refined as it was, that fold
+    # became 114 folded triangles on S2's big smile at level 2 and 38 on its small smile at
+    # level 1. And where the snap folds an eyelid rim at the eye's hole (S1's neutral at level
+    # 2), going back to the unsnapped head must fade in: a step there left 6 folded.
+    s = scan_data(name)
+    r = fit(s.mesh, s.landmarks, template, FitOptions(subdivisions=level))
+    assert core.count_flipped_triangles(template.rest_shape(level), r.vertices, r.faces) == 0
+    assert r.dense.folds_left == 0
+    face = template.region("face", level)
+    assert np.median(r.scan_surface.distances(r.vertices[face], 20.0)) < 0.01  # still snapped
 
 
 def test_a_point_cloud_is_refused_for_the_dense_stage(scan_data, template):
