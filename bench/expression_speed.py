@@ -4,7 +4,6 @@ own peers (bench/blender_expressions.py: writing a shape key, the Smooth and Sur
 modifiers) measured in the same run. Prints JSON for bench/run."""
 import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -12,6 +11,7 @@ import time
 import numpy as np
 
 from common import BUILD, ROOT, median_ms
+from mimic.operators.background import run_blender
 from mimic.operators import (Cloner, FitOptions, Mesh, fit, load_template, motion_vectors,
                              read_landmarks, read_mesh, write_mesh)
 
@@ -55,10 +55,8 @@ def main():
             paths[name] = os.path.join(tmp, f"{name}.ply")
             write_mesh(paths[name], Mesh(v, faces))
         peer = os.path.join(tmp, "peer.json")
-        subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python-exit-code", "1",
-                        "--python", str(ROOT / "bench" / "blender_expressions.py"), "--", peer, str(BUILD),
-                        paths["target"], paths["clone"], paths["source"], paths["source_smile"]],
-                       check=True, capture_output=True)
+        run_blender("--python", ROOT / "bench" / "blender_expressions.py", "--", peer, BUILD,
+                    paths["target"], paths["clone"], paths["source"], paths["source_smile"])
         out["blender"] = json.load(open(peer))
     print(json.dumps(out))
 

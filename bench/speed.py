@@ -15,6 +15,7 @@ import numpy as np
 
 from common import BUILD, ROOT, SHARED, median_ms
 from mimic import _core
+from mimic.operators.background import run_blender
 from mimic.operators import FitOptions, Mesh, fit, load_template, read_landmarks, read_mesh, write_mesh
 
 SCAN = SHARED / "scans" / "S1dense_neutral.ply"
@@ -73,10 +74,8 @@ def main():
         out["ours_project_ms"] = median_ms(along_normals, 5, 1)[0]
         write_mesh(os.path.join(tmp, "head.ply"), Mesh(head, faces))
         peer = os.path.join(tmp, "peer.json")
-        subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python",
-                        str(ROOT / "bench" / "blender_shrinkwrap.py"), "--", str(SCAN),
-                        os.path.join(tmp, "head.ply"), peer, str(BUILD)], check=True,
-                       capture_output=True)
+        run_blender("--python", ROOT / "bench" / "blender_shrinkwrap.py", "--", SCAN,
+                    os.path.join(tmp, "head.ply"), peer, BUILD)
         out["shrinkwrap"] = json.load(open(peer))
         out["vertices"] = len(head)
         out["scan_vertices"], out["scan_triangles"] = scan.num_vertices, scan.num_faces

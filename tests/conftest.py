@@ -1,7 +1,6 @@
 """Shared set-up for the Python test tiers: the assembled add-on on sys.path, and the data the
 repository ships."""
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -21,15 +20,10 @@ sys.path.insert(0, str(BUILD))
 
 
 def run_blender(*args, timeout=300):
-    """`blender -b --factory-startup -noaudio ARGS`, captured. The folder of the interpreter
-    running the tests is taken off PATH: Blender would otherwise take its Python (without the
-    system's numpy) from a pyenv or venv python3 found there."""
-    env = dict(os.environ)
-    own = os.path.realpath(os.path.dirname(sys.executable))
-    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep)
-                                  if os.path.realpath(p) != own or own == "/usr/bin")
-    return subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", *args],
-                          capture_output=True, text=True, timeout=timeout, env=env)
+    """`blender -b --factory-startup -noaudio ARGS`, captured, whatever its exit status (the
+    tests look at it)."""
+    from mimic.operators.background import run_blender as run
+    return run(*args, timeout=timeout, check=False, exit_code=False)
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,6 @@ vectors, and cloned with the chosen method; everything is shown in template spac
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -21,6 +20,7 @@ ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(ROOT, "build")))
 from mimic.operators import (Cloner, FitOptions, Mesh, fit, load_template, motion_vectors,  # noqa: E402
                              read_landmarks, read_mesh, write_mesh)
+from mimic.operators.background import run_blender  # noqa: E402
 from mimic.operators.progress import TerminalBar  # noqa: E402
 
 SCANS = os.path.join(ROOT, "data", "scans")
@@ -93,9 +93,7 @@ def main():
                 "caption_size": 0.04}
         spec_path = os.path.join(tmp, "spec.json")
         json.dump(spec, open(spec_path, "w"))
-        subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python",
-                        os.path.join(HERE, "render_views.py"), "--", args.out, spec_path],
-                       check=True, capture_output=True)
+        run_blender("--python", os.path.join(HERE, "render_views.py"), "--", args.out, spec_path)
     print(json.dumps({"max_motion_mm": stats}, indent=1))
 
 

@@ -9,7 +9,6 @@ yellow, red at 2 mm and beyond, grey where there is no scan within 20 mm.
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -18,6 +17,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
 from mimic.operators import Mesh, fit, load_template, read_landmarks, read_mesh, write_mesh  # noqa: E402
+from mimic.operators.background import run_blender  # noqa: E402
 from mimic.operators.quality import error_colours, measure  # noqa: E402
 
 
@@ -49,9 +49,7 @@ def main():
         spec = {"panels": panels, "view": args.view, "width": 1800, "height": 800}
         spec_path = os.path.join(tmp, "spec.json")
         json.dump(spec, open(spec_path, "w"))
-        subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python",
-                        os.path.join(HERE, "render_views.py"), "--", args.out, spec_path],
-                       check=True, capture_output=True)
+        run_blender("--python", os.path.join(HERE, "render_views.py"), "--", args.out, spec_path)
     print(json.dumps(q.as_dict(), indent=1))
 
 

@@ -6,7 +6,6 @@
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -15,6 +14,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
 from mimic.operators import Mesh, load_template, write_mesh  # noqa: E402
+from mimic.operators.background import run_blender  # noqa: E402
 
 # Muscles first (they are drawn over the broader regions), each L/R pair one colour.
 PALETTE = {
@@ -30,9 +30,7 @@ def render(spec, out):
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
         json.dump(spec, f)
     try:
-        subprocess.run(["blender", "-b", "--factory-startup", "-noaudio", "--python",
-                        os.path.join(HERE, "render_views.py"), "--", out, f.name], check=True,
-                       capture_output=True)
+        run_blender("--python", os.path.join(HERE, "render_views.py"), "--", out, f.name)
     finally:
         os.unlink(f.name)
 
