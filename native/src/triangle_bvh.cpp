@@ -69,17 +69,24 @@ std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
   return order;
 }
 
+// One Embree device for the process, made on first use and never released: a device starts
+// Embree's thread pool, which costs about as much as building a scan's BVH (60 ms here), and
+// Embree's advice is one device per application.
+RTCDevice embree_device() {
+  static RTCDevice device = rtcNewDevice("verbose=0");
+  if (!device) throw SolverError("TriangleBvh: Embree could not create a device");
+  return device;
+}
+
 }  // namespace
 
 struct TriangleBvh::Scene {
-  RTCDevice device = nullptr;
   RTCScene scene = nullptr;                         // for rays (Embree)
   std::unique_ptr<detail::ClosestPointBvh> points;  // for closest points (our own)
   std::once_flag scene_once, points_once;
   ~Scene() {
     points.reset();
     if (scene) rtcReleaseScene(scene);
-    if (device) rtcReleaseDevice(device);
   }
 };
 
@@ -158,12 +165,11 @@ void TriangleBvh::prepare(bool closest_points, bool rays) const {
 
 const TriangleBvh::Scene& TriangleBvh::ray_scene() const {
   std::call_once(scene_->scene_once, [this] {
-    scene_->device = rtcNewDevice("verbose=0");
-    if (!scene_->device) throw SolverError("TriangleBvh: Embree could not create a device");
-    RTCScene scene = rtcNewScene(scene_->device);
+    RTCDevice device = embree_device();
+    RTCScene scene = rtcNewScene(device);
     rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_LOW);
     rtcSetSceneFlags(scene, RTC_SCENE_FLAG_COMPACT);
-    RTCGeometry geom = rtcNewGeometry(scene_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
                                                            RTC_FORMAT_FLOAT3, 3 * sizeof(float),
                                                            static_cast<size_t>(vertices_.rows())));
@@ -183,7 +189,7 @@ const TriangleBvh::Scene& TriangleBvh::ray_scene() const {
     rtcAttachGeometry(scene, geom);
     rtcReleaseGeometry(geom);
     rtcCommitScene(scene);
-    if (rtcGetDeviceError(scene_->device) != RTC_ERROR_NONE) {
+    if (rtcGetDeviceError(device) != RTC_ERROR_NONE) {
       rtcReleaseScene(scene);
       throw SolverError("TriangleBvh: Embree failed to build the ray-casting BVH");
     }
