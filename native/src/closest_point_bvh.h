@@ -30,14 +30,13 @@ class ClosestPointBvh {
   double closest(const Eigen::Vector3d& q, double max_d2, int& triangle,
                  Eigen::Vector3d& weights) const;
 
-
  private:
   struct Triangle {
     float corner[3][3];
     int id;
   };
   struct Node {
-    float lo[3][kWidth], hi[3][kWidth];  // per axis, per child: a layout the compiler vectorises
+    float lo[3][kWidth], hi[3][kWidth];  // per axis, per child: one SSE load each
     int child[kWidth];                   // an inner node, or a leaf's first triangle; -1: none
     std::uint8_t count[kWidth];          // 0 for an inner node, else the leaf's triangles
   };
