@@ -120,50 +120,6 @@ def landmark_constraints(template: Template, targets: Landmarks, exclude=()):
             targets.subset(names).positions)
 
 
-def keep_snap_from_folding(before: np.ndarray, after: np.ndarray, rest: np.ndarray,
-                           faces: np.ndarray, rings: int = 2, rounds: int = 4) -> np.ndarray:
-    """The snapped head, except around triangles the snap folded (against the template at rest,
-    where they were not folded before it): there the head goes back to where the ICP left it,
-    fully on the folds and fading out over the rings around them (`rings` more each round, so
-    that a seam the blend leaves folded moves out to where the snap moved less). Where the
-    scan's surface creases (a big smile's mouth corner) or ends (an eyelid rim at the eye's
-    hole), the snap of neighbouring vertices can cross."""
-    ref = np.asarray(core.face_normals(rest, faces))
-
-    def unfolded(x):
-        return np.sum(np.asarray(core.face_normals(x, faces)) * ref, axis=1) > 0
-
-    ok_before = unfolded(before)
-    x = np.array(after)
-
-    def blend(w):
-        return w[:, None] * before + (1.0 - w[:, None]) * after
-
-    seed = np.zeros(len(x), bool)
-    for r in range(1, rounds + 1):
-        folded = ok_before & ~unfolded(x)
-        if not folded.any():
-            break
-        seed[faces[folded]] = True
-        # Rings from the folds so far: weight 1 on them, falling linearly to 0 past `reach`.
-        reach = rings * r
-        dist = np.where(seed, 0, reach + 1)
-        for k in range(1, reach + 1):
-            near = faces[(dist[faces] == k - 1).any(axis=1)]
-            dist[near] = np.minimum(dist[near], k)
-        w = 1.0 - dist / (reach + 1.0)
-        x = blend(w)
-        # A triangle thinner than the blend's slope across it (an eyelid rim) can fold between
-        # corners blended differently: it takes its corners' largest weight, all three alike.
-        for _ in range(4 * reach):
-            bad = ok_before & ~unfolded(x)
-            if not bad.any():
-                break
-            np.maximum.at(w, faces[bad].ravel(), np.repeat(w[faces[bad]].max(axis=1), 3))
-            x = blend(w)
-    return x
-
-
 def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets: Landmarks,
              level: int, options: DenseOptions, exclude=(), clock=None, progress=None,
              before_refine=None) -> DenseResult:
@@ -220,7 +176,7 @@ def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets
     if uf.folded_after > 0 and o.snap:
         # Folds the repair could not take out were usually made by the snap, where the scan's
         # surface creases: keep those places where the ICP left them, and repair the rest.
-        kept = clock("snap_folds", keep_snap_from_folding, unsnapped, x, rest, faces)
+        kept = clock("snap_folds", core.keep_unfolded_at_folds, unsnapped, x, rest, topo)
         again = clock("unfold", core.unfold, kept, rest, topo)
         if again.folded_after < uf.folded_after:
             uf = again

@@ -114,6 +114,9 @@ void bind_surface(py::module_& m) {
       .def_readonly("folded_after", &UnfoldResult::folded_after);
   m.def("unfold", &unfold, py::arg("vertices"), py::arg("reference"), py::arg("topology"),
         py::arg("max_rounds") = 4, py::call_guard<py::gil_scoped_release>());
+  m.def("keep_unfolded_at_folds", &keep_unfolded_at_folds, py::arg("before"), py::arg("after"),
+        py::arg("reference"), py::arg("topology"), py::arg("rings") = 2, py::arg("rounds") = 4,
+        py::call_guard<py::gil_scoped_release>());
 
   m.def("laplacian_smooth", &laplacian_smooth, py::arg("vertices"), py::arg("topology"),
         py::arg("factor"), py::arg("iterations"), py::arg("mask") = Mask(),

@@ -218,4 +218,39 @@ Eigen::VectorXd distance_from_region(const MeshTopology& topology, const PointsR
   return dist;
 }
 
+Eigen::VectorXi rings_from_region(const MeshTopology& topology, const Mask& sources,
+                                  int max_rings) {
+  const std::string where = __func__;
+  const Eigen::Index n = topology.num_vertices();
+  if (sources.size() != n) {
+    throw InvalidInput(where + ": the region has " + std::to_string(sources.size()) +
+                       " entries for " + std::to_string(n) + " vertices");
+  }
+  if (max_rings < 0) throw InvalidInput(where + ": max_rings must be non-negative");
+  Eigen::VectorXi rings = Eigen::VectorXi::Constant(n, max_rings + 1);
+  std::vector<int> front;
+  for (Eigen::Index v = 0; v < n; ++v) {
+    if (sources[v]) {
+      rings[v] = 0;
+      front.push_back(static_cast<int>(v));
+    }
+  }
+  const auto& nb = topology.neighbour_indices();
+  std::vector<int> next;
+  for (int k = 1; k <= max_rings && !front.empty(); ++k) {
+    next.clear();
+    for (int v : front) {
+      for (int j = topology.ring_begin(v); j < topology.ring_end(v); ++j) {
+        const int u = nb[static_cast<size_t>(j)];
+        if (rings[u] > k) {
+          rings[u] = k;
+          next.push_back(u);
+        }
+      }
+    }
+    front.swap(next);
+  }
+  return rings;
+}
+
 }  // namespace mimic

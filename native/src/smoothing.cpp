@@ -88,17 +88,7 @@ Mask border_ring(const MeshTopology& topology, const Mask& region, int width) {
       }
     }
   }
-  for (int w = 1; w < width; ++w) {
-    Mask grown = ring;
-    for (Eigen::Index v = 0; v < n; ++v) {
-      if (!ring[v]) continue;
-      for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
-        grown[nb[static_cast<size_t>(k)]] = true;
-      }
-    }
-    ring.swap(grown);
-  }
-  return ring;
+  return (rings_from_region(topology, ring, width - 1).array() < width).matrix();
 }
 
 Points border_smooth(const PointsRef& vertices, const MeshTopology& topology, const Mask& region,
@@ -147,17 +137,7 @@ UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
   Mask best_moved = out.moved;
   for (int round = 1; round <= max_rounds && out.folded_after > 0; ++round) {
     // The folds found so far and `round` rings around them.
-    Mask region = folds;
-    for (int grow = 0; grow < round; ++grow) {
-      Mask wider = region;
-      for (Eigen::Index v = 0; v < n; ++v) {
-        if (!region[v]) continue;
-        for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
-          wider[nb[static_cast<size_t>(k)]] = true;
-        }
-      }
-      region.swap(wider);
-    }
+    const Mask region = (rings_from_region(topology, folds, round).array() <= round).matrix();
     // Each connected part of the region takes a similarity copy of the reference, fitted to the
     // ring of vertices around it: a copy of the unfolded template cannot fold.
     std::vector<int> component(static_cast<size_t>(n), -1);
@@ -229,6 +209,71 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
     out.folded_after = again.folded_after;
   }
   return out;
+}
+
+Points keep_unfolded_at_folds(const PointsRef& before, const PointsRef& after,
+                              const PointsRef& reference, const MeshTopology& topology,
+                              int rings, int rounds) {
+  const std::string where = __func__;
+  const Eigen::Index n = topology.num_vertices();
+  if (before.rows() != n || after.rows() != n || reference.rows() != n) {
+    throw InvalidInput(where + ": before, after and reference need " + std::to_string(n) +
+                       " vertices each, got " + std::to_string(before.rows()) + ", " +
+                       std::to_string(after.rows()) + " and " + std::to_string(reference.rows()));
+  }
+  if (rings < 1 || rounds < 1) throw InvalidInput(where + ": rings and rounds must be >= 1");
+  const Triangles& tris = topology.triangles();
+  const Points ref_normals = face_normals(reference, tris);
+  auto unfolded = [&](const Points& x) {
+    const Points fn = face_normals(x, tris);
+    std::vector<bool> ok(static_cast<size_t>(tris.rows()));
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      ok[static_cast<size_t>(f)] = ref_normals.row(f).dot(fn.row(f)) > 0.0;
+    }
+    return ok;
+  };
+  const std::vector<bool> ok_before = unfolded(before);
+  // The faces folded now that were not before, or none.
+  auto new_folds = [&](const Points& x) {
+    const std::vector<bool> ok = unfolded(x);
+    std::vector<Eigen::Index> faces;
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      if (ok_before[static_cast<size_t>(f)] && !ok[static_cast<size_t>(f)]) faces.push_back(f);
+    }
+    return faces;
+  };
+  Eigen::VectorXd w;
+  auto blend = [&] {
+    return Points((w.asDiagonal() * before + (1.0 - w.array()).matrix().asDiagonal() * after));
+  };
+  Points x = after;
+  Mask seed = Mask::Constant(n, false);
+  for (int round = 1; round <= rounds; ++round) {
+    const std::vector<Eigen::Index> folded = new_folds(x);
+    if (folded.empty()) break;
+    for (Eigen::Index f : folded) {
+      for (int k = 0; k < 3; ++k) seed[tris(f, k)] = true;
+    }
+    // Weight 1 on the folds so far, falling linearly to 0 past `reach` rings.
+    const int reach = rings * round;
+    w = 1.0 - rings_from_region(topology, seed, reach).cast<double>().array() / (reach + 1.0);
+    x = blend();
+    // A triangle thinner than the blend's slope across it (an eyelid rim) can fold between
+    // corners blended differently: it takes its corners' largest weight, all three alike.
+    for (int pass = 0; pass < 4 * reach; ++pass) {
+      const std::vector<Eigen::Index> bad = new_folds(x);
+      if (bad.empty()) break;
+      std::vector<double> top(bad.size());
+      for (size_t i = 0; i < bad.size(); ++i) {
+        top[i] = std::max({w[tris(bad[i], 0)], w[tris(bad[i], 1)], w[tris(bad[i], 2)]});
+      }
+      for (size_t i = 0; i < bad.size(); ++i) {
+        for (int k = 0; k < 3; ++k) w[tris(bad[i], k)] = std::max(w[tris(bad[i], k)], top[i]);
+      }
+      x = blend();
+    }
+  }
+  return x;
 }
 
 }  // namespace mimic

@@ -71,4 +71,11 @@ Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef
 Eigen::VectorXd distance_from_region(const MeshTopology& topology, const PointsRef& vertices,
                                      const Mask& sources, double limit);
 
+/// Rings from a region: 0 on it, k on the vertices k edges away, and `max_rings` + 1 beyond
+/// `max_rings` or where the region cannot be reached (breadth first over the 1-rings).
+/// @param[in] sources  #V flags, the region
+/// @throws InvalidInput for a size mismatch or a negative max_rings
+Eigen::VectorXi rings_from_region(const MeshTopology& topology, const Mask& sources,
+                                  int max_rings);
+
 }  // namespace mimic

@@ -82,4 +82,15 @@ struct UnfoldResult {
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
                     const MeshTopology& topology, int max_rounds = 4);
 
+/// `after` (a head snapped onto a scan), except around the triangles it folds against
+/// `reference` that `before` (the head before the snap) does not: there it goes back to
+/// `before`, fully on the folds and fading out linearly over the rings around them, `rings`
+/// more each round (up to `rounds`), so that a seam the blend leaves folded moves out to where
+/// the two differ less. Where a scan's surface creases (a big smile's mouth corner) or ends (an
+/// eyelid rim at the eye's hole), the snaps of neighbouring vertices can cross.
+/// @param[in] before, after, reference  #V by 3 each
+Points keep_unfolded_at_folds(const PointsRef& before, const PointsRef& after,
+                              const PointsRef& reference, const MeshTopology& topology,
+                              int rings = 2, int rounds = 4);
+
 }  // namespace mimic
