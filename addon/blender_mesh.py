@@ -23,6 +23,14 @@ def z_up_to_y_up(points: np.ndarray) -> np.ndarray:
     return points @ Y_UP_TO_Z_UP[:3, :3]
 
 
+def coordinates(points) -> np.ndarray:
+    """(N,3) float64 from a collection with `co` (mesh vertices, a shape key's data), read as
+    float32, Blender's own type."""
+    co = np.empty(len(points) * 3, np.float32)
+    points.foreach_get("co", co)
+    return co.reshape(-1, 3).astype(np.float64)
+
+
 def mesh_arrays(obj):
     """(vertices (N,3) float64 in the object's local frame, triangles (F,3) int32)."""
     if obj is None:
@@ -33,12 +41,10 @@ def mesh_arrays(obj):
     n = len(me.vertices)
     if n == 0:
         raise ValueError(f"mesh {obj.name!r} is empty (no vertices)")
-    co = np.empty(n * 3, np.float32)
-    me.vertices.foreach_get("co", co)
     me.calc_loop_triangles()
     tris = np.empty(len(me.loop_triangles) * 3, np.int32)
     me.loop_triangles.foreach_get("vertices", tris)
-    return co.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3)
+    return coordinates(me.vertices), tris.reshape(-1, 3)
 
 
 def new_mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, collection,

@@ -10,6 +10,8 @@ import json
 
 import numpy as np
 
+from .blender_mesh import coordinates
+
 KEYS_PROPERTY = "mimic_shape_keys"
 PERSON_PROPERTY = "mimic_person"
 TEMPLATE_PROPERTY = "mimic_template"
@@ -53,18 +55,12 @@ def own_expressions(obj) -> list:
     return [k for k, r in records(obj).items() if r.get("kind") == "expression" and k in keys]
 
 
-def _coords(points) -> np.ndarray:
-    co = np.empty(len(points) * 3, np.float32)
-    points.foreach_get("co", co)
-    return co.reshape(-1, 3).astype(np.float64)
-
-
 def neutral_vertices(obj) -> np.ndarray:
     """The head's neutral shape in its local frame: the basis key if it has keys, else the mesh."""
     key = obj.data.shape_keys
     if key is not None and key.reference_key is not None:
-        return _coords(key.reference_key.data)
-    return _coords(obj.data.vertices)
+        return coordinates(key.reference_key.data)
+    return coordinates(obj.data.vertices)
 
 
 def key_vertices(obj, name: str):
@@ -75,7 +71,7 @@ def key_vertices(obj, name: str):
     block = key.key_blocks[name]
     if block == key.reference_key:
         raise ValueError(f"{name!r} is the basis of {obj.name!r}, not an expression")
-    return _coords(block.data), _coords(block.relative_key.data)
+    return coordinates(block.data), coordinates(block.relative_key.data)
 
 
 def world_vertices_in(obj, other, vertices: np.ndarray) -> np.ndarray:
@@ -116,7 +112,7 @@ class KeyWriter:
                 blocks = me.shape_keys.key_blocks
                 if name in blocks:
                     block = blocks[name]
-                    overwritten.append((block, _coords(block.data)))
+                    overwritten.append((block, coordinates(block.data)))
                 else:
                     block = obj.shape_key_add(name=name, from_mix=False)
                     block.value = 0.0

@@ -4,12 +4,16 @@ import bpy
 from . import landmark_objects, shape_keys
 
 
-class VIEW3D_PT_mimic_fit(bpy.types.Panel):
-    bl_label = "Fit Template"
+class _MimicPanel:
+    """Where every Mimic panel sits: the 3D view's sidebar, tab "Mimic"."""
+
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "Mimic"
 
+
+class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
+    bl_label = "Fit Template"
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic
@@ -29,12 +33,8 @@ class VIEW3D_PT_mimic_fit(bpy.types.Panel):
         row.operator("mimic.import_head", icon="IMPORT")
 
 
-class VIEW3D_PT_mimic_landmarks(bpy.types.Panel):
+class VIEW3D_PT_mimic_landmarks(_MimicPanel, bpy.types.Panel):
     bl_label = "Landmarks"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Mimic"
-
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic
@@ -48,12 +48,8 @@ class VIEW3D_PT_mimic_landmarks(bpy.types.Panel):
         layout.operator("mimic.place_landmarks", icon="PIVOT_CURSOR")
 
 
-class VIEW3D_PT_mimic_expressions(bpy.types.Panel):
+class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
     bl_label = "Expressions"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Mimic"
-
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic

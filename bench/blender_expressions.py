@@ -8,6 +8,7 @@
         TARGET.ply CLONE.ply SOURCE.ply SOURCE_SMILE.ply
 """
 import json
+import os
 import statistics
 import sys
 import time
@@ -18,20 +19,13 @@ import numpy as np
 args = sys.argv[sys.argv.index("--") + 1:]
 out_path, build = args[0], args[1]
 sys.path.insert(0, build)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from blender_common import mesh_object, nudged, time_reevaluation  # noqa: E402
 from mimic import shape_keys  # noqa: E402
 from mimic.operators import read_mesh  # noqa: E402
 
 target, clone, source, smile = (read_mesh(p) for p in args[2:6])
 bpy.ops.wm.read_homefile(use_empty=True)
-scene = bpy.context.scene
-
-
-def make(name, mesh):
-    me = bpy.data.meshes.new(name)
-    me.from_pydata(mesh.vertices.tolist(), [], mesh.faces.tolist())
-    obj = bpy.data.objects.new(name, me)
-    scene.collection.objects.link(obj)
-    return obj
 
 
 def median(times, skip=2):
@@ -39,7 +33,7 @@ def median(times, skip=2):
 
 
 result = {"vertices": len(target.vertices)}
-head = make("target", target)
+head = mesh_object("target", target)
 head.shape_key_add(name="Basis", from_mix=False)
 co = np.ascontiguousarray(clone.vertices, np.float32).ravel()
 times = []
@@ -62,25 +56,14 @@ result["shape_key_writer_ms"] = median(times)
 head.shape_key_clear()
 
 # Smooth modifier: one pass of factor 0.5, re-evaluated after the shape changes.
-smooth = make("smooth", target)
+smooth = mesh_object("smooth", target)
 mod = smooth.modifiers.new("smooth", "SMOOTH")
 mod.factor, mod.iterations = 0.5, 1
-base = np.ascontiguousarray(target.vertices, np.float32).ravel()
-dg = bpy.context.evaluated_depsgraph_get()
-times = []
-for k in range(17):
-    base[0] += 1e-3
-    smooth.data.vertices.foreach_set("co", base)
-    smooth.data.update()
-    t0 = time.perf_counter()
-    dg.update()
-    len(smooth.evaluated_get(dg).data.vertices)
-    times.append((time.perf_counter() - t0) * 1e3)
-result["smooth_modifier_ms"] = median(times)
+result["smooth_modifier_ms"] = time_reevaluation(smooth, smooth, nudged(target.vertices, 17), 17)[:2]
 
 # Surface Deform: the target bound to the source neutral, then following the source's smile.
-src = make("source", source)
-follower = make("follower", target)
+src = mesh_object("source", source)
+follower = mesh_object("follower", target)
 sd = follower.modifiers.new("sd", "SURFACE_DEFORM")
 sd.target = src
 bpy.context.view_layer.objects.active = follower
@@ -92,14 +75,6 @@ dg.update()
 result["surface_deform_bind_ms"] = (time.perf_counter() - t0) * 1e3
 shapes = [np.ascontiguousarray(source.vertices, np.float32).ravel(),
           np.ascontiguousarray(smile.vertices, np.float32).ravel()]
-times = []
-for k in range(13):
-    src.data.vertices.foreach_set("co", shapes[k % 2])
-    src.data.update()
-    t0 = time.perf_counter()
-    dg.update()
-    len(follower.evaluated_get(dg).data.vertices)
-    times.append((time.perf_counter() - t0) * 1e3)
-result["surface_deform_ms"] = median(times)
+result["surface_deform_ms"] = time_reevaluation(src, follower, shapes, 13)[:2]
 result["blender"] = bpy.app.version_string
 json.dump(result, open(out_path, "w"))

@@ -5,32 +5,18 @@ timing). Modes NEAREST_SURFACEPOINT and PROJECT (along normals, both directions)
     blender -b --factory-startup --python bench/blender_shrinkwrap.py -- SCAN.ply HEAD.ply OUT.json BUILD
 """
 import json
+import os
 import statistics
 import sys
 import time
 
 import bpy
-import numpy as np
 
 scan_path, head_path, out, build = sys.argv[sys.argv.index("--") + 1:][:4]
 sys.path.insert(0, build)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from blender_common import mesh_object  # noqa: E402
 from mimic.operators import read_mesh  # noqa: E402
-
-
-def mesh_object(name, mesh):
-    me = bpy.data.meshes.new(name)
-    me.vertices.add(mesh.num_vertices)
-    me.vertices.foreach_set("co", mesh.vertices.astype(np.float32).ravel())
-    f = mesh.faces
-    me.loops.add(f.size)
-    me.loops.foreach_set("vertex_index", f.ravel())
-    me.polygons.add(len(f))
-    me.polygons.foreach_set("loop_start", np.arange(0, f.size, 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(len(f), 3, np.int32))
-    me.update(calc_edges=True)
-    ob = bpy.data.objects.new(name, me)
-    bpy.context.scene.collection.objects.link(ob)
-    return ob
 
 
 bpy.ops.wm.read_homefile(use_empty=True)

@@ -4,7 +4,6 @@ import sys
 from pathlib import Path
 
 import bpy
-import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -53,9 +52,8 @@ def landmarks_path(name):
 
 
 def mesh_vertices(obj):
-    co = np.empty(len(obj.data.vertices) * 3, np.float32)
-    obj.data.vertices.foreach_get("co", co)
-    return co.reshape(-1, 3).astype(np.float64)
+    from mimic.blender_mesh import coordinates
+    return coordinates(obj.data.vertices)
 
 
 def scene_state():

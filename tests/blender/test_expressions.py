@@ -42,10 +42,8 @@ def _select(active, *others):
 
 
 def _key(obj, name):
-    block = obj.data.shape_keys.key_blocks[name]
-    co = np.empty(len(block.data) * 3, np.float32)
-    block.data.foreach_get("co", co)
-    return co.reshape(-1, 3).astype(np.float64)
+    from mimic.blender_mesh import coordinates
+    return coordinates(obj.data.shape_keys.key_blocks[name].data)
 
 
 def _z_up(points):
@@ -110,11 +108,11 @@ def test_a_keyframed_key_moves_the_face(head_files):
 
     def evaluated():
         scene.frame_set(scene.frame_current)
-        mesh = s1.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
-        co = np.empty(len(mesh.vertices) * 3, np.float32)
-        mesh.vertices.foreach_get("co", co)
-        s1.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh_clear()
-        return co.reshape(-1, 3).astype(np.float64)
+        from mimic.blender_mesh import coordinates
+        evaluated_s1 = s1.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        co = coordinates(evaluated_s1.to_mesh().vertices)
+        evaluated_s1.to_mesh_clear()
+        return co
 
     basis, smile = _key(s1, "Basis"), _key(s1, "big_smile")
     scene.frame_set(1)
