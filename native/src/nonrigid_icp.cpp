@@ -44,14 +44,14 @@ struct NonrigidIcp::Problem {
   Mask candidates;
   double orientation = 1.0;
   bool oriented = false;
-  Eigen::CholmodSupernodalLLT<Sparse> llt;
+  Eigen::CholmodSupernodalLLT<Sparse> llt{};
   bool analysed = false;
-  Eigen::VectorXd weights;  // the stage's data weights (1: takes data)
+  Eigen::VectorXd weights{};  // the stage's data weights (1: takes data)
   double stage_beta = 0.0;
-  Sparse membrane;                 // the (weighted) graph Laplacian of the tension term
-  Sparse bending;                  // Lᵀ W L
-  Points last_points;              // the previous iteration's closest points (NaN: none)
-  std::vector<int> candidate_ids;  // the vertices that may match
+  Sparse membrane{};               // the (weighted) graph Laplacian of the tension term
+  Sparse bending{};                // Lᵀ W L
+  Points last_points{};            // the previous iteration's closest points (NaN: none)
+  std::vector<int> candidate_ids{};  // the vertices that may match
 
   Points x() const { return reference + d; }
 
