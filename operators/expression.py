@@ -177,7 +177,7 @@ class Cloner:
 
     def _head_axes(self) -> np.ndarray:
         """The rotation that turns the target into the template's orientation."""
-        if getattr(self, "_to_head", None) is None:
+        if self._to_head is None:
             rest = self.template.rest_shape(self.level)
             t = core.align_on_region(self.target_neutral, rest, self.rigid, False)
             self._to_head = np.asarray(t.rotation)
@@ -191,16 +191,14 @@ class Cloner:
               intensity: float = 1.0) -> np.ndarray:
         """The target neutral with the source person's expression, in the target's frame."""
         method = validate.choice("method", method, CLONE_METHODS)
-        sn = validate.points("source_neutral", source_neutral)
-        se = validate.points("source_expression", source_expression)
-        _check_pair(sn, se, "source_neutral", "source_expression")
-        _check_pair(sn, self.target_neutral, "source_neutral", "target_neutral")
+        _check_pair(validate.points("source_neutral", source_neutral),
+                    validate.points("source_expression", source_expression),
+                    "source_neutral", "source_expression")
         # The source's expression stabilised on its neutral; confined to the face, except for
         # the thesis, which moves the whole head.
-        mv = np.asarray(core.motion_vectors(sn, se, self.rigid, True).vectors)
-        if method != "thesis":
-            mv = confine_motion(self.template, self.level, mv)
-        return self.clone_motion(sn, mv, method=method, intensity=intensity)
+        mv = motion_vectors(source_neutral, source_expression, self.template,
+                            confine=method != "thesis", rigid_regions=self.rigid_regions)
+        return self.clone_motion(source_neutral, mv.vectors, method=method, intensity=intensity)
 
     def clone_motion(self, source_neutral, motion, *, method: str = DEFAULT_CLONE,
                      intensity: float = 1.0) -> np.ndarray:
