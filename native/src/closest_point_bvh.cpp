@@ -1,5 +1,7 @@
 #include "closest_point_bvh.h"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -42,9 +44,10 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
 #pragma omp for schedule(static) nowait
     for (Eigen::Index f = 0; f < nf; ++f) {
       for (int k = 0; k < 3; ++k) {
-        const auto c = static_cast<float>(
-            (vertices(triangles(f, 0), k) + vertices(triangles(f, 1), k) +
-             vertices(triangles(f, 2), k)) / 3.0);
+        const auto c =
+            static_cast<float>((vertices(triangles(f, 0), k) + vertices(triangles(f, 1), k) +
+                                vertices(triangles(f, 2), k)) /
+                               3.0);
         centroid[static_cast<size_t>(3 * f + k)] = c;
         tlo[k] = std::min(tlo[k], c);
         thi[k] = std::max(thi[k], c);
@@ -56,8 +59,8 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
       hi[k] = std::max(hi[k], thi[k]);
     }
   }
-  const float extent = std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2],
-                                 std::numeric_limits<float>::min()});
+  const float extent =
+      std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], std::numeric_limits<float>::min()});
   // (code, triangle) in one word, so that the sort moves both.
   std::vector<std::uint64_t> key(static_cast<size_t>(nf)), scratch(static_cast<size_t>(nf));
 #pragma omp parallel for schedule(static)
@@ -65,20 +68,46 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
     std::uint32_t code = 0;
     for (int k = 0; k < 3; ++k) {
       const float c = centroid[static_cast<size_t>(3 * f + k)];
-      const auto cell =
-          static_cast<std::uint32_t>(std::clamp((c - lo[k]) / extent * 1023.0f + 0.5f, 0.0f, 1023.0f));
+      const auto cell = static_cast<std::uint32_t>(
+          std::clamp((c - lo[k]) / extent * 1023.0f + 0.5f, 0.0f, 1023.0f));
       code |= spread_bits(cell) << k;
     }
     key[static_cast<size_t>(f)] = (std::uint64_t{code} << 32) | static_cast<std::uint32_t>(f);
   }
-  // Least significant digit first radix sort on the 30 code bits, 10 at a time.
-  for (int pass = 0; pass < 3; ++pass) {
-    const int shift = 32 + 10 * pass;
-    std::vector<size_t> start(1025, 0);
-    for (std::uint64_t k : key) ++start[((k >> shift) & 1023u) + 1];
-    for (size_t d = 1; d <= 1024; ++d) start[d] += start[d - 1];
-    for (std::uint64_t k : key) scratch[start[(k >> shift) & 1023u]++] = k;
-    key.swap(scratch);
+  // Least significant digit first radix sort on the 30 code bits, 10 at a time. Each thread
+  // counts and moves its own block of keys, behind the blocks before it, so the sort is stable
+  // and its result does not depend on the number of threads.
+  constexpr size_t kDigits = 1024;
+  std::vector<std::vector<size_t>> at;
+#pragma omp parallel
+  {
+#pragma omp single
+    at.resize(static_cast<size_t>(omp_get_num_threads()));
+    const auto me = static_cast<size_t>(omp_get_thread_num());
+    const size_t threads = at.size(), total = key.size();
+    const size_t k0 = total * me / threads, k1 = total * (me + 1) / threads;
+    for (int pass = 0; pass < 3; ++pass) {
+      const int shift = 32 + 10 * pass;
+      std::vector<size_t>& mine = at[me];
+      mine.assign(kDigits, 0);
+      for (size_t k = k0; k < k1; ++k) ++mine[(key[k] >> shift) & (kDigits - 1)];
+#pragma omp barrier
+#pragma omp single
+      {
+        size_t sum = 0;
+        for (size_t d = 0; d < kDigits; ++d) {
+          for (auto& counts : at) {
+            const size_t c = counts[d];
+            counts[d] = sum;
+            sum += c;
+          }
+        }
+      }
+      for (size_t k = k0; k < k1; ++k) scratch[mine[(key[k] >> shift) & (kDigits - 1)]++] = key[k];
+#pragma omp barrier
+#pragma omp single
+      key.swap(scratch);
+    }
   }
   triangles_.resize(static_cast<size_t>(nf));
   codes_.resize(static_cast<size_t>(nf));
@@ -194,6 +223,7 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
                                 Eigen::Vector3d& weights) const {
   double best = max_d2;
   triangle = -1;
+
   struct Entry {
     int index;  // an inner node, or a leaf's first triangle
     int count;  // 0 for an inner node

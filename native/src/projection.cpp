@@ -82,6 +82,63 @@ MatchRejection reject_matches(const SurfaceHits& hits, const PointsRef& vertex_n
 
 namespace mimic {
 
+namespace {
+
+// Jacobi averaging of the displacement into the unmatched vertices, `passes` times: each takes
+// the mean of its neighbours' displacements, the matched ones held. Only the unmatched vertices
+// within `passes` rings of a matched one can change (the rest stay at zero), and each of those
+// keeps the sum over its matched neighbours, which never changes, apart from the list of its
+// unmatched ones.
+void diffuse_into_unmatched(const MeshTopology& topology, const Mask& matched, int passes,
+                            Points& delta) {
+  if (passes == 0) return;
+  const Eigen::Index n = delta.rows();
+  const Eigen::VectorXi rings = rings_from_region(topology, matched, passes);
+  std::vector<int> slot(static_cast<size_t>(n), -1);
+  std::vector<Eigen::Index> free;
+  for (Eigen::Index v = 0; v < n; ++v) {
+    if (!matched[v] && rings[v] <= passes && topology.ring_begin(v) != topology.ring_end(v)) {
+      slot[static_cast<size_t>(v)] = static_cast<int>(free.size());
+      free.push_back(v);
+    }
+  }
+  if (free.empty()) return;
+  const auto m = static_cast<Eigen::Index>(free.size());
+  const auto& nb = topology.neighbour_indices();
+  Points fixed = Points::Zero(m, 3);  // sum over matched neighbours
+  Eigen::VectorXd inverse_degree(m);
+  std::vector<int> begin(static_cast<size_t>(m) + 1, 0), links;
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const Eigen::Index v = free[static_cast<size_t>(k)];
+    const int b = topology.ring_begin(v), e = topology.ring_end(v);
+    for (int j = b; j < e; ++j) {
+      const int u = nb[static_cast<size_t>(j)];
+      if (slot[static_cast<size_t>(u)] >= 0) {
+        links.push_back(slot[static_cast<size_t>(u)]);
+      } else {
+        fixed.row(k) += delta.row(u);  // matched, or out of reach and zero
+      }
+    }
+    begin[static_cast<size_t>(k) + 1] = static_cast<int>(links.size());
+    inverse_degree[k] = 1.0 / static_cast<double>(e - b);
+  }
+  Points current = Points::Zero(m, 3), next(m, 3);
+  for (int pass = 0; pass < passes; ++pass) {
+#pragma omp parallel for schedule(static)
+    for (Eigen::Index k = 0; k < m; ++k) {
+      Eigen::RowVector3d sum = fixed.row(k);
+      for (int j = begin[static_cast<size_t>(k)]; j < begin[static_cast<size_t>(k) + 1]; ++j) {
+        sum += current.row(links[static_cast<size_t>(j)]);
+      }
+      next.row(k) = sum * inverse_degree[k];
+    }
+    current.swap(next);
+  }
+  for (Eigen::Index k = 0; k < m; ++k) delta.row(free[static_cast<size_t>(k)]) = current.row(k);
+}
+
+}  // namespace
+
 SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topology,
                            const TriangleBvh& scan, double orientation,
                            const RejectionOptions& rejection, const Mask& candidates,
@@ -103,38 +160,32 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
   for (Eigen::Index i = 0; i < n; ++i) {
     if (candidates.size() == 0 || candidates[i]) ask.push_back(i);
   }
-  Points q(static_cast<Eigen::Index>(ask.size()), 3);
-  for (size_t k = 0; k < ask.size(); ++k) q.row(static_cast<Eigen::Index>(k)) = vertices.row(ask[k]);
-  const SurfaceHits found = scan.closest_points(q, rejection.max_distance);
-  SurfaceHits hits = SurfaceHits::none(n);
-  for (size_t k = 0; k < ask.size(); ++k) hits.set_row(ask[k], found, static_cast<Eigen::Index>(k));
+  SurfaceHits hits;
+  if (static_cast<Eigen::Index>(ask.size()) == n) {
+    hits = scan.closest_points(vertices, rejection.max_distance);
+  } else {
+    Points q(static_cast<Eigen::Index>(ask.size()), 3);
+    for (size_t k = 0; k < ask.size(); ++k)
+      q.row(static_cast<Eigen::Index>(k)) = vertices.row(ask[k]);
+    const SurfaceHits found = scan.closest_points(q, rejection.max_distance);
+    hits = SurfaceHits::none(n);
+    for (size_t k = 0; k < ask.size(); ++k)
+      hits.set_row(ask[k], found, static_cast<Eigen::Index>(k));
+  }
   SnapResult out;
   out.rejection = reject_matches(hits, normals, orientation, rejection, candidates);
   out.matched = out.rejection.accepted;
-  Points delta = Points::Zero(n, 3);
+  Points delta(n, 3);
+#pragma omp parallel for schedule(static)
   for (Eigen::Index i = 0; i < n; ++i) {
-    if (!out.matched[i]) continue;
+    if (!out.matched[i]) {
+      delta.row(i).setZero();
+      continue;
+    }
     const Eigen::RowVector3d nn = hits.normals.row(i);
     delta.row(i) = (hits.points.row(i) - vertices.row(i)).dot(nn) * nn;
   }
-  // Only the unmatched vertices change: iterate over their list, not the whole mesh.
-  const auto& nb = topology.neighbour_indices();
-  std::vector<Eigen::Index> free;
-  for (Eigen::Index v = 0; v < n; ++v) {
-    if (!out.matched[v] && topology.ring_begin(v) != topology.ring_end(v)) free.push_back(v);
-  }
-  Points next = delta;
-  for (int pass = 0; pass < diffusion_passes && !free.empty(); ++pass) {
-#pragma omp parallel for schedule(static)
-    for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(free.size()); ++k) {
-      const Eigen::Index v = free[static_cast<size_t>(k)];
-      const int b = topology.ring_begin(v), e = topology.ring_end(v);
-      Eigen::RowVector3d mean = Eigen::RowVector3d::Zero();
-      for (int j = b; j < e; ++j) mean += delta.row(nb[static_cast<size_t>(j)]);
-      next.row(v) = mean / static_cast<double>(e - b);
-    }
-    for (Eigen::Index v : free) delta.row(v) = next.row(v);
-  }
+  diffuse_into_unmatched(topology, out.matched, diffusion_passes, delta);
   out.vertices = vertices + delta;
   return out;
 }
