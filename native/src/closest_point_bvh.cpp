@@ -223,7 +223,6 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
                                 Eigen::Vector3d& weights) const {
   double best = max_d2;
   triangle = -1;
-
   struct Entry {
     int index;  // an inner node, or a leaf's first triangle
     int count;  // 0 for an inner node

@@ -86,9 +86,8 @@ namespace {
 
 // Jacobi averaging of the displacement into the unmatched vertices, `passes` times: each takes
 // the mean of its neighbours' displacements, the matched ones held. Only the unmatched vertices
-// within `passes` rings of a matched one can change (the rest stay at zero), and each of those
-// keeps the sum over its matched neighbours, which never changes, apart from the list of its
-// unmatched ones.
+// within `passes` rings of a match can change (the rest stay at zero). Each of those sums its
+// held neighbours once, as that sum never changes, and keeps a list of its free ones.
 void diffuse_into_unmatched(const MeshTopology& topology, const Mask& matched, int passes,
                             Points& delta) {
   if (passes == 0) return;
@@ -165,12 +164,14 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
     hits = scan.closest_points(vertices, rejection.max_distance);
   } else {
     Points q(static_cast<Eigen::Index>(ask.size()), 3);
-    for (size_t k = 0; k < ask.size(); ++k)
+    for (size_t k = 0; k < ask.size(); ++k) {
       q.row(static_cast<Eigen::Index>(k)) = vertices.row(ask[k]);
+    }
     const SurfaceHits found = scan.closest_points(q, rejection.max_distance);
     hits = SurfaceHits::none(n);
-    for (size_t k = 0; k < ask.size(); ++k)
+    for (size_t k = 0; k < ask.size(); ++k) {
       hits.set_row(ask[k], found, static_cast<Eigen::Index>(k));
+    }
   }
   SnapResult out;
   out.rejection = reject_matches(hits, normals, orientation, rejection, candidates);
