@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "fixtures.h"
 #include "mimic/errors.h"
@@ -83,15 +84,27 @@ TEST(Projection, OrientationOfAReversedScan) {
   EXPECT_EQ(reject_matches(back.closest_points(q), n, -1.0, o).accepted.count(), 3);
 }
 
+// An n by n grid of unit squares (the head) and the same grid one unit above it (the scan).
+struct GridUnderPlane {
+  explicit GridUnderPlane(int n) {
+    Points scan_v;
+    Triangles scan_f;
+    grid(n, scan_v, scan_f);
+    scan_v.col(2).setConstant(1.0);
+    scan = std::make_unique<TriangleBvh>(scan_v, scan_f);
+    grid(n, head, faces);
+  }
+  std::unique_ptr<TriangleBvh> scan;
+  Points head;
+  Triangles faces;
+};
+
 TEST(Projection, SnapMovesAlongTheScanNormalAndFillsHoles) {
-  Points scan_v, tv;
-  Triangles scan_f, tf;
-  grid(6, scan_v, scan_f);
-  scan_v.col(2).setConstant(1.0);
-  grid(6, tv, tf);
+  GridUnderPlane g(6);
+  Points& tv = g.head;
   tv.col(0) *= 0.99;  // slightly off in x: the snap must not slide them back
-  const TriangleBvh scan(scan_v, scan_f);
-  const MeshTopology topo(tv.rows(), tf);
+  const TriangleBvh& scan = *g.scan;
+  const MeshTopology topo(tv.rows(), g.faces);
   Mask candidates = Mask::Constant(tv.rows(), true);
   candidates[3 * 7 + 3] = false;  // the centre takes no data
   RejectionOptions o;
@@ -108,13 +121,10 @@ TEST(Projection, SnapDiffusionIsJacobiAveragingOverTheUnmatched) {
   // A 13 x 13 grid under a plane 1 above it; a 7 x 7 block of it takes no data. Three passes of
   // averaging reach three rings into the block; its centre stays where it was. The snap must
   // agree with plain Jacobi iteration over the whole mesh.
-  Points scan_v, tv;
-  Triangles scan_f, tf;
-  grid(12, scan_v, scan_f);
-  scan_v.col(2).setConstant(1.0);
-  grid(12, tv, tf);
-  const TriangleBvh scan(scan_v, scan_f);
-  const MeshTopology topo(tv.rows(), tf);
+  GridUnderPlane g(12);
+  const Points& tv = g.head;
+  const TriangleBvh& scan = *g.scan;
+  const MeshTopology topo(tv.rows(), g.faces);
   Mask candidates = Mask::Constant(tv.rows(), true);
   for (int r = 3; r < 10; ++r) {
     for (int c = 3; c < 10; ++c) candidates[13 * r + c] = false;
