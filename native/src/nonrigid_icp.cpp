@@ -48,10 +48,9 @@ struct NonrigidIcp::Problem {
   bool analysed = false;
   Eigen::VectorXd weights{};  // the stage's data weights (1: takes data)
   double stage_beta = 0.0;
-  Sparse membrane{};               // the (weighted) graph Laplacian of the tension term
-  Sparse bending{};                // Lᵀ W L
-  Points last_points{};            // the previous iteration's closest points (NaN: none)
-  std::vector<int> candidate_ids{};  // the vertices that may match
+  Sparse membrane{};     // the (weighted) graph Laplacian of the tension term
+  Sparse bending{};      // Lᵀ W L
+  Points last_points{};  // the previous iteration's closest points (NaN: none)
 
   Points x() const { return reference + d; }
 
@@ -65,20 +64,14 @@ struct NonrigidIcp::Problem {
     const Points normals = vertex_normals(xs, icp.topology_.triangles());
     // Only the candidates are matched; the last closest point bounds the new distance, which
     // makes a tight search radius.
-    Points queries(candidate_ids.size(), 3);
-    Eigen::VectorXd hints(static_cast<Eigen::Index>(candidate_ids.size()));
-    for (size_t k = 0; k < candidate_ids.size(); ++k) {
-      const int i = candidate_ids[k];
-      queries.row(static_cast<Eigen::Index>(k)) = xs.row(i);
-      hints[static_cast<Eigen::Index>(k)] = std::isfinite(last_points(i, 0))
-                                                ? (xs.row(i) - last_points.row(i)).norm()
-                                                : o.rejection.max_distance;
+    Eigen::VectorXd hints = Eigen::VectorXd::Constant(n, o.rejection.max_distance);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      if (candidates[i] && std::isfinite(last_points(i, 0))) {
+        hints[i] = (xs.row(i) - last_points.row(i)).norm();
+      }
     }
-    const SurfaceHits found = scan.closest_points(queries, o.rejection.max_distance, hints);
-    SurfaceHits hits = SurfaceHits::none(n);
-    for (size_t k = 0; k < candidate_ids.size(); ++k) {
-      hits.set_row(candidate_ids[k], found, static_cast<Eigen::Index>(k));
-    }
+    const SurfaceHits hits =
+        closest_points_of(scan, xs, candidates, o.rejection.max_distance, hints);
     last_points = hits.points;
     if (!oriented) {
       orientation = scan_orientation(hits, normals, o.rejection.max_distance);
@@ -171,9 +164,6 @@ NonrigidIcpResult NonrigidIcp::fit(const PointsRef& initial, const PointsRef& re
             candidates};
   detail::require_finite(p.reference, where, "reference");
   if (p.candidates.size() == 0) p.candidates = Mask::Constant(n, true);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (p.candidates[i]) p.candidate_ids.push_back(static_cast<int>(i));
-  }
   p.last_points = Points::Constant(n, 3, std::numeric_limits<double>::quiet_NaN());
   std::vector<Eigen::Triplet<double>> ct;
   for (Eigen::Index l = 0; l < nl; ++l) {

@@ -35,6 +35,35 @@ SurfaceHits normal_projection(const TriangleBvh& scan, const PointsRef& vertices
   return scan.ray_cast(vertices, normals, true, max_distance);
 }
 
+SurfaceHits closest_points_of(const TriangleBvh& scan, const PointsRef& vertices, const Mask& which,
+                              double max_distance, const Eigen::VectorXd& radius_hints) {
+  const std::string where = __func__;
+  const Eigen::Index n = vertices.rows();
+  if ((which.size() != 0 && which.size() != n) ||
+      (radius_hints.size() != 0 && radius_hints.size() != n)) {
+    throw InvalidInput(where + ": the flags and the radius hints need one entry per vertex (" +
+                       std::to_string(n) + "), or none");
+  }
+  if (which.size() == 0 || which.all()) {
+    return scan.closest_points(vertices, max_distance, radius_hints);
+  }
+  std::vector<Eigen::Index> ask;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (which[i]) ask.push_back(i);
+  }
+  const auto m = static_cast<Eigen::Index>(ask.size());
+  Points q(m, 3);
+  Eigen::VectorXd hints(radius_hints.size() == 0 ? 0 : m);
+  for (Eigen::Index k = 0; k < m; ++k) {
+    q.row(k) = vertices.row(ask[static_cast<size_t>(k)]);
+    if (hints.size() != 0) hints[k] = radius_hints[ask[static_cast<size_t>(k)]];
+  }
+  const SurfaceHits found = scan.closest_points(q, max_distance, hints);
+  SurfaceHits hits = SurfaceHits::none(n);
+  for (Eigen::Index k = 0; k < m; ++k) hits.set_row(ask[static_cast<size_t>(k)], found, k);
+  return hits;
+}
+
 double scan_orientation(const SurfaceHits& hits, const PointsRef& vertex_normals,
                         double max_distance) {
   std::vector<double> dots;
@@ -154,25 +183,7 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
                        std::to_string(n) + " vertices");
   }
   const Points normals = vertex_normals(vertices, topology.triangles());
-  // Only candidates are searched.
-  std::vector<Eigen::Index> ask;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (candidates.size() == 0 || candidates[i]) ask.push_back(i);
-  }
-  SurfaceHits hits;
-  if (static_cast<Eigen::Index>(ask.size()) == n) {
-    hits = scan.closest_points(vertices, rejection.max_distance);
-  } else {
-    Points q(static_cast<Eigen::Index>(ask.size()), 3);
-    for (size_t k = 0; k < ask.size(); ++k) {
-      q.row(static_cast<Eigen::Index>(k)) = vertices.row(ask[k]);
-    }
-    const SurfaceHits found = scan.closest_points(q, rejection.max_distance);
-    hits = SurfaceHits::none(n);
-    for (size_t k = 0; k < ask.size(); ++k) {
-      hits.set_row(ask[k], found, static_cast<Eigen::Index>(k));
-    }
-  }
+  const SurfaceHits hits = closest_points_of(scan, vertices, candidates, rejection.max_distance);
   SnapResult out;
   out.rejection = reject_matches(hits, normals, orientation, rejection, candidates);
   out.matched = out.rejection.accepted;

@@ -153,5 +153,26 @@ TEST(Projection, SnapDiffusionIsJacobiAveragingOverTheUnmatched) {
   EXPECT_EQ(s.matched.count(), tv.rows() - 49);
 }
 
+TEST(Projection, ClosestPointsOfFlaggedVerticesOnly) {
+  GridUnderPlane g(4);
+  Mask which = Mask::Constant(g.head.rows(), false);
+  which[0] = which[7] = true;
+  Eigen::VectorXd hints = Eigen::VectorXd::Constant(g.head.rows(), 5.0);
+  hints[7] = 0.5;  // a bound below the true distance (1): nothing is found within it
+  const SurfaceHits h = closest_points_of(*g.scan, g.head, which, 10.0, hints);
+  EXPECT_NEAR(h.distance[0], 1.0, 1e-12);
+  EXPECT_TRUE(h.points.row(0).isApprox(Eigen::RowVector3d(0, 0, 1)));
+  EXPECT_EQ(h.triangle[7], -1);
+  for (Eigen::Index i = 1; i < g.head.rows(); ++i) {
+    if (i != 7) EXPECT_EQ(h.triangle[i], -1) << i;
+  }
+  const SurfaceHits all = closest_points_of(*g.scan, g.head, Mask(), 10.0);
+  EXPECT_NEAR(all.distance.maxCoeff(), 1.0, 1e-12);
+  EXPECT_EQ((all.triangle.array() >= 0).count(), g.head.rows());
+  EXPECT_THROW(closest_points_of(*g.scan, g.head, Mask::Constant(3, true), 10.0), InvalidInput);
+  EXPECT_THROW(closest_points_of(*g.scan, g.head, which, 10.0, Eigen::VectorXd::Ones(3)),
+               InvalidInput);
+}
+
 }  // namespace
 }  // namespace mimic

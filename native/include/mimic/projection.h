@@ -26,6 +26,15 @@ SurfaceHits normal_projection(const TriangleBvh& scan, const PointsRef& vertices
                               const PointsRef& normals,
                               double max_distance = std::numeric_limits<double>::infinity());
 
+/// The closest surface points of the vertices that `which` flags (every vertex when it is
+/// empty), searched for those alone; the other rows found nothing (SurfaceHits::none).
+/// @param[in] vertices      #V by 3
+/// @param[in] radius_hints  #V upper bounds on each distance (see TriangleBvh::closest_points),
+///                          or empty
+SurfaceHits closest_points_of(const TriangleBvh& scan, const PointsRef& vertices, const Mask& which,
+                              double max_distance,
+                              const Eigen::VectorXd& radius_hints = Eigen::VectorXd());
+
 struct RejectionOptions {
   double max_distance = std::numeric_limits<double>::infinity();  ///< farther matches are rejected
   double max_normal_angle_deg = 180.0;  ///< larger angles between the normals are rejected
