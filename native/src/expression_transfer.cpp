@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mimic/errors.h"
@@ -20,6 +21,18 @@ void same_rows(const PointsRef& a, const PointsRef& b, const std::string& where,
     throw InvalidInput(where + ": " + what + " have " + std::to_string(a.rows()) + " and " +
                        std::to_string(b.rows()) + " vertices; they must share one mesh");
   }
+}
+
+// The rows of `moving` and `fixed` that `region` flags, as two point sets.
+std::pair<Points, Points> rows_in(const PointsRef& moving, const PointsRef& fixed,
+                                  const Mask& region) {
+  Points a(region.count(), 3), b(region.count(), 3);
+  for (Eigen::Index i = 0, k = 0; i < moving.rows(); ++i) {
+    if (!region[i]) continue;
+    a.row(k) = moving.row(i);
+    b.row(k++) = fixed.row(i);
+  }
+  return {a, b};
 }
 
 // Sumner & Popović's frame of a triangle: its two edges and a normal scaled to their size.
@@ -48,12 +61,7 @@ SimilarityTransform align_on_region(const PointsRef& moving, const PointsRef& fi
     throw InvalidInput(where + ": the region has " + std::to_string(n) +
                        " vertices; alignment needs at least 3");
   }
-  Points a(n, 3), b(n, 3);
-  for (Eigen::Index i = 0, k = 0; i < moving.rows(); ++i) {
-    if (!region[i]) continue;
-    a.row(k) = moving.row(i);
-    b.row(k++) = fixed.row(i);
-  }
+  const auto [a, b] = rows_in(moving, fixed, region);
   return procrustes(a, b, Eigen::VectorXd(), {allow_scale, false}).transform;
 }
 
@@ -70,13 +78,7 @@ MotionVectors motion_vectors(const PointsRef& neutral, const PointsRef& expressi
                          ": the stabilisation region needs one flag per vertex and at "
                          "least 3 vertices");
     }
-    const Eigen::Index n = region.count();
-    Points a(n, 3), b(n, 3);
-    for (Eigen::Index i = 0, k = 0; i < neutral.rows(); ++i) {
-      if (!region[i]) continue;
-      a.row(k) = expression.row(i);
-      b.row(k++) = neutral.row(i);
-    }
+    const auto [a, b] = rows_in(expression, neutral, region);
     RobustProcrustesOptions o;
     o.fit = {false, false};
     // Below this scale (the head's units) a difference counts as noise, not motion.
@@ -116,7 +118,6 @@ DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
     : target_(target_neutral),
       triangles_(triangles),
       anchors_(anchors),
-      anchor_weight_(anchor_weight),
       factor_(std::make_unique<Factor>()) {
   const std::string where = "DeformationTransfer";
   const Eigen::Index n = target_.rows(), nf = triangles_.rows();
@@ -129,7 +130,7 @@ DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
   if (anchors_.size() != n || anchors_.count() == 0) {
     throw InvalidInput(where + ": needs one anchor flag per vertex, and at least one anchor");
   }
-  if (!(anchor_weight_ > 0.0) || !std::isfinite(anchor_weight_)) {
+  if (!(anchor_weight > 0.0) || !std::isfinite(anchor_weight)) {
     throw InvalidInput(where + ": anchor_weight must be positive");
   }
   if (!(motion_weight >= 0.0) || !std::isfinite(motion_weight)) {
@@ -138,14 +139,14 @@ DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
   // The gradient of a function linear on each triangle: 3 rows (x, y, z) per triangle.
   std::vector<Eigen::Triplet<double>> g;
   g.reserve(static_cast<size_t>(9 * nf));
-  area_.resize(nf);
+  Eigen::VectorXd area(nf);
   for (Eigen::Index t = 0; t < nf; ++t) {
     const Eigen::Vector3d p[3] = {target_.row(triangles_(t, 0)).transpose(),
                                   target_.row(triangles_(t, 1)).transpose(),
                                   target_.row(triangles_(t, 2)).transpose()};
     const Eigen::Vector3d nrm = (p[1] - p[0]).cross(p[2] - p[0]);
     const double twice_area = nrm.norm();
-    area_[t] = 0.5 * twice_area;
+    area[t] = 0.5 * twice_area;
     if (!(twice_area > 0.0)) continue;  // a degenerate triangle carries no gradient
     const Eigen::Vector3d u = nrm / twice_area;
     for (int k = 0; k < 3; ++k) {
@@ -158,19 +159,21 @@ DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
   gradient_.resize(3 * nf, n);
   gradient_.setFromTriplets(g.begin(), g.end());
   target_gradients_ = gradient_ * target_;
-  Eigen::VectorXd w(3 * nf);
-  for (Eigen::Index t = 0; t < nf; ++t) w.segment<3>(3 * t).setConstant(area_[t]);
+  gradient_weights_.resize(3 * nf);
+  for (Eigen::Index t = 0; t < nf; ++t) gradient_weights_.segment<3>(3 * t).setConstant(area[t]);
   // L = Gᵀ A G: the cotangent Laplacian, positive semi-definite; the anchors make it definite.
-  Eigen::SparseMatrix<double> l = gradient_.transpose() * w.asDiagonal() * gradient_;
-  const double scale = area_.mean() > 0.0 ? l.diagonal().mean() : 1.0;
+  Eigen::SparseMatrix<double> l =
+      gradient_.transpose() * gradient_weights_.asDiagonal() * gradient_;
+  const double scale = area.mean() > 0.0 ? l.diagonal().mean() : 1.0;
+  anchor_weight_ = anchor_weight * scale;
   for (Eigen::Index i = 0; i < n; ++i) {
-    if (anchors_[i]) l.coeffRef(i, i) += anchor_weight_ * scale;
+    if (anchors_[i]) l.coeffRef(i, i) += anchor_weight_;
   }
   // The motion term: each vertex's area (a third of its triangles'), relative to the mean.
   motion_weights_ = Eigen::VectorXd::Zero(n);
   if (motion_weight > 0.0) {
     for (Eigen::Index t = 0; t < nf; ++t) {
-      for (int k = 0; k < 3; ++k) motion_weights_[triangles_(t, k)] += area_[t] / 3.0;
+      for (int k = 0; k < 3; ++k) motion_weights_[triangles_(t, k)] += area[t] / 3.0;
     }
     const double mean = motion_weights_.mean();
     motion_weights_ *= mean > 0.0 ? motion_weight * scale / mean : 0.0;
@@ -180,7 +183,6 @@ DeformationTransfer::DeformationTransfer(const PointsRef& target_neutral,
   if (factor_->llt.info() != Eigen::Success) {
     throw SolverError(where + ": the transfer system could not be factorised");
   }
-  anchor_weight_ *= scale;
 }
 
 DeformationTransfer::~DeformationTransfer() = default;
@@ -212,20 +214,18 @@ Points DeformationTransfer::transfer(const PointsRef& source_neutral,
     s = Eigen::Matrix3d::Identity() + intensity * (s - Eigen::Matrix3d::Identity());
     desired.middleRows<3>(3 * t) = target_gradients_.middleRows<3>(3 * t) * s.transpose();
   }
-  Eigen::VectorXd w(3 * nf);
-  for (Eigen::Index t = 0; t < nf; ++t) w.segment<3>(3 * t).setConstant(area_[t]);
-  Eigen::MatrixXd rhs = gradient_.transpose() * (w.asDiagonal() * desired);
+  Eigen::MatrixXd rhs = gradient_.transpose() * (gradient_weights_.asDiagonal() * desired);
   for (Eigen::Index i = 0; i < target_.rows(); ++i) {
     if (anchors_[i]) rhs.row(i) += anchor_weight_ * target_.row(i);
     if (motion_weights_[i] > 0.0) {
-      rhs.row(i) += motion_weights_[i] *
-                    (target_.row(i) + intensity * (source_expression.row(i) - source_neutral.row(i)));
+      rhs.row(i) +=
+          motion_weights_[i] *
+          (target_.row(i) + intensity * (source_expression.row(i) - source_neutral.row(i)));
     }
   }
-  Eigen::MatrixXd x = factor_->llt.solve(rhs);
+  const Eigen::MatrixXd x = factor_->llt.solve(rhs);
   if (!x.allFinite()) throw SolverError(where + ": the solve failed");
-  Points out = x;
-  return out;
+  return x;
 }
 
 }  // namespace mimic

@@ -86,9 +86,9 @@ class DeformationTransfer {
   Points target_;
   Triangles triangles_;
   Mask anchors_;
-  double anchor_weight_;
+  double anchor_weight_ = 0.0;            // w times the Laplacian's mean diagonal
   Eigen::SparseMatrix<double> gradient_;  // 3F by V
-  Eigen::VectorXd area_;                  // F
+  Eigen::VectorXd gradient_weights_;      // 3F: each triangle's area on its 3 gradient rows
   Eigen::MatrixXd target_gradients_;      // 3F by 3: ∇ of the target's x, y, z per triangle
   Eigen::VectorXd motion_weights_;        // V: the motion term's weight per vertex
   std::unique_ptr<Factor> factor_;
