@@ -23,7 +23,7 @@ from .progress import TerminalBar
 from .registration import register
 from .report import fit_report, write_report
 from .sparse import KERNELS
-from .template import available_templates, load_template
+from .template import available_templates, load_template, template_of
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -134,7 +134,7 @@ def _fit(args) -> int:
     neutral = None
     if args.neutral:
         neutral_mesh = read_mesh(args.neutral)
-        _same_template([neutral_mesh], [str(args.neutral)], template)
+        _same_template([neutral_mesh], [args.neutral], template)
         neutral = neutral_mesh.vertices
     t_read = (time.perf_counter() - t0) * 1e3
     options = FitOptions(method=args.method, subdivisions=args.subdivisions, neutral=neutral,
@@ -162,23 +162,14 @@ def _fit(args) -> int:
     return 0
 
 
-def _same_template(meshes, names, template=None):
-    """The template the fitted heads were made with (from the files, or `template`); a clear
-    error if they disagree with each other or with it."""
-    recorded = {n: m.meta.get("template") for m, n in zip(meshes, names) if m.meta.get("template")}
-    kinds = set(recorded.values())
-    if len(kinds) > 1:
-        raise ValueError("the heads were fitted to different templates: " +
-                         ", ".join(f"{n} on {t}" for n, t in recorded.items()))
-    if template is not None and kinds and template.name not in kinds:
-        raise ValueError(f"{', '.join(recorded)} were fitted to {kinds.pop()}, not to "
-                         f"template {template.name}")
-    return template or load_template(kinds.pop() if kinds else "ict_skin")
+def _same_template(meshes, paths, template=None):
+    """The template the fitted heads in these files were made with (see template_of)."""
+    return template_of({str(p): m.meta.get("template") for m, p in zip(meshes, paths)}, template)
 
 
 def _expression(args) -> int:
     neutral, expression = read_mesh(args.neutral), read_mesh(args.expression)
-    template = _same_template([neutral, expression], [str(args.neutral), str(args.expression)],
+    template = _same_template([neutral, expression], [args.neutral, args.expression],
                               load_template(args.template) if args.template else None)
     mv = motion_vectors(neutral.vertices, expression.vertices, template,
                         stabilise=not args.no_stabilise, confine=not args.whole_head)
@@ -198,7 +189,7 @@ def _expression(args) -> int:
 def _clone(args) -> int:
     paths = [args.source_neutral, args.source_expression, args.target_neutral]
     meshes = [read_mesh(p) for p in paths]
-    template = _same_template(meshes, [str(p) for p in paths],
+    template = _same_template(meshes, paths,
                               load_template(args.template) if args.template else None)
     sn, se, tn = meshes
     out = clone(sn.vertices, se.vertices, tn.vertices, template, method=args.method,

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import validate
+from ._native import core
 from .landmarks import Landmarks
 from .mesh_io import Mesh
 from .progress import ProgressCallback, report
@@ -177,8 +178,6 @@ class FitResult:
 def person_template(template: Template, neutral: np.ndarray) -> Template:
     """The template in the shape of a person's fitted neutral, brought into template space by
     the similarity that best maps its face onto the generic face."""
-    from ._native import core
-
     n = validate.points("neutral", neutral)
     # A subdivided fit keeps the template's vertices first (on the scan, where it was fitted).
     n = n[: template.num_vertices] if head_level(template, n, "neutral") else n
@@ -206,9 +205,6 @@ def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
     """Registration refined by rigid ICP of the template's rigid regions (forehead, nose bridge,
     ears) onto the scan: for an expression scan fitted from the person's neutral, the parts that
     do not move set the pose, not the landmarks of a moving mouth."""
-    from dataclasses import replace as _replace
-    from ._native import core
-
     present = [r for r in regions if r in template.regions]
     if not present or scan.num_faces == 0:
         return reg
@@ -229,7 +225,7 @@ def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
                             allow_scale=False)
         transform = core.SimilarityTransform(transform.scale, np.asarray(r.transform.rotation),
                                              np.asarray(r.transform.translation))
-    return _replace(reg, transform=transform)
+    return replace(reg, transform=transform)
 
 
 def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,

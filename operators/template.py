@@ -114,8 +114,10 @@ class Template:
         # The fitted region comes from the generic head, not the person's shape.
         if "fitted" not in self.regions:
             other.regions["fitted"] = self.fitted_region()
+        # Everything cached but what the shape decides (the rest shapes, what a scanner sees);
+        # region bands stay measured on the generic head, like the regions themselves.
         for key, value in self._cache.items():
-            if not (isinstance(key, tuple) and key[0] in ("rest",)) and key != "visible":
+            if key != "visible" and not (isinstance(key, tuple) and key[0] == "rest"):
                 other._cache[key] = value
         return other
 
@@ -223,6 +225,22 @@ def scanner_visible(vertices: np.ndarray, faces: np.ndarray, *, max_angle_deg: f
     facing = (normals * radial).sum(axis=1) > np.cos(np.radians(max_angle_deg))
     azimuth = np.degrees(np.abs(np.arctan2(radial[:, 0], radial[:, 2])))
     return escapes & facing & (azimuth <= max_azimuth_deg) & (length[:, 0] > 0)
+
+
+def template_of(recorded: dict, template: "Template | None" = None,
+                default: str = DEFAULT_TEMPLATE) -> "Template":
+    """The one template some fitted heads were made with. `recorded` maps each head's name to
+    the template recorded on it (None where nothing is). A clear error when they disagree with
+    each other, or with `template` when one is given; `default` when nothing is recorded."""
+    recorded = {name: t for name, t in recorded.items() if t}
+    kinds = set(recorded.values())
+    if len(kinds) > 1:
+        raise ValueError("the heads were fitted to different templates: " +
+                         ", ".join(f"{n} on {t}" for n, t in recorded.items()))
+    if template is not None and kinds and template.name not in kinds:
+        raise ValueError(f"{', '.join(recorded)} were fitted to {kinds.pop()}, not to "
+                         f"template {template.name}")
+    return template or load_template(kinds.pop() if kinds else default)
 
 
 def load_template(name_or_path: str | os.PathLike = DEFAULT_TEMPLATE) -> Template:

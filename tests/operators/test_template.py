@@ -74,3 +74,13 @@ def test_bad_templates(tmp_path, change, message):
 def test_unknown_template_names_the_shipped_ones():
     with pytest.raises(ValueError, match="not one of the shipped templates \\(ict_skin, mediapipe_face\\)"):
         load_template("no_such_head")
+
+
+def test_the_template_heads_were_fitted_to(template):
+    from mimic.operators.template import template_of
+    assert template_of({"a.ply": None, "b.ply": None}).name == "ict_skin"  # nothing recorded
+    assert template_of({"a.ply": "ict_skin", "b.ply": None}, template) is template
+    with pytest.raises(ValueError, match="a.ply on ict_skin, b.ply on other"):
+        template_of({"a.ply": "ict_skin", "b.ply": "other"})
+    with pytest.raises(ValueError, match="a.ply were fitted to other, not to template ict_skin"):
+        template_of({"a.ply": "other"}, template)
