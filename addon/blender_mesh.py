@@ -77,6 +77,22 @@ def new_mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, collecti
         raise
 
 
+def remove_object(obj) -> None:
+    """Deletes a mesh object made by the add-on and its mesh, leaving nothing behind."""
+    me = obj.data
+    bpy.data.objects.remove(obj)
+    bpy.data.meshes.remove(me)
+
+
+def select_only(context, active, *others) -> None:
+    """Deselects everything else, selects `active` and `others`, and makes `active` active."""
+    for o in context.view_layer.objects:
+        o.select_set(False)
+    for o in (active, *others):
+        o.select_set(True)
+    context.view_layer.objects.active = active
+
+
 def set_point_colours(mesh, name: str, rgba: np.ndarray) -> None:
     """A per-vertex colour attribute (float RGBA), made the mesh's active and rendered colour."""
     if name in mesh.color_attributes:

@@ -10,7 +10,7 @@ import numpy as np
 from . import shape_keys
 from .progress import WindowProgress
 from .operators.expression import CLONE_METHODS, DEFAULT_CLONE, Cloner, motion_vectors
-from .operators.template import DEFAULT_TEMPLATE, load_template
+from .operators.template import DEFAULT_TEMPLATE, template_of
 
 _ERRORS = (ValueError, FileNotFoundError, RuntimeError)
 METHOD_ITEMS = [
@@ -25,21 +25,27 @@ assert [i[0] for i in METHOD_ITEMS] == list(CLONE_METHODS)
 
 def shared_template(context, objects):
     """The one template the heads were fitted to (recorded on them, else the scene's)."""
-    names = {o.get(shape_keys.TEMPLATE_PROPERTY) for o in objects} - {None}
-    if len(names) > 1:
-        raise ValueError("the heads were fitted to different templates: " + ", ".join(
-            f"{o.name} on {o.get(shape_keys.TEMPLATE_PROPERTY)}" for o in objects
-            if o.get(shape_keys.TEMPLATE_PROPERTY)))
-    return load_template(names.pop() if names else context.scene.mimic.template or DEFAULT_TEMPLATE)
+    return template_of({o.name: o.get(shape_keys.TEMPLATE_PROPERTY) for o in objects},
+                       default=context.scene.mimic.template or DEFAULT_TEMPLATE)
 
 
-class _CloneSettings:
-    method: bpy.props.EnumProperty(name="Method", items=METHOD_ITEMS, default=DEFAULT_CLONE,
-                                   description="How an expression is put on another face")
-    intensity: bpy.props.FloatProperty(
+def method_property():
+    """The cloning method, as an operator's or the scene's setting."""
+    return bpy.props.EnumProperty(name="Method", items=METHOD_ITEMS, default=DEFAULT_CLONE,
+                                  description="How an expression is put on another face")
+
+
+def intensity_property():
+    """The factor on cloned motion, as an operator's or the scene's setting."""
+    return bpy.props.FloatProperty(
         name="Intensity", default=1.0, soft_min=0.0, soft_max=2.0,
         description="A factor on the cloned motion: 0.5 is about a small smile made from a big "
                     "one; above 1 exaggerates")
+
+
+class _CloneSettings:
+    method: method_property()
+    intensity: intensity_property()
 
 
 class MIMIC_OT_add_expression_key(bpy.types.Operator):

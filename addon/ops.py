@@ -102,9 +102,7 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
                     blender_mesh.set_point_colours(obj.data, "fit_error",
                                                    error_colours(quality.fit_to_scan))
                 except Exception:
-                    me = obj.data
-                    bpy.data.objects.remove(obj)
-                    bpy.data.meshes.remove(me)
+                    blender_mesh.remove_object(obj)
                     raise
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
@@ -122,10 +120,7 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         obj[shape_keys.TEMPLATE_PROPERTY] = result.template.name
         if neutral_obj is not None:
             obj[shape_keys.PERSON_PROPERTY] = shape_keys.person_name(neutral_obj)
-        for o in context.selected_objects:
-            o.select_set(False)
-        obj.select_set(True)
-        context.view_layer.objects.active = obj
+        blender_mesh.select_only(context, obj)
         msg = (f"Fitted {obj.name}: {len(fitted)} vertices from {len(result.scan_landmarks)} "
                f"landmarks, scale {reg.scale:.4g} mm per unit")
         if outliers:
@@ -174,16 +169,10 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
                     obj[shape_keys.TEMPLATE_PROPERTY] = template
         except _ERRORS as e:
             for obj in made:
-                me = obj.data
-                bpy.data.objects.remove(obj)
-                bpy.data.meshes.remove(me)
+                blender_mesh.remove_object(obj)
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
-        for o in context.selected_objects:
-            o.select_set(False)
-        for obj in made:
-            obj.select_set(True)
-        context.view_layer.objects.active = made[-1]
+        blender_mesh.select_only(context, made[-1], *made[:-1])
         self.report({"INFO"}, f"Imported {len(made)} head{'s' if len(made) != 1 else ''}: "
                               + ", ".join(o.name for o in made))
         return {"FINISHED"}
@@ -210,10 +199,7 @@ class MIMIC_OT_add_generic_head(bpy.types.Operator):
             collection.objects.link(o)
         head = next((o for o in objects if o.type == "MESH"), None)
         if head is not None:
-            for o in context.selected_objects:
-                o.select_set(False)
-            head.select_set(True)
-            context.view_layer.objects.active = head
+            blender_mesh.select_only(context, head)
         self.report({"INFO"}, f"Added {head.name if head else 'the generic head'} with "
                               f"{len(objects) - 1} landmarks")
         return {"FINISHED"}

@@ -1,8 +1,7 @@
 """Settings of the add-on, kept on the scene (bpy.types.Scene.mimic)."""
 import bpy
 
-from .expression_ops import METHOD_ITEMS as _CLONE_ITEMS
-from .operators.expression import DEFAULT_CLONE
+from .expression_ops import intensity_property, method_property
 from .operators.fit import DEFAULT_METHOD, METHODS
 from .operators.template import DEFAULT_TEMPLATE, load_template
 
@@ -58,10 +57,5 @@ class MimicSettings(bpy.types.PropertyGroup):
         name="From neutral", type=bpy.types.Object, poll=_is_mesh,
         description="For an expression scan: the person's fitted neutral head to fit it from, so "
                     "that what does not move keeps its place (empty: fit the generic head)")
-    clone_method: bpy.props.EnumProperty(
-        name="Method", items=_CLONE_ITEMS, default=DEFAULT_CLONE,
-        description="How an expression is put on another person's face")
-    clone_intensity: bpy.props.FloatProperty(
-        name="Intensity", default=1.0, soft_min=0.0, soft_max=2.0,
-        description="A factor on the cloned motion: 0.5 is about a small smile made from a big "
-                    "one; above 1 exaggerates")
+    clone_method: method_property()
+    clone_intensity: intensity_property()

@@ -14,6 +14,7 @@ class _MimicPanel:
 
 class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
     bl_label = "Fit Template"
+
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic
@@ -35,6 +36,7 @@ class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
 
 class VIEW3D_PT_mimic_landmarks(_MimicPanel, bpy.types.Panel):
     bl_label = "Landmarks"
+
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic
@@ -50,6 +52,7 @@ class VIEW3D_PT_mimic_landmarks(_MimicPanel, bpy.types.Panel):
 
 class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
     bl_label = "Expressions"
+
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic

@@ -16,16 +16,10 @@ bpy.ops.wm.read_homefile(use_empty=True)
 files = sorted(f for f in os.listdir(heads_dir) if f.endswith(".ply"))
 if bpy.ops.mimic.import_head(directory=heads_dir, files=[{"name": f} for f in files]) != {"FINISHED"}:
     sys.exit("demo: importing the heads failed")
+from mimic.blender_mesh import select_only  # noqa: E402 (the add-on, enabled above)
+
 objects = {o.name: o for o in bpy.data.objects}
 people = sorted({n.split("_")[0] for n in objects})
-
-
-def select(active, *others):
-    for o in bpy.context.view_layer.objects:
-        o.select_set(False)
-    for o in (active, *others):
-        o.select_set(True)
-    bpy.context.view_layer.objects.active = active
 
 
 for k, p in enumerate(people):
@@ -33,12 +27,12 @@ for k, p in enumerate(people):
     neutral.location.x = 0.3 * (k - (len(people) - 1) / 2) * 1000  # side by side (mm)
     for name, obj in objects.items():
         if name.startswith(p + "_") and obj is not neutral:
-            select(neutral, obj)
+            select_only(bpy.context, neutral, obj)
             if bpy.ops.mimic.add_expression_key() != {"FINISHED"}:
                 sys.exit(f"demo: adding {name} failed")
             obj.hide_set(True)
             obj.hide_render = True
-select(*(objects[f"{p}_neutral"] for p in people))
+select_only(bpy.context, *(objects[f"{p}_neutral"] for p in people))
 if bpy.ops.mimic.exchange_expressions() != {"FINISHED"}:
     sys.exit("demo: exchanging the expressions failed")
 # The first person smiles and stops, twice a second.

@@ -34,11 +34,8 @@ def _import(head_files, *names):
 
 
 def _select(active, *others):
-    for o in bpy.context.view_layer.objects:
-        o.select_set(False)
-    for o in (active, *others):
-        o.select_set(True)
-    bpy.context.view_layer.objects.active = active
+    from mimic.blender_mesh import select_only
+    select_only(bpy.context, active, *others)
 
 
 def _key(obj, name):
