@@ -2,14 +2,13 @@
 cloned onto every other person, by each cloning method. Prints JSON for bench/run (and is what
 tests/operators/test_expressions.py measures on a subset)."""
 import json
-import sys
 import time
 
 import numpy as np
 
 from common import ROOT
-from mimic import _core
 from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
+from mimic.operators.evaluate import scanned_mask
 from mimic.operators.expression import CLONE_METHODS, Cloner, motion_vectors
 
 PEOPLE = ("S1", "S2", "S3")
@@ -22,11 +21,6 @@ def load(name):
             np.load(DATA / f"{name}_truth.npz")["skin"].astype(np.float64))
 
 
-def scanned(mesh, truth):
-    d = np.asarray(_core.TriangleBvh(mesh.vertices, mesh.faces).closest_points(truth).distance)
-    return d < 1.0
-
-
 def main():
     t = load_template()
     face = t.regions["face"]
@@ -35,11 +29,11 @@ def main():
     for p in PEOPLE:
         mesh, lm, skin = load(f"{p}_neutral")
         fits[p, "neutral"] = fit(mesh, lm, t).vertices_in("scan")
-        masks[p, "neutral"] = scanned(mesh, skin)
+        masks[p, "neutral"] = scanned_mask(mesh, skin)
         for e in SMILES:
             mesh, lm, skin = load(f"{p}_{e}")
             fits[p, e] = fit(mesh, lm, t, FitOptions(neutral=fits[p, "neutral"])).vertices_in("scan")
-            masks[p, e] = scanned(mesh, skin)
+            masks[p, e] = scanned_mask(mesh, skin)
     rows = {"motion": [], "clone": []}
     for p in PEOPLE:
         for e in SMILES:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import validate
+from ._native import core
 
 
 def error_stats(errors: np.ndarray) -> dict:
@@ -28,6 +29,15 @@ def correspondence_errors(fitted: np.ndarray, truth: np.ndarray, mask: np.ndarra
     return d
 
 
+def scanned_mask(scan, truth: np.ndarray, within: float = 1.0) -> np.ndarray:
+    """The vertices whose truth lies within `within` of the surface of `scan` (a Mesh in the
+    truth's frame and units): the "scanned" split, for truth without a fit."""
+    truth = validate.points("truth", truth)
+    within = validate.scalar("within", within, positive=True)
+    bvh = core.TriangleBvh(scan.vertices, scan.faces)
+    return np.asarray(bvh.closest_points(truth, 10.0 * within).distance) < within
+
+
 def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: float = 1.0,
              scanned: np.ndarray | None = None) -> dict:
     """The figures of the fidelity table for one fit against ground truth.
@@ -38,8 +48,6 @@ def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: fl
     the scan surface, in scan units, and the number of flipped triangles. `scanned` may give the
     split instead (for a damaged copy of a scan, the clean scan's split), and is returned.
     """
-    from ._native import core
-
     if result.scan_surface is None:
         raise ValueError("fidelity needs a fit whose dense stage ran")
     t = result.template

@@ -126,3 +126,14 @@ def test_a_scan_in_metres_fits_the_same(_fit, scan_data, template):
     lm = Landmarks(s.landmarks.names, s.landmarks.positions / 1000.0, "m")
     r = fit(Mesh(s.mesh.vertices / 1000.0, s.mesh.faces), lm, template)
     assert np.abs(r.vertices_in("scan") * 1000.0 - clean.vertices_in("scan")).max() < 0.1
+
+
+def test_the_scanned_split_is_truth_within_a_millimetre_of_the_scan():
+    from mimic.operators.evaluate import scanned_mask
+    square = Mesh(np.array([[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0]], float),
+                  np.array([[0, 1, 2], [0, 2, 3]], np.int32))
+    truth = np.array([[5, 5, 0.5], [5, 5, -0.99], [5, 5, 1.5], [30, 5, 0]], float)
+    assert scanned_mask(square, truth).tolist() == [True, True, False, False]
+    assert scanned_mask(square, truth, within=2.0).tolist() == [True, True, True, False]
+    with pytest.raises(ValueError):
+        scanned_mask(square, truth, within=0.0)

@@ -10,6 +10,7 @@ import pytest
 from conftest import SCANS, run_blender
 from mimic import _core
 from mimic.operators import Mesh, read_mesh, write_mesh
+from mimic.operators.evaluate import scanned_mask
 from mimic.operators.expression import CLONE_METHODS, Cloner, clone, motion_vectors
 
 TRUTH = np.load(SCANS / "expression_truth.npz")
@@ -22,8 +23,7 @@ CLONE_MARK = 1.0
 
 def _scanned(scan_data, name):
     s = scan_data(name)
-    bvh = _core.TriangleBvh(s.mesh.vertices, s.mesh.faces)
-    return np.asarray(bvh.closest_points(s.truth).distance) < 1.0
+    return scanned_mask(s.mesh, s.truth)
 
 
 def _rotation(axis, degrees):
