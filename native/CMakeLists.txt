@@ -16,4 +16,8 @@ target_include_directories(mimic_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(mimic_core
   PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX
   PRIVATE OpenSubdiv::osdCPU nanoflann::nanoflann embree CHOLMOD::CHOLMOD)
-target_compile_options(mimic_core PRIVATE -Wall -Wextra -Wpedantic)
+# -fno-optimize-strlen: GCC's string pass otherwise turns an allocation followed by zeroing (an
+# Eigen ::Zero) into calloc, whose fresh pages are first read as the shared zero page and then
+# copied on the first write, each copy flushing the TLBs of every thread of the process. Building
+# the scan's search structures in `./mimic fit` took about 40 ms longer that way on S1dense.
+target_compile_options(mimic_core PRIVATE -Wall -Wextra -Wpedantic -fno-optimize-strlen)
