@@ -139,8 +139,9 @@ const TriangleBvh::Scene& TriangleBvh::ray_scene() const {
   std::call_once(scene_->scene_once, [this] {
     RTCDevice device = embree_device();
     RTCScene scene = rtcNewScene(device);
+    // The quickest build. Not RTC_SCENE_FLAG_COMPACT: it saves memory, but built no faster and
+    // traced the rays of a level-2 head on S1dense about 15% slower (59 against 51 ms).
     rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_LOW);
-    rtcSetSceneFlags(scene, RTC_SCENE_FLAG_COMPACT);
     RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
                                                            RTC_FORMAT_FLOAT3, 3 * sizeof(float),
@@ -247,53 +248,81 @@ SurfaceHits TriangleBvh::ray_cast(const PointsRef& origins, const PointsRef& dir
                                                  : std::numeric_limits<float>::infinity();
   RTCScene scene = ray_scene().scene;
   const std::vector<Eigen::Index> order = spatial_order(origins);
-#pragma omp parallel for schedule(dynamic, 256)
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::Index i = order[static_cast<size_t>(k)];
-    const Eigen::Vector3d o = origins.row(i).transpose();
-    const double len = directions.row(i).norm();
-    int best = -1;
-    double best_t = std::numeric_limits<double>::infinity(), bu = 0.0, bv = 0.0;
-    if (len > 0.0) {
-      const Eigen::Vector3d d = directions.row(i).transpose() / len;
-      for (int pass = 0; pass < (both_directions ? 2 : 1); ++pass) {
-        const double sign = pass == 0 ? 1.0 : -1.0;
-        RTCIntersectContext context;
-        rtcInitIntersectContext(&context);
-        RTCRayHit rh;
-        rh.ray.org_x = static_cast<float>(o[0]);
-        rh.ray.org_y = static_cast<float>(o[1]);
-        rh.ray.org_z = static_cast<float>(o[2]);
-        rh.ray.dir_x = static_cast<float>(sign * d[0]);
-        rh.ray.dir_y = static_cast<float>(sign * d[1]);
-        rh.ray.dir_z = static_cast<float>(sign * d[2]);
-        rh.ray.tnear = 0.0f;
-        rh.ray.tfar = tfar;
-        rh.ray.mask = 0xFFFFFFFFu;
-        rh.ray.flags = 0;
-        rh.ray.time = 0.0f;
-        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-        rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-        rtcIntersect1(scene, &context, &rh);
-        if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
-        const int tri = static_cast<int>(rh.hit.primID);
-        double t = rh.ray.tfar, u = rh.hit.u, v = rh.hit.v;
-        intersect_exact(o, sign * d, vertices_.row(triangles_(tri, 0)).transpose(),
+  // Packets of kPacket rays from neighbours in the spatial order: nearby, nearly parallel rays
+  // that Embree traces together (a level-2 head along its normals onto S1dense, both ways: about
+  // 50 ms, against 70-77 one ray at a time).
+  constexpr int kPacket = 8;
+  const Eigen::Index packets = (n + kPacket - 1) / kPacket;
+#pragma omp parallel for schedule(dynamic, 32)
+  for (Eigen::Index pk = 0; pk < packets; ++pk) {
+    Eigen::Index index[kPacket];
+    Eigen::Vector3d o[kPacket], d[kPacket];
+    alignas(32) int valid[kPacket];
+    for (int l = 0; l < kPacket; ++l) {
+      const Eigen::Index k = pk * kPacket + l;
+      index[l] = k < n ? order[static_cast<size_t>(k)] : -1;
+      valid[l] = 0;
+      if (index[l] < 0) continue;
+      o[l] = origins.row(index[l]).transpose();
+      const double len = directions.row(index[l]).norm();
+      if (!(len > 0.0)) continue;
+      d[l] = directions.row(index[l]).transpose() / len;
+      valid[l] = -1;
+    }
+    int best[kPacket];
+    double best_t[kPacket], bu[kPacket], bv[kPacket];
+    for (int l = 0; l < kPacket; ++l) {
+      best[l] = -1;
+      best_t[l] = std::numeric_limits<double>::infinity();
+      bu[l] = bv[l] = 0.0;
+    }
+    for (int pass = 0; pass < (both_directions ? 2 : 1); ++pass) {
+      const double sign = pass == 0 ? 1.0 : -1.0;
+      RTCIntersectContext context;
+      rtcInitIntersectContext(&context);
+      alignas(32) RTCRayHit8 rh;
+      for (int l = 0; l < kPacket; ++l) {
+        const bool on = valid[l] != 0;
+        rh.ray.org_x[l] = on ? static_cast<float>(o[l][0]) : 0.0f;
+        rh.ray.org_y[l] = on ? static_cast<float>(o[l][1]) : 0.0f;
+        rh.ray.org_z[l] = on ? static_cast<float>(o[l][2]) : 0.0f;
+        rh.ray.dir_x[l] = on ? static_cast<float>(sign * d[l][0]) : 0.0f;
+        rh.ray.dir_y[l] = on ? static_cast<float>(sign * d[l][1]) : 0.0f;
+        rh.ray.dir_z[l] = on ? static_cast<float>(sign * d[l][2]) : 1.0f;
+        rh.ray.tnear[l] = 0.0f;
+        rh.ray.tfar[l] = tfar;
+        rh.ray.mask[l] = 0xFFFFFFFFu;
+        rh.ray.flags[l] = 0;
+        rh.ray.time[l] = 0.0f;
+        rh.ray.id[l] = static_cast<unsigned>(l);
+        rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.primID[l] = RTC_INVALID_GEOMETRY_ID;
+      }
+      rtcIntersect8(valid, scene, &context, &rh);
+      for (int l = 0; l < kPacket; ++l) {
+        if (valid[l] == 0 || rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
+        const int tri = static_cast<int>(rh.hit.primID[l]);
+        double t = rh.ray.tfar[l], u = rh.hit.u[l], v = rh.hit.v[l];
+        intersect_exact(o[l], sign * d[l], vertices_.row(triangles_(tri, 0)).transpose(),
                         vertices_.row(triangles_(tri, 1)).transpose(),
                         vertices_.row(triangles_(tri, 2)).transpose(), t, u, v);
-        if (std::abs(t) < best_t) {
-          best_t = std::abs(t);
-          best = tri;
-          bu = u;
-          bv = v;
+        if (std::abs(t) < best_t[l]) {
+          best_t[l] = std::abs(t);
+          best[l] = tri;
+          bu[l] = u;
+          bv[l] = v;
         }
       }
     }
-    fill(hits, i, best, Eigen::Vector3d(1.0 - bu - bv, bu, bv), best_t);
-    if (best >= 0) {
-      // Embree traces in float; the point from the weights lies exactly on the triangle, so
-      // measure the distance from it.
-      hits.distance[i] = (hits.points.row(i) - origins.row(i)).norm();
+    for (int l = 0; l < kPacket; ++l) {
+      const Eigen::Index i = index[l];
+      if (i < 0) continue;
+      fill(hits, i, best[l], Eigen::Vector3d(1.0 - bu[l] - bv[l], bu[l], bv[l]), best_t[l]);
+      if (best[l] >= 0) {
+        // Embree traces in float; the point from the weights lies exactly on the triangle, so
+        // measure the distance from it.
+        hits.distance[i] = (hits.points.row(i) - origins.row(i)).norm();
+      }
     }
   }
   return hits;

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 
@@ -105,6 +106,47 @@ void expect_closest_points_match_brute_force(int segments, int rings, int querie
     ASSERT_NEAR(h.distance[i], best, 1e-5) << i;
     ASSERT_NEAR((h.points.row(i) - q.row(i)).norm(), best, 1e-5) << i;
     if (best < 40.0) ASSERT_NEAR(hinted.distance[i], best, 1e-5) << i;
+  }
+}
+
+// Rays go to Embree in packets of neighbours: a count that is no multiple of the packet size,
+// rays without a direction, rays that miss, and both directions must each come out as one ray
+// traced alone against every triangle.
+TEST(TriangleBvh, RaysMatchBruteForce) {
+  Points v;
+  Triangles f;
+  testing::cylinder(10.0, 30.0, 40, 16, v, f);
+  const TriangleBvh bvh(v, f);
+  const Eigen::Index n = 1003;
+  Points o = Points::Random(n, 3) * 14.0, d = Points::Random(n, 3);
+  o.col(1).array() += 15.0;
+  for (Eigen::Index i = 0; i < n; i += 97) d.row(i).setZero();
+  for (const bool both : {false, true}) {
+    for (const double reach : {std::numeric_limits<double>::infinity(), 6.0}) {
+      const SurfaceHits h = bvh.ray_cast(o, d, both, reach);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        double best = reach;  // |t| of the nearest hit within reach
+        if (d.row(i).norm() > 0.0) {
+          const Eigen::Vector3d dir = d.row(i).normalized().transpose();
+          const Eigen::Vector3d org = o.row(i).transpose();
+          for (Eigen::Index t = 0; t < f.rows(); ++t) {
+            const Eigen::Vector3d a = v.row(f(t, 0)), e1 = v.row(f(t, 1)) - v.row(f(t, 0)),
+                                  e2 = v.row(f(t, 2)) - v.row(f(t, 0));
+            const Eigen::Vector3d p = dir.cross(e2), s = org - a, q = s.cross(e1);
+            const double det = e1.dot(p), u = s.dot(p) / det, w = dir.dot(q) / det,
+                         at = e2.dot(q) / det;
+            if (u < 0.0 || w < 0.0 || u + w > 1.0 || (!both && at < 0.0)) continue;
+            best = std::min(best, std::abs(at));
+          }
+        }
+        if (best < reach) {
+          ASSERT_GE(h.triangle[i], 0) << i;
+          ASSERT_NEAR(h.distance[i], best, 1e-4) << i;
+        } else {
+          ASSERT_EQ(h.triangle[i], -1) << i;
+        }
+      }
+    }
   }
 }
 
