@@ -36,7 +36,10 @@ constexpr int kTaskSize = 1 << 14;
 ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triangles) {
   const Eigen::Index nf = triangles.rows();
   // Morton codes of the centroids over their bounding cube, 10 bits per axis.
-  std::vector<float> centroid(static_cast<size_t>(3 * nf));
+  // Scratch arrays are left uninitialised (new T[n]): each is first written by the threads that
+  // fill it, page by page, instead of being zeroed by one thread beforehand.
+  const auto n = static_cast<size_t>(nf);
+  std::unique_ptr<float[]> centroid(new float[3 * n]);
   float lo[3] = {kHuge, kHuge, kHuge}, hi[3] = {-kHuge, -kHuge, -kHuge};
 #pragma omp parallel
   {
@@ -62,7 +65,7 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
   const float extent =
       std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], std::numeric_limits<float>::min()});
   // (code, triangle) in one word, so that the sort moves both.
-  std::vector<std::uint64_t> key(static_cast<size_t>(nf)), scratch(static_cast<size_t>(nf));
+  std::unique_ptr<std::uint64_t[]> key(new std::uint64_t[n]), scratch(new std::uint64_t[n]);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index f = 0; f < nf; ++f) {
     std::uint32_t code = 0;
@@ -84,7 +87,7 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
 #pragma omp single
     at.resize(static_cast<size_t>(omp_get_num_threads()));
     const auto me = static_cast<size_t>(omp_get_thread_num());
-    const size_t threads = at.size(), total = key.size();
+    const size_t threads = at.size(), total = n;
     const size_t k0 = total * me / threads, k1 = total * (me + 1) / threads;
     for (int pass = 0; pass < 3; ++pass) {
       const int shift = 32 + 10 * pass;
@@ -109,8 +112,8 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
       key.swap(scratch);
     }
   }
-  triangles_.resize(static_cast<size_t>(nf));
-  codes_.resize(static_cast<size_t>(nf));
+  triangles_.reset(new Triangle[n]);
+  codes_.reset(new std::uint32_t[n]);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index i = 0; i < nf; ++i) {
     const std::uint64_t k = key[static_cast<size_t>(i)];
@@ -125,14 +128,12 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
   // Every inner node has at least two children, so there are fewer than nf of them; the array
   // is left uninitialised, and only the nodes made are touched (about a fifth of the bound:
   // the rest is address space, never memory).
-  nodes_.reset(new Node[static_cast<size_t>(std::max<Eigen::Index>(nf, 1))]);
+  nodes_.reset(new Node[std::max<size_t>(n, 1)]);
   next_node_ = 1;
-  const auto n = static_cast<int>(nf);
 #pragma omp parallel
 #pragma omp single
-  build(0, 0, n, 0);
-  codes_.clear();
-  codes_.shrink_to_fit();
+  build(0, 0, static_cast<int>(nf), 0);
+  codes_.reset();
 }
 
 ClosestPointBvh::Box ClosestPointBvh::leaf_box(int begin, int end) const {

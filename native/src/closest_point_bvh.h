@@ -48,8 +48,8 @@ class ClosestPointBvh {
   int split(int begin, int end) const;
   Box build(int node, int begin, int end, int depth);
 
-  std::vector<Triangle> triangles_;  // in Morton order
-  std::vector<std::uint32_t> codes_;
+  std::unique_ptr<Triangle[]> triangles_;  // in Morton order
+  std::unique_ptr<std::uint32_t[]> codes_;   // theirs, while the tree is built
   std::unique_ptr<Node[]> nodes_;  // nodes_[0] is the root
   std::atomic<int> next_node_{1};
 };

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <queue>
 #include <string>
 #include <utility>
@@ -77,7 +78,9 @@ void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
     int other;
     int id;  // 3 * face + corner
   };
-  std::vector<HalfEdge> bucket(static_cast<size_t>(start.back()));
+  // Every slot is written below: no need to zero them first.
+  const auto half_edges = static_cast<size_t>(start.back());
+  std::unique_ptr<HalfEdge[]> bucket(new HalfEdge[half_edges]);
   std::vector<int> at(start.begin(), start.end() - 1);
   for (Eigen::Index f = 0; f < nf; ++f) {
     for (int k = 0; k < 3; ++k) {
@@ -87,22 +90,22 @@ void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
     }
   }
   // Buckets are independent: sort them in parallel and mark the half-edges that are alone.
-  std::vector<unsigned char> lonely(bucket.size(), 0);
+  std::vector<unsigned char> lonely(half_edges, 0);
 #pragma omp parallel for schedule(dynamic, 4096)
   for (std::ptrdiff_t v = 0; v < static_cast<std::ptrdiff_t>(nv); ++v) {
-    auto b = bucket.begin() + start[static_cast<size_t>(v)];
-    auto e = bucket.begin() + start[static_cast<size_t>(v) + 1];
+    HalfEdge* b = bucket.get() + start[static_cast<size_t>(v)];
+    HalfEdge* e = bucket.get() + start[static_cast<size_t>(v) + 1];
     std::sort(b, e, [](const HalfEdge& x, const HalfEdge& y) { return x.other < y.other; });
-    for (auto i = b; i != e;) {
-      auto j = i + 1;
+    for (HalfEdge* i = b; i != e;) {
+      HalfEdge* j = i + 1;
       while (j != e && j->other == i->other) ++j;
-      if (j - i == 1) lonely[static_cast<size_t>(i - bucket.begin())] = 1;
+      if (j - i == 1) lonely[static_cast<size_t>(i - bucket.get())] = 1;
       i = j;
     }
   }
   edge_bits.assign(static_cast<size_t>(nf), 0);
   boundary_vertices.assign(nv, false);
-  for (size_t h = 0; h < bucket.size(); ++h) {
+  for (size_t h = 0; h < half_edges; ++h) {
     if (!lonely[h]) continue;
     const int f = bucket[h].id / 3, k = bucket[h].id % 3;
     edge_bits[static_cast<size_t>(f)] |= static_cast<unsigned char>(1u << k);

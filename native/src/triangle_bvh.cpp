@@ -111,16 +111,32 @@ void SurfaceHits::set_row(Eigen::Index to, const SurfaceHits& other, Eigen::Inde
 }
 
 TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangles)
-    : vertices_(vertices), triangles_(triangles), scene_(std::make_unique<Scene>()) {
+    : scene_(std::make_unique<Scene>()) {
   const std::string where = "TriangleBvh";
   if (triangles.rows() == 0) throw InvalidInput(where + ": the mesh has no triangles");
   if (vertices.rows() == 0) throw InvalidInput(where + ": the mesh has no vertices");
-  detail::require_finite(vertices_, where, "vertices");
-  if (triangles_.minCoeff() < 0 || triangles_.maxCoeff() >= vertices_.rows()) {
-    throw InvalidInput(where + ": a triangle refers to a vertex outside [0, " +
-                       std::to_string(vertices_.rows()) + ")");
+  // Each step is two independent jobs, mostly serial: one thread each. First the copies, each
+  // with its check (exceptions may not leave a section, so they wait for its end) ...
+  bool finite = true, indices_valid = true;
+#pragma omp parallel sections
+  {
+#pragma omp section
+    {
+      vertices_ = vertices;
+      finite = vertices_.allFinite();
+    }
+#pragma omp section
+    {
+      triangles_ = triangles;
+      indices_valid = triangles_.minCoeff() >= 0 && triangles_.maxCoeff() < vertices.rows();
+    }
   }
-  // Two independent jobs, mostly serial: one thread each.
+  if (!finite) throw InvalidInput(where + ": vertices contains NaN or infinity");
+  if (!indices_valid) {
+    throw InvalidInput(where + ": a triangle refers to a vertex outside [0, " +
+                       std::to_string(vertices.rows()) + ")");
+  }
+  // ... then the boundary and the vertex normals.
 #pragma omp parallel sections
   {
 #pragma omp section
