@@ -60,10 +60,15 @@ def main():
         normals = np.asarray(_core.vertex_normals(head, faces))
         rejection = _core.RejectionOptions(10.0, 60.0, True)
 
-        def nearest():
+        everyone = np.ones(len(head), bool)
+
+        def nearest(bridging_passes=0):
+            # What Shrinkwrap does, and the match checks: build, closest points, rejection, and
+            # each matched vertex moved onto the scan. The snap stage of a fit then bridges the
+            # holes (30 passes), which Shrinkwrap does not do: timed on its own row.
             bvh = _core.TriangleBvh(scan.vertices, scan.faces)
             bvh.prepare(closest_points=True)
-            _core.snap_to_surface(head, topo, bvh, 1.0, rejection, np.ones(len(head), bool), 30)
+            _core.snap_to_surface(head, topo, bvh, 1.0, rejection, everyone, bridging_passes)
 
         def along_normals():
             bvh = _core.TriangleBvh(scan.vertices, scan.faces)
@@ -71,6 +76,7 @@ def main():
             _core.normal_projection(bvh, head, normals, 10.0)
 
         out["ours_nearest_ms"] = median_ms(nearest, 5, 1)[0]
+        out["ours_snap_ms"] = median_ms(lambda: nearest(30), 5, 1)[0]
         out["ours_project_ms"] = median_ms(along_normals, 5, 1)[0]
         write_mesh(os.path.join(tmp, "head.ply"), Mesh(head, faces))
         peer = os.path.join(tmp, "peer.json")
