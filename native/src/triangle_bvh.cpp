@@ -69,6 +69,9 @@ std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
   return order;
 }
 
+// A hint that the line holding p will be read soon.
+inline void prefetch(const void* p) { __builtin_prefetch(p, 0, 3); }
+
 // One Embree device for the process, made on first use and never released: a device starts
 // Embree's thread pool, which costs about as much as building a scan's BVH (60 ms here), and
 // Embree's advice is one device per application.
@@ -362,18 +365,48 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
   const std::vector<Eigen::Index> order = spatial_order(queries);
   const double max_d2 = std::isfinite(max_distance) ? max_distance * max_distance
                                                     : std::numeric_limits<double>::infinity();
-#pragma omp parallel for schedule(dynamic, 256)
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::Index i = order[static_cast<size_t>(k)];
-    double r2 = max_d2;
-    if (radius_hints.size() != 0 && std::isfinite(radius_hints[i]) && radius_hints[i] >= 0.0) {
-      const double r = radius_hints[i] * (1.0 + 1e-9) + 1e-12;
-      r2 = std::min(r2, r * r);
+  // First every search, in the spatial order, then every fill in that order. A fill reads the
+  // scan's own corners and normals, memory the search did not touch; asking for those of the
+  // fills a few places ahead lets these reads overlap instead of stalling each fill in turn
+  // (a level-2 head onto S1dense, one thread: 163 ms before, 141 after).
+  std::unique_ptr<int[]> found(new int[static_cast<size_t>(n)]);
+  std::unique_ptr<double[]> found_d2(new double[static_cast<size_t>(n)]);
+  std::unique_ptr<Eigen::Vector3d[]> found_w(new Eigen::Vector3d[static_cast<size_t>(n)]);
+#pragma omp parallel
+  {
+#pragma omp for schedule(dynamic, 256)
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const Eigen::Index i = order[static_cast<size_t>(k)];
+      double r2 = max_d2;
+      if (radius_hints.size() != 0 && std::isfinite(radius_hints[i]) && radius_hints[i] >= 0.0) {
+        const double r = radius_hints[i] * (1.0 + 1e-9) + 1e-12;
+        r2 = std::min(r2, r * r);
+      }
+      found[static_cast<size_t>(k)] = -1;
+      found_w[static_cast<size_t>(k)].setZero();
+      found_d2[static_cast<size_t>(k)] = bvh.closest(queries.row(i).transpose(), r2,
+                                                     found[static_cast<size_t>(k)],
+                                                     found_w[static_cast<size_t>(k)]);
     }
-    int triangle = -1;
-    Eigen::Vector3d w = Eigen::Vector3d::Zero();
-    const double d2 = bvh.closest(queries.row(i).transpose(), r2, triangle, w);
-    fill(hits, i, triangle, w, std::sqrt(d2));
+#pragma omp for schedule(static)
+    for (Eigen::Index k = 0; k < n; ++k) {
+      constexpr Eigen::Index kAhead = 8;
+      if (k + 2 * kAhead < n) {
+        const int t = found[static_cast<size_t>(k + 2 * kAhead)];
+        if (t >= 0) prefetch(&triangles_(t, 0));
+      }
+      if (k + kAhead < n) {
+        const int t = found[static_cast<size_t>(k + kAhead)];
+        if (t >= 0) {
+          for (int c = 0; c < 3; ++c) {
+            prefetch(&vertices_(triangles_(t, c), 0));
+            prefetch(&normals_(triangles_(t, c), 0));
+          }
+        }
+      }
+      const auto ks = static_cast<size_t>(k);
+      fill(hits, order[ks], found[ks], found_w[ks], std::sqrt(found_d2[ks]));
+    }
   }
   return hits;
 }
