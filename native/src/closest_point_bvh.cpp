@@ -125,15 +125,19 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
       for (int d = 0; d < 3; ++d) t.corner[c][d] = static_cast<float>(vertices(triangles(f, c), d));
     }
   }
-  // Every inner node has at least two children, so there are fewer than nf of them; the array
-  // is left uninitialised, and only the nodes made are touched (about a fifth of the bound:
-  // the rest is address space, never memory).
-  nodes_.reset(new Node[std::max<size_t>(n, 1)]);
+  // Every inner node has at least two children, so there are fewer than nf of them, and each
+  // thread holds at most one part-used batch of slots; the array is left uninitialised, and only
+  // the nodes made are touched (about a fifth of the bound: the rest is address space, never
+  // memory).
+  const int threads = omp_get_max_threads();
+  nodes_.reset(new Node[n + static_cast<size_t>(kBatch) * static_cast<size_t>(threads) + 1]);
   next_node_ = 1;
+  batches_.assign(static_cast<size_t>(threads), Batch{});
 #pragma omp parallel
 #pragma omp single
   build(0, 0, static_cast<int>(nf), 0);
   codes_.reset();
+  batches_.clear();
 }
 
 ClosestPointBvh::Box ClosestPointBvh::leaf_box(int begin, int end) const {
@@ -189,7 +193,14 @@ ClosestPointBvh::Box ClosestPointBvh::build(int node, int begin, int end, int de
       boxes[j] = leaf_box(b, e);
       continue;
     }
-    const int child = next_node_.fetch_add(1, std::memory_order_relaxed);
+    // Slots come from the shared counter a batch at a time: one atomic add per kBatch nodes
+    // instead of one per node, and a thread's nodes lie together.
+    Batch& mine = batches_[static_cast<size_t>(omp_get_thread_num())];
+    if (mine.next == mine.end) {
+      mine.next = next_node_.fetch_add(kBatch, std::memory_order_relaxed);
+      mine.end = mine.next + kBatch;
+    }
+    const int child = mine.next++;
     nd.child[j] = child;
     nd.count[j] = 0;
     if (e - b > kTaskSize && depth < 8) {

@@ -52,6 +52,11 @@ class ClosestPointBvh {
   std::unique_ptr<std::uint32_t[]> codes_;   // theirs, while the tree is built
   std::unique_ptr<Node[]> nodes_;  // nodes_[0] is the root
   std::atomic<int> next_node_{1};
+  static constexpr int kBatch = 64;
+  struct alignas(64) Batch {  // one per thread, a cache line each
+    int next = 0, end = 0;
+  };
+  std::vector<Batch> batches_;
 };
 
 }  // namespace mimic::detail
