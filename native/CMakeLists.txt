@@ -20,4 +20,5 @@ target_link_libraries(mimic_core
 # Eigen ::Zero) into calloc, whose fresh pages are first read as the shared zero page and then
 # copied on the first write, each copy flushing the TLBs of every thread of the process. Building
 # the scan's search structures in `./mimic fit` took about 40 ms longer that way on S1dense.
-target_compile_options(mimic_core PRIVATE -Wall -Wextra -Wpedantic -fno-optimize-strlen)
+target_compile_options(mimic_core PRIVATE -Wall -Wextra -Wpedantic
+                                          $<$<CXX_COMPILER_ID:GNU>:-fno-optimize-strlen>)
