@@ -118,23 +118,20 @@ TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangle
   const std::string where = "TriangleBvh";
   if (triangles.rows() == 0) throw InvalidInput(where + ": the mesh has no triangles");
   if (vertices.rows() == 0) throw InvalidInput(where + ": the mesh has no vertices");
-  // Each step is two independent jobs, mostly serial: one thread each. First the copies, each
-  // with its check (exceptions may not leave a section, so they wait for its end) ...
-  bool finite = true, indices_valid = true;
+  // Each step is two independent jobs, mostly serial: one thread each. First the copies, the
+  // triangles' with their check (an exception may not leave a section: it waits for its end) ...
+  bool indices_valid = true;
 #pragma omp parallel sections
   {
 #pragma omp section
-    {
-      vertices_ = vertices;
-      finite = vertices_.allFinite();
-    }
+    vertices_ = vertices;
 #pragma omp section
     {
       triangles_ = triangles;
       indices_valid = triangles_.minCoeff() >= 0 && triangles_.maxCoeff() < vertices.rows();
     }
   }
-  if (!finite) throw InvalidInput(where + ": vertices contains NaN or infinity");
+  detail::require_finite(vertices_, where, "vertices");
   if (!indices_valid) {
     throw InvalidInput(where + ": a triangle refers to a vertex outside [0, " +
                        std::to_string(vertices.rows()) + ")");
@@ -313,7 +310,6 @@ SurfaceHits TriangleBvh::ray_cast(const PointsRef& origins, const PointsRef& dir
         rh.ray.mask[l] = 0xFFFFFFFFu;
         rh.ray.flags[l] = 0;
         rh.ray.time[l] = 0.0f;
-        rh.ray.id[l] = static_cast<unsigned>(l);
         rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
         rh.hit.primID[l] = RTC_INVALID_GEOMETRY_ID;
       }
@@ -382,8 +378,7 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
         const double r = radius_hints[i] * (1.0 + 1e-9) + 1e-12;
         r2 = std::min(r2, r * r);
       }
-      found[static_cast<size_t>(k)] = -1;
-      found_w[static_cast<size_t>(k)].setZero();
+      // closest sets the triangle (-1: none) and, for a hit, the weights.
       found_d2[static_cast<size_t>(k)] = bvh.closest(queries.row(i).transpose(), r2,
                                                      found[static_cast<size_t>(k)],
                                                      found_w[static_cast<size_t>(k)]);
