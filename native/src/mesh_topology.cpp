@@ -225,10 +225,7 @@ Eigen::VectorXi rings_from_region(const MeshTopology& topology, const Mask& sour
                                   int max_rings) {
   const std::string where = __func__;
   const Eigen::Index n = topology.num_vertices();
-  if (sources.size() != n) {
-    throw InvalidInput(where + ": the region has " + std::to_string(sources.size()) +
-                       " entries for " + std::to_string(n) + " vertices");
-  }
+  detail::require_one_per_vertex(sources, n, where, "region");
   if (max_rings < 0) throw InvalidInput(where + ": max_rings must be non-negative");
   Eigen::VectorXi rings = Eigen::VectorXi::Constant(n, max_rings + 1);
   std::vector<int> front;

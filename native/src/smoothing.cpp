@@ -18,10 +18,7 @@ void check(const PointsRef& vertices, const MeshTopology& topology, const Mask& 
     throw InvalidInput(where + ": " + std::to_string(vertices.rows()) +
                        " vertices for a topology of " + std::to_string(topology.num_vertices()));
   }
-  if (mask.size() != 0 && mask.size() != vertices.rows()) {
-    throw InvalidInput(where + ": the mask has " + std::to_string(mask.size()) + " entries for " +
-                       std::to_string(vertices.rows()) + " vertices");
-  }
+  if (mask.size() != 0) detail::require_one_per_vertex(mask, vertices.rows(), where, "mask");
   if (iterations < 0) throw InvalidInput(where + ": iterations must be non-negative");
   detail::require_finite(vertices, where, "vertices");
 }
@@ -73,10 +70,7 @@ Points taubin_smooth(const PointsRef& vertices, const MeshTopology& topology, do
 Mask border_ring(const MeshTopology& topology, const Mask& region, int width) {
   const std::string where = __func__;
   const Eigen::Index n = topology.num_vertices();
-  if (region.size() != n) {
-    throw InvalidInput(where + ": the region has " + std::to_string(region.size()) +
-                       " entries for " + std::to_string(n) + " vertices");
-  }
+  detail::require_one_per_vertex(region, n, where, "region");
   if (width < 1) throw InvalidInput(where + ": width must be at least 1");
   const auto& nb = topology.neighbour_indices();
   Mask ring = Mask::Constant(n, false);
@@ -288,10 +282,7 @@ HarmonicExtension::HarmonicExtension(const MeshTopology& topology, const Mask& b
     : band_(band), factor_(std::make_unique<Factor>()) {
   const std::string where = "HarmonicExtension";
   const Eigen::Index n = topology.num_vertices();
-  if (band_.size() != n) {
-    throw InvalidInput(where + ": the band has " + std::to_string(band_.size()) +
-                       " flags for a mesh of " + std::to_string(n) + " vertices");
-  }
+  detail::require_one_per_vertex(band_, n, where, "band");
   std::vector<int> index(static_cast<size_t>(n), -1);
   for (Eigen::Index v = 0; v < n; ++v) {
     if (band_[v]) {

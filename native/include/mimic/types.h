@@ -31,6 +31,11 @@ template <typename Derived>
 void require_finite(const Eigen::DenseBase<Derived>& a, const std::string& where,
                     const std::string& what);
 
+/// Throws InvalidInput(`where`: the `what` has k entries for n vertices) unless `flags` has one
+/// entry per vertex of a mesh of n.
+void require_one_per_vertex(const Mask& flags, Eigen::Index n, const std::string& where,
+                            const std::string& what);
+
 }  // namespace detail
 }  // namespace mimic
 
@@ -43,6 +48,14 @@ void require_finite(const Eigen::DenseBase<Derived>& a, const std::string& where
                     const std::string& what) {
   if (!a.derived().allFinite()) {
     throw InvalidInput(where + ": " + what + " contains NaN or infinity");
+  }
+}
+
+inline void require_one_per_vertex(const Mask& flags, Eigen::Index n, const std::string& where,
+                                   const std::string& what) {
+  if (flags.size() != n) {
+    throw InvalidInput(where + ": the " + what + " has " + std::to_string(flags.size()) +
+                       " entries for " + std::to_string(n) + " vertices");
   }
 }
 
