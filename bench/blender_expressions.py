@@ -59,7 +59,8 @@ head.shape_key_clear()
 smooth = mesh_object("smooth", target)
 mod = smooth.modifiers.new("smooth", "SMOOTH")
 mod.factor, mod.iterations = 0.5, 1
-result["smooth_modifier_ms"] = time_reevaluation(smooth, smooth, nudged(target.vertices, 17), 17)[:2]
+result["smooth_modifier_ms"] = time_reevaluation(smooth, smooth, nudged(target.vertices, 17),
+                                                 17)[:2]
 
 # Surface Deform: the target bound to the source neutral, then following the source's smile.
 src = mesh_object("source", source)
