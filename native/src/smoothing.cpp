@@ -188,6 +188,21 @@ UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
   return out;
 }
 
+
+// The vertices of the triangles of `x` turned over against `reference`, and their count.
+Eigen::Index folded_vertices(const PointsRef& x, const PointsRef& reference, const Triangles& tris,
+                             Mask& verts) {
+  const Points a = face_normals(reference, tris), b = face_normals(x, tris);
+  verts = Mask::Constant(x.rows(), false);
+  Eigen::Index count = 0;
+  for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+    if (a.row(f).dot(b.row(f)) > 0.0) continue;
+    ++count;
+    for (int k = 0; k < 3; ++k) verts[tris(f, k)] = true;
+  }
+  return count;
+}
+
 }  // namespace
 
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
@@ -201,6 +216,29 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
     out.vertices = again.vertices;
     out.moved = out.moved.array() || again.moved.array();
     out.folded_after = again.folded_after;
+  }
+  // A copy cannot help where the reference itself has slivers beside a hole (a mouth corner):
+  // the copy's seam turns a neighbouring sliver over. There the displacement from the
+  // reference is made harmonic over the folds and `rings` rings around them, which is smooth
+  // across such a seam, with the rings growing until no fold is left.
+  for (int rings = 1; rings <= max_rounds && out.folded_after > 0; ++rings) {
+    Mask seeds;
+    folded_vertices(out.vertices, reference, topology.triangles(), seeds);
+    const Mask band = (rings_from_region(topology, seeds, rings).array() <= rings).matrix();
+    Points x;
+    try {
+      const HarmonicExtension extension(topology, band);
+      x = reference + extension.apply(out.vertices - reference);
+    } catch (const InvalidInput&) {
+      break;  // the band has taken a whole piece of the mesh: nothing to interpolate from
+    }
+    Mask unused;
+    const Eigen::Index left = folded_vertices(x, reference, topology.triangles(), unused);
+    if (left < out.folded_after) {
+      out.vertices = x;
+      out.moved = out.moved.array() || band.array();
+      out.folded_after = left;
+    }
   }
   return out;
 }

@@ -78,7 +78,9 @@ struct UnfoldResult {
 /// each connected part a similarity copy of the reference fitted to the ring around it (a copy
 /// of an unfolded reference cannot fold inside). It stops when nothing is folded or after
 /// `max_rounds` rounds, keeping the state with the fewest folds, so that it changes only the few
-/// vertices around a fold (a mouth corner, an eyelid rim).
+/// vertices around a fold (a mouth corner, an eyelid rim). Folds a copy cannot take out (slivers
+/// of the reference beside a hole, which the copy's seam turns over) then get a displacement from
+/// the reference that is harmonic over them and r rings around, r = 1 .. `max_rounds`.
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
                     const MeshTopology& topology, int max_rounds = 4);
 
