@@ -9,7 +9,8 @@ face toward +Z. Faces that touch any other part of the ICT head (mouth socket, e
 dropped. The mesh keeps ICT's quads; Mimic triangulates on loading. Landmarks: the 68 iBUG points
 by vertex id (ibug68_00..ibug68_67, as in the shared scans' landmark files) and 60 more feature
 points (template_anatomy.py); landmark sets ibug68, registration13 and full128; regions; and the
-left/right mirror map. Then build_generic_head.py makes the .blend from it.
+left/right mirror map. build_model.py writes its morphable model (model.npz); then
+build_generic_head.py makes the .blend from it.
 """
 import json
 import lzma
@@ -117,6 +118,7 @@ def main():
         "up": "+Y",
         "front": "+Z",
         "mesh": "head.obj",
+        "model": "model.npz",  # written by build_model.py
         "landmarks": landmarks,
         "landmark_sets": {
             "ibug68": ["ibug68_%02d" % k for k in range(68)],
