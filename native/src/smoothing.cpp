@@ -1,5 +1,6 @@
 #include "mimic/smoothing.h"
 
+#include <Eigen/Geometry>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <string>
@@ -203,6 +204,36 @@ Eigen::Index folded_vertices(const PointsRef& x, const PointsRef& reference, con
   return count;
 }
 
+// Each vertex's triangles, CSR.
+struct Incidence {
+  std::vector<int> offsets, triangles;
+  Incidence(Eigen::Index n, const Triangles& tris) : offsets(static_cast<size_t>(n) + 1, 0) {
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      for (int k = 0; k < 3; ++k) ++offsets[static_cast<size_t>(tris(f, k)) + 1];
+    }
+    for (size_t v = 1; v < offsets.size(); ++v) offsets[v] += offsets[v - 1];
+    triangles.resize(static_cast<size_t>(offsets.back()));
+    std::vector<int> at(offsets.begin(), offsets.end() - 1);
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      for (int k = 0; k < 3; ++k) {
+        triangles[static_cast<size_t>(at[static_cast<size_t>(tris(f, k))]++)] = static_cast<int>(f);
+      }
+    }
+  }
+};
+
+// How many of vertex v's triangles are turned over against the reference's normals.
+int folded_around(const Points& x, const Points& reference_normals, const Triangles& tris,
+                  const Incidence& inc, Eigen::Index v) {
+  int count = 0;
+  for (int k = inc.offsets[static_cast<size_t>(v)]; k < inc.offsets[static_cast<size_t>(v) + 1]; ++k) {
+    const int f = inc.triangles[static_cast<size_t>(k)];
+    const Eigen::RowVector3d a = x.row(tris(f, 0)), b = x.row(tris(f, 1)), c = x.row(tris(f, 2));
+    if (!(reference_normals.row(f).dot((b - a).cross(c - a)) > 0.0)) ++count;
+  }
+  return count;
+}
+
 }  // namespace
 
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
@@ -238,6 +269,43 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
       out.vertices = x;
       out.moved = out.moved.array() || band.array();
       out.folded_after = left;
+    }
+  }
+  // What is left is a sliver or two that any smooth change turns over: move single vertices of
+  // folded triangles to their ring's mean plus the reference's offset from its own ring's mean
+  // (one step toward the reference's Laplacian coordinates), each move kept only when fewer of
+  // that vertex's triangles are folded after it.
+  if (out.folded_after > 0) {
+    const Triangles& tris = topology.triangles();
+    const Incidence incidence(vertices.rows(), tris);
+    const Points ref_normals = face_normals(reference, tris);
+    const auto& nb = topology.neighbour_indices();
+    for (int pass = 0; pass < 4 * max_rounds && out.folded_after > 0; ++pass) {
+      Mask seeds;
+      folded_vertices(out.vertices, reference, tris, seeds);
+      bool improved = false;
+      for (Eigen::Index v = 0; v < seeds.size(); ++v) {
+        if (!seeds[v] || topology.ring_end(v) == topology.ring_begin(v)) continue;
+        const int before = folded_around(out.vertices, ref_normals, tris, incidence, v);
+        if (before == 0) continue;
+        Eigen::RowVector3d mean = Eigen::RowVector3d::Zero(), ref_mean = mean;
+        for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+          mean += out.vertices.row(nb[static_cast<size_t>(k)]);
+          ref_mean += reference.row(nb[static_cast<size_t>(k)]);
+        }
+        const double size = topology.ring_end(v) - topology.ring_begin(v);
+        const Eigen::RowVector3d old = out.vertices.row(v);
+        out.vertices.row(v) = mean / size + reference.row(v) - ref_mean / size;
+        if (folded_around(out.vertices, ref_normals, tris, incidence, v) < before) {
+          improved = true;
+          out.moved[v] = true;
+        } else {
+          out.vertices.row(v) = old;
+        }
+      }
+      Mask unused;
+      out.folded_after = folded_vertices(out.vertices, reference, tris, unused);
+      if (!improved) break;
     }
   }
   return out;

@@ -80,7 +80,10 @@ struct UnfoldResult {
 /// `max_rounds` rounds, keeping the state with the fewest folds, so that it changes only the few
 /// vertices around a fold (a mouth corner, an eyelid rim). Folds a copy cannot take out (slivers
 /// of the reference beside a hole, which the copy's seam turns over) then get a displacement from
-/// the reference that is harmonic over them and r rings around, r = 1 .. `max_rounds`.
+/// the reference that is harmonic over them and r rings around, r = 1 .. `max_rounds`; and a
+/// sliver that any smooth change turns over has single vertices moved to their ring's mean plus
+/// the reference's offset from its own ring's mean, each move kept when it folds fewer of that
+/// vertex's triangles.
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
                     const MeshTopology& topology, int max_rounds = 4);
 
