@@ -1,5 +1,5 @@
-"""The fidelity table: every shipped scan (or those named), default method and thesis method,
-subdivision level 0, against truth. Prints JSON rows for bench/run."""
+"""The fidelity table: every shipped scan (or those named), every fitting method (the default
+first), subdivision level 0, against truth. Prints JSON rows for bench/run."""
 import json
 import sys
 
@@ -7,8 +7,10 @@ import numpy as np
 
 from common import ROOT
 from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
+from mimic.operators.fit import DEFAULT_METHOD, METHODS
 from mimic.operators.evaluate import fidelity
 
+METHODS_IN_ORDER = [DEFAULT_METHOD] + [m for m in METHODS if m != DEFAULT_METHOD]
 SCANS = [f"S{p}_{e}" for p in (1, 2, 3) for e in ("neutral", "small_smile", "big_smile")]
 
 
@@ -20,7 +22,7 @@ def main(names):
         scan = read_mesh(d / f"{name}.ply.xz")
         lm = read_landmarks(d / f"{name}_landmarks.json")
         truth = np.load(d / f"{name}_truth.npz")["skin"].astype(np.float64)
-        for method in ("nicp", "thesis"):
+        for method in METHODS_IN_ORDER:
             r = fit(scan, lm, t, FitOptions(method=method))
             f = fidelity(r, truth)
             rows.append({"scan": name, "method": method,

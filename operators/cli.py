@@ -42,8 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Loop subdivision level 0-3 (default 0: the template's own vertices)")
     f.add_argument("--frame", choices=("scan", "template"), default="scan",
                    help="write the result over the scan (default) or in template space (mm)")
-    f.add_argument("--method", choices=sorted(METHODS), default=DEFAULT_METHOD,
-                   help=f"fitting method (default {DEFAULT_METHOD})")
+    f.add_argument("--method", choices=sorted(METHODS), default=None,
+                   help=f"fitting method (default {DEFAULT_METHOD}, or nicp for a template "
+                        "without a morphable model)")
     f.add_argument("--template", "-t", default="ict_skin",
                    help=f"template name ({', '.join(available_templates())}) or template.json path")
     f.add_argument("--landmarks-used", metavar="NAMES|SET",

@@ -122,11 +122,12 @@ def landmark_constraints(template: Template, targets: Landmarks, exclude=()):
 
 def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets: Landmarks,
              level: int, options: DenseOptions, exclude=(), clock=None, progress=None,
-             before_refine=None) -> DenseResult:
+             before_refine=None, fold_reference: Template | None = None) -> DenseResult:
     """Non-rigid ICP of the template from `initial` (template vertices, template space) onto
     `scan`, then subdivision to `level` and a snap of the refined head onto the scan.
     `before_refine` is called before the refined template is needed (to wait for a thread that
-    prepares it)."""
+    prepares it). The ICP keeps the shape of `template`; a fold is a triangle turned over
+    against `fold_reference` (by default `template` too), which the repair takes out."""
     o = options.validated()
     clock = clock or (lambda name, fn, *a, **k: fn(*a, **k))
     initial = validate.points("initial", initial, rows=template.num_vertices)
@@ -145,11 +146,12 @@ def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets
     iterations = [{"stiffness": it.stiffness, "accepted": int(it.accepted),
                    "rms_distance_mm": float(it.rms_distance)} for it in res.iterations]
     x = np.asarray(res.vertices)
+    reference = fold_reference or template
     if level > 0:
         # Refinement carries a fold of the coarse head (the ICP can fold a big smile's mouth
         # corner) into many small ones, more than the repair after the snap takes out: repair
         # it here, where it is one.
-        x = np.asarray(clock("unfold_coarse", core.unfold, x, template.rest_shape(0),
+        x = np.asarray(clock("unfold_coarse", core.unfold, x, reference.rest_shape(0),
                              template.topology(0)).vertices)
     if progress:
         progress("subdivision", 0.7)
@@ -171,7 +173,7 @@ def nicp_fit(template: Template, initial: np.ndarray, scan: ScanSurface, targets
         hits = scan.bvh.closest_points(x, o.max_distance)
         rej = core.reject_matches(hits, normals, res.orientation, o.rejection(), candidates)
         matched = np.asarray(rej.accepted)
-    rest = template.rest_shape(level)
+    rest = reference.rest_shape(level)
     uf = clock("unfold", core.unfold, x, rest, topo)
     if uf.folded_after > 0 and o.snap:
         # Folds the repair could not take out were usually made by the snap, where the scan's

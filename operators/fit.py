@@ -20,6 +20,7 @@ from .mesh_io import Mesh
 from .progress import ProgressCallback, report
 from .expression import head_level
 from .dense import DenseOptions, DenseResult, ScanSurface, nicp_fit, thesis_projection
+from .morphable import ModelFit, ModelOptions, fit_model
 from .registration import Registration, register
 from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
 from .template import Template, load_template
@@ -41,6 +42,9 @@ class Method:
     regularization: float
     affine: bool
     dense: str  #: "nicp" or "cylindrical"
+    #: "model": the template's morphable model is fitted first, in place of the RBF warp, and
+    #: the ICP keeps its shape; "none": the RBF-warped generic head is the ICP's start and rest.
+    prior: str = "none"
 
 
 METHODS = {
@@ -56,15 +60,25 @@ METHODS = {
         "bad matches, Loop subdivision, a snap along the scan's normals with smooth fill of "
         "holes, and fold removal.", robust_registration=True, check_landmarks=True,
         kernel="biharmonic", length_scale=1.0, regularization=0.0, affine=False, dense="nicp"),
+    "model": Method(
+        "model", "As nicp, but the template's morphable model (identity modes and expression "
+        "shapes) is fitted to the landmarks and the scan's surface first, in place of the RBF "
+        "warp, and the non-rigid ICP keeps that shape rather than the generic head's: the model "
+        "knows where skin slides in a smile, which the surface cannot show. Fitting an "
+        "expression from the person's neutral, the neutral is the prior instead, as for nicp.",
+        robust_registration=True, check_landmarks=True, kernel="biharmonic", length_scale=1.0,
+        regularization=0.0, affine=False, dense="nicp", prior="model"),
 }
-DEFAULT_METHOD = "nicp"
+DEFAULT_METHOD = "model"
 #: Below this many landmarks the consistency check is skipped.
 MIN_LANDMARKS_TO_CHECK = 20
 
 
 @dataclass
 class FitOptions:
-    method: str = DEFAULT_METHOD
+    #: None: the best the template allows, DEFAULT_METHOD ("model") if it has a morphable model,
+    #: else "nicp".
+    method: str | None = None
     subdivisions: int = 0
     #: Landmark names that drive the fit (default: every landmark in the file; each must be
     #: defined on the template). Names in the file beyond these are ignored.
@@ -79,6 +93,15 @@ class FitOptions:
     #: Stop after this stage.
     until: str = STAGES[-1]
     dense: DenseOptions = field(default_factory=DenseOptions)
+    #: The morphable-model fit (method "model").
+    model: ModelOptions = field(default_factory=ModelOptions)
+    #: The dense stage after the model fit: the model's shape is close in shape and in
+    #: correspondence, so the ICP starts less stiff and the landmarks (1 mm of picking error,
+    #: which the model already averaged out) barely pull. On the 9 shared scans, against the
+    #: nicp schedule (stiffness 100 down to 1, landmark weight 1): scanned median 0.20-0.41 mm,
+    #: was 0.40-0.57, and the ICP takes about 440 ms, was 630.
+    dense_after_model: DenseOptions = field(default_factory=lambda: DenseOptions(
+        stiffness=(10.0, 3.0, 1.0), landmark_weight=0.1))
     #: The person's own fitted neutral (template vertices, any frame and units): fit an
     #: expression scan from it instead of from the generic head, so that what does not move
     #: keeps its place and only the motion is solved for.
@@ -98,11 +121,14 @@ class FitOptions:
         landmark_weight=3.0))
 
     def validated(self) -> "FitOptions":
-        validate.choice("method", self.method, METHODS)
+        if self.method is not None:
+            validate.choice("method", self.method, METHODS)
         validate.integer("subdivisions", self.subdivisions, low=0, high=3)
         validate.choice("until", self.until, STAGES)
         self.dense.validated()
         self.dense_from_neutral.validated()
+        self.dense_after_model.validated()
+        self.model.validated()
         ramp = [validate.scalar("landmark_motion_ramp", x, nonnegative=True)
                 for x in self.landmark_motion_ramp]
         if len(ramp) != 2 or ramp[1] < ramp[0]:
@@ -111,12 +137,19 @@ class FitOptions:
         self.landmark_motion_ramp = tuple(ramp)
         return self
 
+    def uses_model(self) -> bool:
+        """Whether the fit starts from the template's morphable model."""
+        return self.resolved_method().prior == "model" and self.neutral is None
+
     def dense_options(self) -> DenseOptions:
-        """The dense stage's settings: `dense`, or `dense_from_neutral` with a neutral."""
-        return self.dense if self.neutral is None else self.dense_from_neutral
+        """The dense stage's settings: `dense_from_neutral` with a neutral, `dense_after_model`
+        after a model fit, else `dense`."""
+        if self.neutral is not None:
+            return self.dense_from_neutral
+        return self.dense_after_model if self.uses_model() else self.dense
 
     def resolved_method(self) -> Method:
-        m = METHODS[self.method]
+        m = METHODS[self.method or DEFAULT_METHOD]
         changes = {k: v for k, v in (("kernel", self.kernel), ("length_scale", self.length_scale),
                                      ("regularization", self.regularization)) if v is not None}
         return replace(m, **changes)
@@ -137,6 +170,7 @@ class FitResult:
     timings_ms: dict[str, float] = field(default_factory=dict)
     dense: DenseResult | None = None
     scan_surface: ScanSurface | None = None  #: the scan in template space, when dense ran
+    model_fit: ModelFit | None = None  #: the morphable model's fit (method "model")
 
     def vertices_in(self, frame: str) -> np.ndarray:
         """The fitted vertices in the "template" frame (mm) or the "scan" frame (scan units)."""
@@ -158,7 +192,8 @@ class FitResult:
         after_reg = np.linalg.norm(self.template.landmark_positions(names) - targets, axis=1)
         final_base = self.vertices[: self.template.num_vertices]
         rows = []
-        warped = None if self.sparse is None else self.sparse.vertices
+        warped = (self.sparse.vertices if self.sparse is not None else
+                  self.model_fit.vertices if self.model_fit is not None else None)
         used = set(self.registration.names)
         excluded = set(self.landmark_check.inconsistent) if self.landmark_check else set()
         for k, name in enumerate(names):
@@ -237,6 +272,8 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     """
     options = (options or FitOptions()).validated()
     template = template or load_template()
+    if options.method is None:
+        options = replace(options, method=DEFAULT_METHOD if template.model_path else "nicp")
     if options.neutral is not None:
         template = person_template(template, options.neutral)
     if not isinstance(scan, Mesh):
@@ -257,12 +294,20 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     timings: dict[str, float] = {}
     stages: list[str] = []
     last = STAGES.index(options.until)
+    wants_model = options.uses_model() and last >= STAGES.index("sparse")
+    if scan.num_faces == 0 and (last >= STAGES.index("dense") or wants_model):
+        raise ValueError("the scan has no triangles: dense fitting and the morphable model need "
+                         "a surface, not a point cloud (for a landmark-only fit use --method nicp "
+                         "--until sparse)")
 
     def clock(name, fn, *args, **kwargs):
         t0 = time.perf_counter()
         out = fn(*args, **kwargs)
         timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
         return out
+
+    # Read once per template and process (about 60 ms), before anything else can fail late.
+    model = clock("load_model", template.morphable_model) if wants_model else None
 
     # 1. Registration, then the landmarks' consistency; a mis-picked point is left out of both.
     report(progress, "registration", 0.0)
@@ -284,37 +329,50 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     if options.neutral is not None:
         reg = clock("register_rigid_regions", refine_on_rigid_region, reg, scan, template)
 
-    # 2. Sparse adaptation.
+    # 2. Sparse adaptation: the RBF warp, or the morphable model fitted to landmarks and surface.
     targets = warp_landmarks.transformed(reg.matrix, "mm")
     if options.neutral is not None:
         targets = shrink_landmark_motion(template, targets, options.landmark_motion_ramp)
-    if last >= STAGES.index("sparse"):
+    excluded = check.inconsistent if check else ()
+    dense = surface = model_fit = None
+    shaped = template  #: the template in the shape the dense stage keeps
+    if model is not None:
+        report(progress, "scan search structure", 0.2)
+        surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
+        report(progress, "morphable model", 0.25)
+        model_fit = clock("model", fit_model, model, template, surface, targets,
+                          options.dense_after_model.rejection(), options.model, excluded,
+                          None if progress is None else
+                          lambda i, n: report(progress, "morphable model", 0.25 + 0.1 * i / n))
+        vertices = model_fit.vertices
+        shaped = template.with_shape(vertices)
+        stages.append("sparse")
+    elif last >= STAGES.index("sparse"):
         report(progress, "rbf warp", 0.2)
         sp = clock("rbf", sparse_fit, template, targets, kernel=method.kernel,
                    length_scale=method.length_scale, regularization=method.regularization,
-                   affine=method.affine, exclude=check.inconsistent if check else ())
+                   affine=method.affine, exclude=excluded)
         vertices = sp.vertices
         stages.append("sparse")
 
     # 3. Dense adaptation, and Loop subdivision with stencils cached on the template.
-    dense = surface = None
     if last >= STAGES.index("dense"):
-        if scan.num_faces == 0:
-            raise ValueError("the scan has no triangles: dense fitting needs a surface, not a "
-                             "point cloud (use --until sparse for a landmark-only fit)")
-        report(progress, "scan search structure", 0.3)
-        surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
-        excluded = check.inconsistent if check else ()
+        if surface is None:
+            report(progress, "scan search structure", 0.3)
+            surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
         if method.dense == "nicp":
             report(progress, "non-rigid ICP", 0.35)
             # The refined template's stencils and topology do not depend on the scan: build them
             # beside the ICP, which runs on the template's own vertices.
-            helper = threading.Thread(target=template.prepare, args=(options.subdivisions,))
+            def prepare(level=options.subdivisions):
+                shaped.prepare(level)
+                template.rest_shape(level)  # what a fold is measured against
+            helper = threading.Thread(target=prepare)
             helper.start()
             try:
-                dense = nicp_fit(template, vertices, surface, targets, options.subdivisions,
+                dense = nicp_fit(shaped, vertices, surface, targets, options.subdivisions,
                                  options.dense_options(), excluded, clock, progress,
-                                 before_refine=helper.join)
+                                 before_refine=helper.join, fold_reference=template)
             finally:
                 helper.join()
         else:
@@ -335,4 +393,4 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
 
     report(progress, "done", 1.0)
     return FitResult(np.asarray(vertices), np.asarray(faces), template, level, method, reg, check,
-                     sp, scan_landmarks, stages, timings, dense, surface)
+                     sp, scan_landmarks, stages, timings, dense, surface, model_fit)

@@ -50,6 +50,7 @@ def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, land
             "inconsistent": list(result.landmark_check.inconsistent),
             "threshold_mm": result.landmark_check.threshold_mm},
         "sparse": None if result.sparse is None else result.sparse.as_dict(),
+        "model": None if result.model_fit is None else result.model_fit.as_dict(),
         "dense": None if result.dense is None else result.dense.as_dict(),
         "quality": quality,
         "landmarks": result.landmark_table(),

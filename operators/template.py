@@ -52,6 +52,9 @@ class Template:
     #: (N,) for each vertex its mirror partner across the midline, or None if the template has none
     mirror: np.ndarray | None = None
     region_info: dict[str, str] = field(default_factory=dict)
+    #: The template's morphable model file (identity and expression offsets from its vertices),
+    #: if it has one: see morphable.py.
+    model_path: Path | None = None
 
     def __post_init__(self):
         self.vertices = validate.points("template vertices", self.vertices, min_rows=4)
@@ -94,6 +97,14 @@ class Template:
             raise ValueError(f"template {self.name} has no landmarks named {', '.join(unknown)}")
         return np.array([index[n] for n in names], np.int64)
 
+    def morphable_model(self):
+        """The template's MorphableModel (loaded once), or a clear error if it has none."""
+        if self.model_path is None:
+            raise ValueError(f"template {self.name} has no morphable model: fit it with the "
+                             "nicp method (--method nicp), which needs none")
+        from .morphable import load_model
+        return self._cached("model", lambda: load_model(self.model_path, self.vertices))
+
     def subdivision(self, level: int):
         """The cached native LoopSubdivision of this topology at `level` (0-3)."""
         level = validate.integer("subdivisions", level, low=0, high=3)
@@ -110,14 +121,14 @@ class Template:
                          self.landmark_corners, self.landmark_weights, dict(self.regions),
                          dict(self.landmark_sets), dict(self.landmark_info), self.path,
                          self.mirror, dict(self.region_info))
-        other._subdivisions = self._subdivisions
+        other._subdivisions = self._subdivisions  # (model_path stays None: a model is of one shape)
         # The fitted region comes from the generic head, not the person's shape.
         if "fitted" not in self.regions:
             other.regions["fitted"] = self.fitted_region()
         # Everything cached but what the shape decides (the rest shapes, what a scanner sees);
         # region bands stay measured on the generic head, like the regions themselves.
         for key, value in self._cache.items():
-            if key != "visible" and not (isinstance(key, tuple) and key[0] == "rest"):
+            if key not in ("visible", "model") and not (isinstance(key, tuple) and key[0] == "rest"):
                 other._cache[key] = value
         return other
 
@@ -330,7 +341,10 @@ def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Tem
         unknown = [m for m in members if m not in names]
         if unknown:
             raise ValueError(f"landmark set {set_name!r} names unknown landmarks {', '.join(unknown)}")
+    model = doc.get("model")
+    if model is not None and not (folder / model).is_file():
+        raise ValueError(f"its morphable model {model!r} is missing from {folder}")
     return Template(doc.get("name", folder.name), vertices, mesh.faces, names,
                     np.asarray(corners, np.int64).reshape(-1, 3),
                     np.asarray(weights, np.float64).reshape(-1, 3), regions, sets, info, path,
-                    doc.get("mirror"), region_info)
+                    doc.get("mirror"), region_info, None if model is None else folder / model)

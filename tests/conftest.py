@@ -77,8 +77,9 @@ def fitted(scan_data, template):
     from_neutral, an expression scan is fitted from the person's own fitted neutral (scan frame),
     as a user fits expressions."""
     from mimic.operators import FitOptions, fit
+    from mimic.operators.fit import DEFAULT_METHOD
 
-    def get(name, method="nicp", from_neutral=False):
+    def get(name, method=DEFAULT_METHOD, from_neutral=False):
         key = (name, method, from_neutral)
         if key not in _fits:
             neutral = None

@@ -12,7 +12,7 @@ from conftest import SCANS, landmarks_path, mesh_vertices, scan_object, scene_st
 def test_addon_registers_its_operator_panel_and_settings():
     assert hasattr(bpy.types, "MIMIC_OT_fit_template")
     assert hasattr(bpy.types, "VIEW3D_PT_mimic_fit")
-    assert bpy.context.scene.mimic.method == "nicp"
+    assert bpy.context.scene.mimic.method == "model"
     assert bpy.context.scene.mimic.subdivisions == 0
 
 

@@ -20,12 +20,14 @@ def run(*args, python=sys.executable):
 
 
 def test_fit_writes_the_head_and_a_report(tmp_path):
+    # nicp's sparse stage is the RBF warp, which interpolates the landmarks (checked below).
     r = run("fit", SCAN, "--landmarks", LANDMARKS, "--out", str(tmp_path / "s.ply"),
-            "--report", str(tmp_path / "r.json"), "--frame", "scan", "--until", "sparse")
+            "--report", str(tmp_path / "r.json"), "--frame", "scan", "--until", "sparse",
+            "--method", "nicp")
     assert r.returncode == 0, r.stderr
     assert "100%" in r.stderr  # the progress bar
     r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "t.obj"), "--frame", "template",
-            "--until", "sparse", "-q")
+            "--until", "sparse", "-q", "--method", "nicp")
     assert r.returncode == 0, r.stderr
     doc = json.loads((tmp_path / "r.json").read_text())
     scan_frame = read_mesh(tmp_path / "s.ply").vertices
@@ -53,7 +55,11 @@ def test_the_full_fit_reports_its_quality(tmp_path):
     assert q["flipped_triangles"] == 0
     assert 0.0 < q["rejected_fraction"] < 0.5
     assert set(q["rejected"]) == {"no_match", "too_far", "normals_disagree", "on_scan_boundary"}
-    assert {"scan_bvh", "nicp", "snap"} <= set(doc["timings_ms"])
+    assert {"scan_bvh", "model", "nicp", "snap"} <= set(doc["timings_ms"])
+    assert doc["method"]["name"] == "model" and doc["sparse"] is None
+    m = doc["model"]
+    assert len(m["identity"]) == 100 and m["model"] == "ICT-FaceKit light"
+    assert m["folds_removed"] >= 0 and m["scan_orientation"] == "outward"
     # The landmark vertices now follow the scan, a little off the picked points (1 mm noise).
     rows = doc["landmarks"]
     assert np.median([row["final_mm"] for row in rows]) < 1.5

@@ -6,6 +6,7 @@ import pytest
 from mimic import _core as core
 from mimic.operators import FitOptions, Landmarks, Mesh, fit, perturb
 from mimic.operators.evaluate import fidelity
+from mimic.operators.fit import DEFAULT_METHOD
 
 # The pass marks (mm): scanned correspondence median and p95, scanned surface distance median,
 # all-vertex correspondence p95, flipped triangles.
@@ -16,7 +17,7 @@ _fidelity = {}
 
 @pytest.fixture
 def _fit(fitted, scan_data):
-    def get(name, method="nicp"):
+    def get(name, method=DEFAULT_METHOD):
         if (name, method) not in _fidelity:
             r = fitted(name, method)
             _fidelity[name, method] = (r, fidelity(r, scan_data(name).truth))
@@ -31,14 +32,42 @@ def _figures(f):
             "all_p95": f["all"]["correspondence"]["p95"]}
 
 
-@pytest.mark.parametrize("name", ["S1_neutral", "S2_neutral", "S3_small_smile"])
+# The big smiles are the hardest (the most skin slides); S2's small smile is the one the model
+# fits least well (scanned median 0.53 mm).
+@pytest.mark.parametrize("name", ["S1_big_smile", "S2_big_smile", "S3_big_smile", "S2_small_smile",
+                                  "S1_neutral"])
 def test_default_method_meets_the_pass_marks(_fit, name):
+    assert DEFAULT_METHOD == "model"
     r, f = _fit(name)
     figures = _figures(f)
     for key, mark in MARKS.items():
         assert figures[key] <= mark, (key, figures[key])
     assert f["flipped_triangles"] == 0
     assert f["scanned"]["count"] > 5000  # most of the face is scanned
+    # With room to spare: the model's fits are within half of each mark.
+    assert figures["scanned_median"] < 0.6 and figures["scanned_p95"] < 1.5
+    assert figures["all_p95"] < 2.0
+
+
+@pytest.mark.parametrize("name", ["S1_neutral", "S2_neutral", "S3_small_smile"])
+def test_the_model_free_method_meets_the_marks_on_neutrals(_fit, name):
+    # nicp, for a template without a morphable model: it passes where little skin slides.
+    _, f = _fit(name, "nicp")
+    figures = _figures(f)
+    for key, mark in MARKS.items():
+        assert figures[key] <= mark, (key, figures[key])
+    assert f["flipped_triangles"] == 0
+
+
+@pytest.mark.parametrize("name", ["S1_big_smile", "S3_big_smile"])
+def test_the_model_keeps_a_smile_s_correspondence_where_nicp_cannot(_fit, name):
+    # On a big smile the surface does not show how far the cheeks' skin slid: nicp's median is
+    # 1.38-1.40 mm, over the mark; the model's is a third of that.
+    _, model = _fit(name)
+    _, nicp = _fit(name, "nicp")
+    assert _figures(nicp)["scanned_median"] > 1.2
+    assert _figures(model)["scanned_median"] < 0.5 * _figures(nicp)["scanned_median"]
+    assert _figures(model)["all_p95"] < 0.5 * _figures(nicp)["all_p95"]
 
 
 @pytest.mark.parametrize("name", ["S1_neutral", "S2_neutral", "S3_small_smile"])
@@ -82,19 +111,22 @@ def test_a_damaged_scan_still_fits(_fit, scan_data, template, kind):
     assert f["flipped_triangles"] == 0
     if kind == "reversed":
         assert r.dense.orientation == -1.0
+        assert r.model_fit.orientation == -1.0
 
 
-@pytest.mark.parametrize("method", ["nicp", "thesis"])
+@pytest.mark.parametrize("method", ["model", "nicp", "thesis"])
 @pytest.mark.parametrize("level", [1, 2])
-def test_both_methods_fit_subdivided_heads(scan_data, template, method, level):
+def test_every_method_fits_subdivided_heads(scan_data, template, method, level):
     s = scan_data("S3_neutral")
     r = fit(s.mesh, s.landmarks, template, FitOptions(method=method, subdivisions=level))
     assert len(r.vertices) == template.subdivision(level).num_refined_vertices
     face = template.region("face", level)
     d = r.scan_surface.distances(r.vertices[face], 20.0)
-    assert np.median(d) < (0.01 if method == "nicp" else 0.2)
+    assert np.median(d) < (0.2 if method == "thesis" else 0.01)
     e = np.linalg.norm(r.vertices_in("scan")[:template.num_vertices] - s.truth, axis=1)
-    assert np.median(e[template.regions["face"]]) < (1.5 if method == "nicp" else 2.2)
+    assert np.median(e[template.regions["face"]]) < {"model": 0.6, "nicp": 1.5, "thesis": 2.2}[method]
+    if method != "thesis":  # (the thesis's projection folds, by design)
+        assert core.count_flipped_triangles(template.rest_shape(level), r.vertices, r.faces) == 0
 
 
 @pytest.mark.parametrize("name, level", [("S2_big_smile", 2), ("S2_small_smile", 1),
@@ -115,9 +147,13 @@ def test_refined_heads_do_not_fold(scan_data, template, name, level):
 def test_a_point_cloud_is_refused_for_the_dense_stage(scan_data, template):
     s = scan_data("S1_neutral")
     cloud = Mesh(s.mesh.vertices, np.zeros((0, 3), np.int32))
-    with pytest.raises(ValueError, match="no triangles: dense fitting needs a surface"):
+    with pytest.raises(ValueError, match="no triangles: dense fitting and the morphable model "
+                                         "need a surface.*--method nicp --until sparse"):
         fit(cloud, s.landmarks, template)
-    assert len(fit(cloud, s.landmarks, template, FitOptions(until="sparse")).vertices) == 11248
+    with pytest.raises(ValueError, match="no triangles"):
+        fit(cloud, s.landmarks, template, FitOptions(until="sparse"))
+    landmarks_only = fit(cloud, s.landmarks, template, FitOptions(method="nicp", until="sparse"))
+    assert len(landmarks_only.vertices) == 11248
 
 
 def test_a_scan_in_metres_fits_the_same(_fit, scan_data, template):

@@ -16,7 +16,8 @@ def _fit(scan_data, template, name, landmarks=None):
     key = (name, landmarks is None)
     if landmarks is not None or key not in _fits:
         s = scan_data(name)
-        r = fit(s.mesh, landmarks or s.landmarks, template, FitOptions(until="sparse"))
+        # nicp: its sparse stage is the RBF warp (the model method's is the model's fit).
+        r = fit(s.mesh, landmarks or s.landmarks, template, FitOptions(method="nicp", until="sparse"))
         if landmarks is not None:
             return r
         _fits[key] = r

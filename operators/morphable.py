@@ -1,0 +1,293 @@
+"""A morphable-model prior for the fit: the template's shape space (identity modes and expression
+shapes, as offsets from the template) fitted to the scan before the non-rigid ICP.
+
+A free-form fit only sees geometry: where a smile stretches the cheeks, nothing on the surface
+says how far each piece of skin slid along it, and the ICP's stiffness keeps the generic head's
+spacing instead. A model of how faces differ and move knows: its coefficients are few (157 for
+ICT-FaceKit), so the landmarks and the surface fix them, and with them where every vertex goes.
+The ICP then fits what the model cannot, regularised toward the model's shape, not the generic
+head's.
+
+The fit solves, by Gauss-Newton, for the coefficients c (identity free, with a Gaussian prior;
+expressions in [0, 1]) and a small rigid correction (rotation about the head's centre and a
+translation) that together minimise
+    sum over accepted matches of (n_i . (x_i - q_i))^2                     point to plane
+  + landmark_weight * sum over landmarks of |l_j - p_j|^2
+  + identity_prior * |c_identity|^2 + expression_prior * |c_expression|^2
+with matches re-found (closest point, rejected by distance, normal angle and scan boundary) at
+every step. Each step is a small bound-constrained least-squares problem (K + 6 unknowns).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from . import validate
+from ._native import core
+from .landmarks import Landmarks
+
+MODEL_FORMAT = "mimic-morphable-model"
+#: A model's neutral (stored to 0.01 mm) must match its template's vertices within this (mm).
+NEUTRAL_TOLERANCE_MM = 0.02
+
+
+@dataclass(frozen=True, eq=False)
+class MorphableModel:
+    """Offsets from a template's own vertices, one (N,3) shape per component, in mm per unit of
+    coefficient."""
+
+    name: str
+    basis: np.ndarray                  #: (N, 3, K) float32
+    names: tuple                       #: (K,) component names
+    is_expression: np.ndarray          #: (K,) bool: an expression (else an identity mode)
+    path: Path | None = None
+
+    @property
+    def num_components(self) -> int:
+        return self.basis.shape[2]
+
+    @property
+    def num_vertices(self) -> int:
+        return self.basis.shape[0]
+
+    def shape(self, base: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
+        """base + sum_k c_k * component_k, (N,3)."""
+        c = validate.vector("coefficients", coefficients, self.num_components)
+        n = self.num_vertices
+        return base + (self.basis.reshape(n * 3, -1) @ c.astype(np.float32)).reshape(n, 3)
+
+
+def load_model(path: str | os.PathLike, template_vertices: np.ndarray) -> MorphableModel:
+    """Reads a model file (see blend_files/build_model.py) and checks that it was built for these
+    template vertices."""
+    model = _read_model(str(Path(path).resolve()))
+    v = validate.points("template vertices", template_vertices)
+    if len(v) != model.num_vertices:
+        raise ValueError(f"morphable model {model.name!r} has {model.num_vertices} vertices, the "
+                         f"template {len(v)}")
+    return model
+
+
+@lru_cache(maxsize=4)
+def _read_model(path: str) -> MorphableModel:
+    p = Path(path)
+    try:
+        with np.load(p) as f:
+            if str(f["format"]) != MODEL_FORMAT:
+                raise ValueError(f"not a Mimic morphable model (format {str(f['format'])!r})")
+            q = float(f["quantum_mm"])
+            offsets, names, kinds = f["offsets"], [str(s) for s in f["names"]], f["kinds"]
+            name, neutral = str(f["name"]), f["neutral"] * q
+    except (OSError, KeyError, ValueError) as e:
+        raise ValueError(f"{p}: cannot read the morphable model ({e})") from None
+    if offsets.ndim != 3 or offsets.shape[1] != 3:
+        raise ValueError(f"{p}: offsets should be (vertices, 3, components), got {offsets.shape}")
+    if not len(names) == len(kinds) == offsets.shape[2]:
+        raise ValueError(f"{p}: {len(names)} names and {len(kinds)} kinds for "
+                         f"{offsets.shape[2]} components")
+    unknown = set(str(k) for k in kinds) - {"identity", "expression"}
+    if unknown:
+        raise ValueError(f"{p}: unknown component kinds {sorted(unknown)}")
+    if neutral.shape != (offsets.shape[0], 3):
+        raise ValueError(f"{p}: its neutral has {len(neutral)} vertices, its offsets "
+                         f"{offsets.shape[0]}")
+    # float32: the model's 0.01 mm steps need no more, and it halves what each step reads.
+    model = MorphableModel(name, offsets * np.float32(q), tuple(names), kinds == "expression", p)
+    object.__setattr__(model, "_neutral", neutral)
+    return model
+
+
+def check_model_fits(model: MorphableModel, template_vertices: np.ndarray, template_name: str):
+    """A clear error when the model's neutral is not this template's shape (a model built for a
+    different head, or a template re-shaped after the model was made)."""
+    off = float(np.abs(model._neutral - template_vertices).max())
+    if off > NEUTRAL_TOLERANCE_MM:
+        raise ValueError(f"morphable model {model.name!r} was built for another shape than "
+                         f"template {template_name} (vertices differ by up to {off:.3g} mm)")
+
+
+@dataclass
+class ModelOptions:
+    """Settings of the model fit. Weights are relative to one point-to-plane match (mm^2)."""
+
+    iterations: int = 8
+    #: per landmark coordinate, against one match. The landmarks place the head before the
+    #: surface can, but carry picking error (about 1 mm on the shared scans), which the
+    #: thousands of matches should outvote. On the 9 shared scans, scanned median 0.20-0.41 mm
+    #: at 1, 0.25-0.41 at 3 and 0.36-0.53 at 10.
+    landmark_weight: float = 1.0
+    identity_prior: float = 1.0
+    expression_prior: float = 1.0
+    #: stop when no vertex of the fitted region moved more than this in a step (mm)
+    tolerance_mm: float = 0.01
+    #: matches whose plane distance is more than this many robust deviations (1.4826 MAD) from
+    #: the median, and over 0.5 mm, are left out of each step (outliers of the scan); 0 keeps
+    #: all. At 3 the fit lost some of the matches it needed (scanned median 0.36-0.53 mm against
+    #: 0.35-0.47 with none, at landmark weight 10).
+    trim_deviations: float = 5.0
+
+    def validated(self) -> "ModelOptions":
+        validate.integer("model iterations", self.iterations, low=1, high=100)
+        for name in ("landmark_weight", "identity_prior", "expression_prior", "tolerance_mm",
+                     "trim_deviations"):
+            validate.scalar(name, getattr(self, name), nonnegative=True)
+        return self
+
+
+@dataclass
+class ModelFit:
+    vertices: np.ndarray            #: (N,3) the model's shape on the scan, template space, unfolded
+    coefficients: np.ndarray        #: (K,)
+    model: MorphableModel
+    rotation: np.ndarray            #: (3,3) rigid correction after registration, about `centre`
+    translation: np.ndarray         #: (3,)
+    centre: np.ndarray              #: (3,)
+    orientation: float              #: +1 when the scan's triangles face outward, -1 inward
+    folds_removed: int = 0
+    iterations: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        c, m = self.coefficients, self.model
+        expressions = {n: round(float(x), 3) for n, x, e in zip(m.names, c, m.is_expression)
+                       if e and x > 0.005}
+        angle = np.degrees(np.arccos(np.clip((np.trace(self.rotation) - 1) / 2, -1.0, 1.0)))
+        return {"model": m.name,
+                "identity": [round(float(x), 3) for x in c[~m.is_expression]],
+                "expressions": dict(sorted(expressions.items(), key=lambda kv: -kv[1])),
+                "rigid_correction": {"angle_deg": float(angle),
+                                     "translation_mm": float(np.linalg.norm(self.translation))},
+                "scan_orientation": "outward" if self.orientation > 0 else "inward (flipped)",
+                "folds_removed": self.folds_removed,
+                "iterations": list(self.iterations)}
+
+
+def bounded_least_squares(h: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                          max_rounds: int | None = None) -> np.ndarray:
+    """argmin 0.5 x'Hx - g'x subject to lower <= x <= upper (H symmetric positive definite;
+    bounds may be infinite), by an active set: variables that leave their box are held at the
+    bound, and a held one is let go when its gradient points back inside."""
+    k = len(g)
+    held = np.zeros(k, bool)
+    at = np.zeros(k)
+    x = np.zeros(k)
+    eps = 1e-12 * max(1.0, float(np.abs(g).max(initial=0.0)))
+    for _ in range(max_rounds or 4 * k + 10):
+        free = ~held
+        x = np.where(held, at, 0.0)
+        if free.any():
+            rhs = g[free] - h[np.ix_(free, held)] @ at[held]
+            x[free] = np.linalg.solve(h[np.ix_(free, free)], rhs)
+        out = free & ((x < lower) | (x > upper))
+        if out.any():
+            at[out] = np.clip(x[out], lower[out], upper[out])
+            held |= out
+            continue
+        grad = h @ x - g
+        back = held & (((at <= lower) & (grad < -eps)) | ((at >= upper) & (grad > eps)))
+        if not back.any():
+            break
+        j = np.flatnonzero(back)[np.argmax(np.abs(grad[back]))]
+        held[j] = False
+    return np.clip(x, lower, upper)
+
+
+def _rotation(omega: np.ndarray) -> np.ndarray:
+    theta = float(np.linalg.norm(omega))
+    if theta < 1e-15:
+        return np.eye(3)
+    k = omega / theta
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(theta) * kx + (1.0 - np.cos(theta)) * kx @ kx
+
+
+def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejection,
+              options: ModelOptions | None = None, exclude=(), progress=None) -> ModelFit:
+    """Fits `model` (offsets from `template`'s vertices) to `scan` (a ScanSurface in template
+    space) and the landmark `targets` (template space). `rejection` is core.RejectionOptions."""
+    from .dense import landmark_constraints  # dense imports nothing from here
+
+    o = (options or ModelOptions()).validated()
+    base = template.vertices
+    check_model_fits(model, base, template.name)
+    faces = template.faces
+    fitted = template.fitted_region()
+    corners, weights, positions = landmark_constraints(template, targets, exclude)
+    k = model.num_components
+    lm_basis = np.einsum("lc,lcdk->ldk", weights, model.basis[corners].astype(np.float64))
+    lm_base = np.einsum("lc,lcd->ld", weights, base[corners])
+    prior = np.where(model.is_expression, o.expression_prior, o.identity_prior)
+    lower = np.r_[np.where(model.is_expression, 0.0, -np.inf), np.full(6, -np.inf)]
+    upper = np.r_[np.where(model.is_expression, 1.0, np.inf), np.full(6, np.inf)]
+    sqrt_lw = np.sqrt(o.landmark_weight)
+    eye = np.eye(3)
+
+    c = np.zeros(k)
+    rotation, translation = np.eye(3), np.zeros(3)
+    centre = base[fitted].mean(axis=0)
+    orientation = None
+    x = base.copy()
+    log = []
+    for step in range(o.iterations):
+        normals = np.asarray(core.vertex_normals(x, faces))
+        hits = scan.bvh.closest_points(x, rejection.max_distance)
+        if orientation is None:
+            orientation = float(core.scan_orientation(hits, normals, rejection.max_distance))
+        rej = core.reject_matches(hits, normals, orientation, rejection, fitted)
+        ok = np.flatnonzero(np.asarray(rej.accepted))
+        n = np.asarray(hits.normals)[ok]
+        q = np.asarray(hits.points)[ok]
+        r = np.einsum("nd,nd->n", n, q - x[ok])          # what each match asks for
+        if o.trim_deviations > 0 and len(r) > 10:
+            med = np.median(r)
+            spread = 1.4826 * np.median(np.abs(r - med))
+            keep = np.abs(r - med) <= max(o.trim_deviations * spread, 0.5)
+            ok, n, q, r = ok[keep], n[keep], q[keep], r[keep]
+        if len(ok) < k // 4:
+            raise ValueError(f"the morphable model found only {len(ok)} matches on the scan "
+                             "(is the scan of a face, and are its landmarks right?)")
+        # x = R (s - centre) + centre + t turns about pivot = centre + t; a step turns by omega
+        # and moves by dt: d(n.x)/dc = (R'n).basis, d/d(omega) = (x - pivot) x n, d/d(dt) = n.
+        pivot = centre + translation
+        a_c = np.einsum("nd,ndk->nk", (n @ rotation).astype(np.float32), model.basis[ok])
+        a_w = np.cross(x[ok] - pivot, n)
+        rows = [np.hstack([a_c, a_w, n])]
+        rhs = [r]
+        # Landmarks, three rows each.
+        lm = (lm_base + lm_basis @ c - centre) @ rotation.T + pivot
+        lm_c = np.einsum("de,lek->ldk", rotation, lm_basis)
+        for d in range(3):
+            rows.append(sqrt_lw * np.hstack([lm_c[:, d, :], np.cross(lm - pivot, eye[d]),
+                                             np.tile(eye[d], (len(lm), 1))]))
+            rhs.append(sqrt_lw * (positions[:, d] - lm[:, d]))
+        a = np.vstack(rows)
+        b = np.concatenate(rhs)
+        h = a.T @ a
+        g = a.T @ b
+        h[np.arange(k), np.arange(k)] += prior
+        g[:k] -= prior * c
+        delta = bounded_least_squares(h, g, lower - np.r_[c, np.zeros(6)],
+                                      upper - np.r_[c, np.zeros(6)])
+        c = c + delta[:k]
+        turn = _rotation(delta[k:k + 3])
+        rotation = turn @ rotation
+        translation = translation + delta[k + 3:]
+        moved = (model.shape(base, c) - centre) @ rotation.T + centre + translation
+        # (over what the scan decides: weakly held vertices behind the ears may still creep)
+        step_mm = float(np.linalg.norm(moved[fitted] - x[fitted], axis=1).max())
+        x = moved
+        log.append({"matched": int(len(ok)), "rms_plane_mm": float(np.sqrt(np.mean(r ** 2))),
+                    "landmark_rms_mm": float(np.sqrt(np.mean(np.sum((positions - lm) ** 2, 1)))),
+                    "step_mm": step_mm})
+        if progress:
+            progress(step + 1, o.iterations)
+        if step_mm < o.tolerance_mm:
+            break
+    # Expression shapes, combined, can fold the inner lips (the ICT model's own people do):
+    # repair that before the ICP takes this shape as its rest shape.
+    uf = core.unfold(x, template.rest_shape(0), template.topology(0))
+    return ModelFit(np.asarray(uf.vertices), c, model, rotation, translation, centre,
+                    orientation, int(uf.folded_before - uf.folded_after), log)
