@@ -95,19 +95,22 @@ def _damaged(scan, landmarks, kind):
     return perturb.reverse_triangles(scan)
 
 
+@pytest.mark.parametrize("name", ["S1_neutral", "S2_big_smile"])
 @pytest.mark.parametrize("kind", ["holes", "outliers", "reversed"])
-def test_a_damaged_scan_still_fits(_fit, scan_data, template, kind):
-    s = scan_data("S1_neutral")
-    clean, clean_f = _fit("S1_neutral")
+def test_a_damaged_scan_still_fits(_fit, scan_data, template, kind, name):
+    s = scan_data(name)
+    clean, clean_f = _fit(name)
     damaged = _damaged(s.mesh, s.landmarks, kind)
     if kind == "holes":
-        assert 1500 < s.mesh.num_faces - damaged.num_faces < 3000  # five discs of 10 mm
+        # five discs of 10 mm (on the smile, parts of them fall where the scan has holes already)
+        assert 1200 < s.mesh.num_faces - damaged.num_faces < 3000
     r = fit(damaged, s.landmarks, template)
     f = fidelity(r, s.truth, scanned=clean_f["scanned_mask"])
     figures = _figures(f)
     for key in ("scanned_median", "scanned_p95", "surface_median"):
         assert figures[key] <= MARKS[key], (key, figures[key])
-    assert abs(figures["scanned_median"] - _figures(clean_f)["scanned_median"]) <= 0.3
+    # (the mark is 0.3 mm; measured, the medians move by 0.03 mm at most)
+    assert abs(figures["scanned_median"] - _figures(clean_f)["scanned_median"]) <= 0.1
     assert f["flipped_triangles"] == 0
     if kind == "reversed":
         assert r.dense.orientation == -1.0
