@@ -15,7 +15,7 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .landmarks import Landmarks
+from .landmarks import UNITS_TO_MM, Landmarks
 from .mesh_io import Mesh
 from .progress import ProgressCallback, report
 from .expression import head_level
@@ -65,7 +65,8 @@ METHODS = {
         "shapes) is fitted to the landmarks and the scan's surface first, in place of the RBF "
         "warp, and the non-rigid ICP keeps that shape rather than the generic head's: the model "
         "knows where skin slides in a smile, which the surface cannot show. Fitting an "
-        "expression from the person's neutral, the neutral is the prior instead, as for nicp.",
+        "expression from the person's fitted neutral, only the model's expressions are fitted, "
+        "on the neutral's shape and at its scale.",
         robust_registration=True, check_landmarks=True, kernel="biharmonic", length_scale=1.0,
         regularization=0.0, affine=False, dense="nicp", prior="model"),
 }
@@ -98,8 +99,8 @@ class FitOptions:
     #: The dense stage after the model fit: the model's shape is close in shape and in
     #: correspondence, so the ICP starts less stiff and the landmarks (1 mm of picking error,
     #: which the model already averaged out) barely pull. On the 9 shared scans, against the
-    #: nicp schedule (stiffness 100 down to 1, landmark weight 1): scanned median 0.20-0.41 mm,
-    #: was 0.40-0.57, and the ICP takes about 440 ms, was 630.
+    #: nicp schedule (stiffness 100 down to 1, landmark weight 1): scanned median 0.16-0.22 mm,
+    #: was 0.39-0.44 with one fold left, and the ICP takes about 400 ms, was 740.
     dense_after_model: DenseOptions = field(default_factory=lambda: DenseOptions(
         stiffness=(10.0, 3.0, 1.0), landmark_weight=0.1))
     #: The person's own fitted neutral (template vertices, any frame and units): fit an
@@ -111,7 +112,8 @@ class FitOptions:
     #: dropped, those longer than the second kept whole, and those between scaled linearly, so
     #: that still landmarks hold still and moving ones pull.
     landmark_motion_ramp: tuple = (1.5, 3.0)
-    #: The dense stage when fitting from the neutral. The person's own shape is already close,
+    #: The dense stage when fitting from the neutral with nicp (the model method uses
+    #: `dense_after_model` either way). The person's own shape is already close,
     #: so the ICP runs longer (12 iterations a stage, down to stiffness 0.3) and the landmarks
     #: that moved hold harder. Measured on the shared smiles against 4 iterations and
     #: stiffness 1: motion-vector error median 0.59-0.77 mm (was 0.62-0.87) and 1.12-1.41 mm
@@ -138,15 +140,16 @@ class FitOptions:
         return self
 
     def uses_model(self) -> bool:
-        """Whether the fit starts from the template's morphable model."""
-        return self.resolved_method().prior == "model" and self.neutral is None
+        """Whether the fit starts from the template's morphable model (from a neutral: its
+        expressions on the person's neutral)."""
+        return self.resolved_method().prior == "model"
 
     def dense_options(self) -> DenseOptions:
-        """The dense stage's settings: `dense_from_neutral` with a neutral, `dense_after_model`
-        after a model fit, else `dense`."""
-        if self.neutral is not None:
-            return self.dense_from_neutral
-        return self.dense_after_model if self.uses_model() else self.dense
+        """The dense stage's settings: `dense_after_model` after a model fit, else
+        `dense_from_neutral` with a neutral, else `dense`."""
+        if self.uses_model():
+            return self.dense_after_model
+        return self.dense if self.neutral is None else self.dense_from_neutral
 
     def resolved_method(self) -> Method:
         m = METHODS[self.method or DEFAULT_METHOD]
@@ -210,15 +213,16 @@ class FitResult:
         return rows
 
 
-def person_template(template: Template, neutral: np.ndarray) -> Template:
+def person_template(template: Template, neutral: np.ndarray) -> tuple[Template, float]:
     """The template in the shape of a person's fitted neutral, brought into template space by
-    the similarity that best maps its face onto the generic face."""
+    the similarity that best maps its face onto the generic face; and that similarity's scale
+    (template mm per unit of the neutral)."""
     n = validate.points("neutral", neutral)
     # A subdivided fit keeps the template's vertices first (on the scan, where it was fitted).
     n = n[: template.num_vertices] if head_level(template, n, "neutral") else n
     face = template.regions.get("face", np.ones(template.num_vertices, bool))
     to_template = core.align_on_region(n, template.vertices, face, True)
-    return template.with_shape(np.asarray(to_template.apply(n)))
+    return template.with_shape(np.asarray(to_template.apply(n))), float(to_template.scale)
 
 
 def shrink_landmark_motion(template: Template, targets: Landmarks, ramp=(1.5, 3.0)) -> Landmarks:
@@ -234,12 +238,29 @@ def shrink_landmark_motion(template: Template, targets: Landmarks, ramp=(1.5, 3.
     return Landmarks(list(targets.names), base + m * keep, targets.units, dict(targets.meta))
 
 
+def template_mm_per_real_mm(reg: Registration) -> float:
+    """How much template space is scaled against the real world: registration scales a person
+    to the template's size. From the scan's declared units, or those its size suggests; 1 when
+    neither is known."""
+    units = reg.declared_units if reg.declared_units in UNITS_TO_MM else reg.detected_units
+    return reg.scale / UNITS_TO_MM[units] if units in UNITS_TO_MM else 1.0
+
+
+def same_person_scale(reg: Registration, person_scale: float) -> float | None:
+    """The scale an expression scan should have: the neutral's (one person, one size), when
+    the neutral is in this scan's units (the two scales agree within 10%); None otherwise. The
+    landmarks' own scale moves with the expression (by 1.3% on S3's big smile, about 1 mm across
+    the face)."""
+    return person_scale if 0.9 < reg.scale / person_scale < 1.1 else None
+
+
 def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
                            regions=("rigid_forehead", "rigid_nose_bridge"),
-                           iterations: int = 6) -> Registration:
+                           iterations: int = 6, scale: float | None = None) -> Registration:
     """Registration refined by rigid ICP of the template's rigid regions (forehead, nose bridge,
     ears) onto the scan: for an expression scan fitted from the person's neutral, the parts that
-    do not move set the pose, not the landmarks of a moving mouth."""
+    do not move set the pose, not the landmarks of a moving mouth. `scale` (template mm per
+    scan unit) replaces the registration's, about the scan's centroid."""
     present = [r for r in regions if r in template.regions]
     if not present or scan.num_faces == 0:
         return reg
@@ -249,13 +270,18 @@ def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
     points = template.vertices[mask]
     bvh = core.TriangleBvh(scan.vertices, scan.faces)
     transform = reg.transform
+    if scale is not None:
+        c = scan.vertices.mean(axis=0)
+        rot = np.asarray(transform.rotation)
+        transform = core.SimilarityTransform(scale, rot, np.asarray(transform.translation) +
+                                             (transform.scale - scale) * rot @ c)
     for _ in range(iterations):
         in_scan = np.asarray(transform.inverse().apply(points))
         hits = bvh.closest_points(in_scan, 5.0 / transform.scale)
         ok = (np.asarray(hits.triangle) >= 0) & ~np.asarray(hits.on_boundary)
         if ok.sum() < 10:
             return reg
-        # Scan points onto the template's, keeping the landmarks' scale (one person, one size).
+        # Scan points onto the template's, keeping the scale (one person, one size).
         r = core.procrustes(np.asarray(hits.points)[ok] * transform.scale, points[ok],
                             allow_scale=False)
         transform = core.SimilarityTransform(transform.scale, np.asarray(r.transform.rotation),
@@ -274,8 +300,9 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     template = template or load_template()
     if options.method is None:
         options = replace(options, method=DEFAULT_METHOD if template.model_path else "nicp")
+    generic = template
     if options.neutral is not None:
-        template = person_template(template, options.neutral)
+        template, person_scale = person_template(template, options.neutral)
     if not isinstance(scan, Mesh):
         raise ValueError(f"`scan` should be a Mesh, got {type(scan).__name__}")
     if not isinstance(scan_landmarks, Landmarks):
@@ -307,7 +334,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         return out
 
     # Read once per template and process (about 60 ms), before anything else can fail late.
-    model = clock("load_model", template.morphable_model) if wants_model else None
+    model = clock("load_model", generic.morphable_model) if wants_model else None
 
     # 1. Registration, then the landmarks' consistency; a mis-picked point is left out of both.
     report(progress, "registration", 0.0)
@@ -327,7 +354,8 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     vertices, faces, level, sp = template.vertices, template.faces, 0, None
 
     if options.neutral is not None:
-        reg = clock("register_rigid_regions", refine_on_rigid_region, reg, scan, template)
+        reg = clock("register_rigid_regions", refine_on_rigid_region, reg, scan, template,
+                    scale=same_person_scale(reg, person_scale))
 
     # 2. Sparse adaptation: the RBF warp, or the morphable model fitted to landmarks and surface.
     targets = warp_landmarks.transformed(reg.matrix, "mm")
@@ -340,10 +368,17 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         report(progress, "scan search structure", 0.2)
         surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
         report(progress, "morphable model", 0.25)
+        # From a neutral, the person is known: only the model's expressions are fitted, on the
+        # neutral's shape and at its scale (the model's offsets add to any identity). Without
+        # one, the model's own scale undoes the registration's, which sized the person to the
+        # template.
+        from_neutral = options.neutral is not None
         model_fit = clock("model", fit_model, model, template, surface, targets,
                           options.dense_after_model.rejection(), options.model, excluded,
                           None if progress is None else
-                          lambda i, n: report(progress, "morphable model", 0.25 + 0.1 * i / n))
+                          lambda i, n: report(progress, "morphable model", 0.25 + 0.1 * i / n),
+                          expressions_only=from_neutral,
+                          expression_scale=template_mm_per_real_mm(reg) if from_neutral else 1.0)
         vertices = model_fit.vertices
         shaped = template.with_shape(vertices)
         stages.append("sparse")

@@ -9,13 +9,13 @@ The ICP then fits what the model cannot, regularised toward the model's shape, n
 head's.
 
 The fit solves, by Gauss-Newton, for the coefficients c (identity free, with a Gaussian prior;
-expressions in [0, 1]) and a small rigid correction (rotation about the head's centre and a
-translation) that together minimise
+expressions in [0, 1]) and a small correction of the pose (a rotation about the head's centre,
+a translation and a change of scale) that together minimise
     sum over accepted matches of (n_i . (x_i - q_i))^2                     point to plane
   + landmark_weight * sum over landmarks of |l_j - p_j|^2
   + identity_prior * |c_identity|^2 + expression_prior * |c_expression|^2
 with matches re-found (closest point, rejected by distance, normal angle and scan boundary) at
-every step. Each step is a small bound-constrained least-squares problem (K + 6 unknowns).
+every step. Each step is a small bound-constrained least-squares problem (K + 7 unknowns).
 """
 from __future__ import annotations
 
@@ -44,6 +44,7 @@ class MorphableModel:
     basis: np.ndarray                  #: (N, 3, K) float32
     names: tuple                       #: (K,) component names
     is_expression: np.ndarray          #: (K,) bool: an expression (else an identity mode)
+    neutral: np.ndarray                #: (N, 3) the shape the offsets are from (mm, 0.01 steps)
     path: Path | None = None
 
     @property
@@ -96,15 +97,14 @@ def _read_model(path: str) -> MorphableModel:
         raise ValueError(f"{p}: its neutral has {len(neutral)} vertices, its offsets "
                          f"{offsets.shape[0]}")
     # float32: the model's 0.01 mm steps need no more, and it halves what each step reads.
-    model = MorphableModel(name, offsets * np.float32(q), tuple(names), kinds == "expression", p)
-    object.__setattr__(model, "_neutral", neutral)
-    return model
+    return MorphableModel(name, offsets * np.float32(q), tuple(names), kinds == "expression",
+                          neutral, p)
 
 
 def check_model_fits(model: MorphableModel, template_vertices: np.ndarray, template_name: str):
     """A clear error when the model's neutral is not this template's shape (a model built for a
     different head, or a template re-shaped after the model was made)."""
-    off = float(np.abs(model._neutral - template_vertices).max())
+    off = float(np.abs(model.neutral - template_vertices).max())
     if off > NEUTRAL_TOLERANCE_MM:
         raise ValueError(f"morphable model {model.name!r} was built for another shape than "
                          f"template {template_name} (vertices differ by up to {off:.3g} mm)")
@@ -117,8 +117,9 @@ class ModelOptions:
     iterations: int = 8
     #: per landmark coordinate, against one match. The landmarks place the head before the
     #: surface can, but carry picking error (about 1 mm on the shared scans), which the
-    #: thousands of matches should outvote. On the 9 shared scans, scanned median 0.20-0.41 mm
-    #: at 1, 0.25-0.41 at 3 and 0.36-0.53 at 10.
+    #: thousands of matches should outvote. On the 9 shared scans, scanned median 0.16-0.22 mm
+    #: at 1, 0.21-0.31 at 3 and 0.30-0.44 at 10 (0.16-0.20 at 0.3: the landmarks are kept
+    #: worth more than that for real scans, which the model fits less well).
     landmark_weight: float = 1.0
     identity_prior: float = 1.0
     expression_prior: float = 1.0
@@ -126,8 +127,7 @@ class ModelOptions:
     tolerance_mm: float = 0.01
     #: matches whose plane distance is more than this many robust deviations (1.4826 MAD) from
     #: the median, and over 0.5 mm, are left out of each step (outliers of the scan); 0 keeps
-    #: all. At 3 the fit lost some of the matches it needed (scanned median 0.36-0.53 mm against
-    #: 0.35-0.47 with none, at landmark weight 10).
+    #: all. On the shared scans 0, 3 and 5 fit alike (scanned median 0.16-0.22 mm).
     trim_deviations: float = 5.0
 
     def validated(self) -> "ModelOptions":
@@ -143,8 +143,9 @@ class ModelFit:
     vertices: np.ndarray            #: (N,3) the model's shape on the scan, template space, unfolded
     coefficients: np.ndarray        #: (K,)
     model: MorphableModel
-    rotation: np.ndarray            #: (3,3) rigid correction after registration, about `centre`
+    rotation: np.ndarray            #: (3,3) turn after registration, about `centre`
     translation: np.ndarray         #: (3,)
+    scale: float                    #: scale correction after registration, about `centre`
     centre: np.ndarray              #: (3,)
     orientation: float              #: +1 when the scan's triangles face outward, -1 inward
     folds_removed: int = 0
@@ -158,8 +159,9 @@ class ModelFit:
         return {"model": m.name,
                 "identity": [round(float(x), 3) for x in c[~m.is_expression]],
                 "expressions": dict(sorted(expressions.items(), key=lambda kv: -kv[1])),
-                "rigid_correction": {"angle_deg": float(angle),
-                                     "translation_mm": float(np.linalg.norm(self.translation))},
+                "pose_correction": {"angle_deg": float(angle),
+                                    "translation_mm": float(np.linalg.norm(self.translation)),
+                                    "scale": float(self.scale)},
                 "scan_orientation": "outward" if self.orientation > 0 else "inward (flipped)",
                 "folds_removed": self.folds_removed,
                 "iterations": list(self.iterations)}
@@ -171,8 +173,9 @@ def bounded_least_squares(h: np.ndarray, g: np.ndarray, lower: np.ndarray, upper
     bounds may be infinite), by an active set: variables that leave their box are held at the
     bound, and a held one is let go when its gradient points back inside."""
     k = len(g)
-    held = np.zeros(k, bool)
-    at = np.zeros(k)
+    fixed = lower == upper          # held from the start, and never let go
+    held = fixed.copy()
+    at = np.where(fixed, lower, 0.0)
     x = np.zeros(k)
     eps = 1e-12 * max(1.0, float(np.abs(g).max(initial=0.0)))
     for _ in range(max_rounds or 4 * k + 10):
@@ -187,7 +190,7 @@ def bounded_least_squares(h: np.ndarray, g: np.ndarray, lower: np.ndarray, upper
             held |= out
             continue
         grad = h @ x - g
-        back = held & (((at <= lower) & (grad < -eps)) | ((at >= upper) & (grad > eps)))
+        back = held & ~fixed & (((at <= lower) & (grad < -eps)) | ((at >= upper) & (grad > eps)))
         if not back.any():
             break
         j = np.flatnonzero(back)[np.argmax(np.abs(grad[back]))]
@@ -205,28 +208,45 @@ def _rotation(omega: np.ndarray) -> np.ndarray:
 
 
 def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejection,
-              options: ModelOptions | None = None, exclude=(), progress=None) -> ModelFit:
+              options: ModelOptions | None = None, exclude=(), progress=None,
+              expressions_only: bool = False, expression_scale: float = 1.0) -> ModelFit:
     """Fits `model` (offsets from `template`'s vertices) to `scan` (a ScanSurface in template
-    space) and the landmark `targets` (template space). `rejection` is core.RejectionOptions."""
+    space) and the landmark `targets` (template space). `rejection` is core.RejectionOptions.
+    With `expressions_only`, `template` is a person's neutral (the model's template in another
+    shape, see Template.with_shape): the identity stays at zero and only the expressions (and
+    the pose) are fitted, as offsets from that shape. `expression_scale`: template-space units
+    per real millimetre, which the expressions' offsets (real millimetres of motion) are scaled
+    by: template space holds a person scaled to the template's size."""
     from .dense import landmark_constraints  # dense imports nothing from here
 
     o = (options or ModelOptions()).validated()
     base = template.vertices
-    check_model_fits(model, base, template.name)
+    if len(base) != model.num_vertices:
+        raise ValueError(f"morphable model {model.name!r} has {model.num_vertices} vertices, "
+                         f"template {template.name} {len(base)}")
+    if not expressions_only:
+        check_model_fits(model, base, template.name)
     faces = template.faces
     fitted = template.fitted_region()
     corners, weights, positions = landmark_constraints(template, targets, exclude)
     k = model.num_components
+    column_scale = np.where(model.is_expression, float(expression_scale), 1.0)
     lm_basis = np.einsum("lc,lcdk->ldk", weights, model.basis[corners].astype(np.float64))
+    lm_basis *= column_scale
     lm_base = np.einsum("lc,lcd->ld", weights, base[corners])
     prior = np.where(model.is_expression, o.expression_prior, o.identity_prior)
-    lower = np.r_[np.where(model.is_expression, 0.0, -np.inf), np.full(6, -np.inf)]
-    upper = np.r_[np.where(model.is_expression, 1.0, np.inf), np.full(6, np.inf)]
+    # Unknowns: the coefficients, a turn, a move and a change of scale.
+    lower = np.r_[np.where(model.is_expression, 0.0, -np.inf), np.full(7, -np.inf)]
+    upper = np.r_[np.where(model.is_expression, 1.0, np.inf), np.full(7, np.inf)]
+    if expressions_only:
+        # One person, one size: the neutral's identity and scale stay.
+        lower[:k][~model.is_expression] = upper[:k][~model.is_expression] = 0.0
+        lower[-1] = upper[-1] = 0.0
     sqrt_lw = np.sqrt(o.landmark_weight)
     eye = np.eye(3)
 
     c = np.zeros(k)
-    rotation, translation = np.eye(3), np.zeros(3)
+    rotation, translation, scale = np.eye(3), np.zeros(3), 1.0
     centre = base[fitted].mean(axis=0)
     orientation = None
     x = base.copy()
@@ -249,19 +269,23 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejecti
         if len(ok) < k // 4:
             raise ValueError(f"the morphable model found only {len(ok)} matches on the scan "
                              "(is the scan of a face, and are its landmarks right?)")
-        # x = R (s - centre) + centre + t turns about pivot = centre + t; a step turns by omega
-        # and moves by dt: d(n.x)/dc = (R'n).basis, d/d(omega) = (x - pivot) x n, d/d(dt) = n.
+        # x = sigma R (s - centre) + centre + t turns and scales about pivot = centre + t; a
+        # step turns by omega, moves by dt and scales by 1 + dsigma: d(n.x)/dc =
+        # sigma (R'n).basis, d/d(omega) = (x - pivot) x n, d/d(dt) = n, d/d(dsigma) =
+        # n.(x - pivot).
         pivot = centre + translation
         a_c = np.einsum("nd,ndk->nk", (n @ rotation).astype(np.float32), model.basis[ok])
-        a_w = np.cross(x[ok] - pivot, n)
-        rows = [np.hstack([a_c, a_w, n])]
+        a_c *= column_scale * scale
+        arm = x[ok] - pivot
+        rows = [np.hstack([a_c, np.cross(arm, n), n, np.einsum("nd,nd->n", n, arm)[:, None]])]
         rhs = [r]
         # Landmarks, three rows each.
-        lm = (lm_base + lm_basis @ c - centre) @ rotation.T + pivot
-        lm_c = np.einsum("de,lek->ldk", rotation, lm_basis)
+        lm = scale * (lm_base + lm_basis @ c - centre) @ rotation.T + pivot
+        lm_c = scale * np.einsum("de,lek->ldk", rotation, lm_basis)
         for d in range(3):
             rows.append(sqrt_lw * np.hstack([lm_c[:, d, :], np.cross(lm - pivot, eye[d]),
-                                             np.tile(eye[d], (len(lm), 1))]))
+                                             np.tile(eye[d], (len(lm), 1)),
+                                             (lm - pivot)[:, d:d + 1]]))
             rhs.append(sqrt_lw * (positions[:, d] - lm[:, d]))
         a = np.vstack(rows)
         b = np.concatenate(rhs)
@@ -269,13 +293,14 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejecti
         g = a.T @ b
         h[np.arange(k), np.arange(k)] += prior
         g[:k] -= prior * c
-        delta = bounded_least_squares(h, g, lower - np.r_[c, np.zeros(6)],
-                                      upper - np.r_[c, np.zeros(6)])
+        delta = bounded_least_squares(h, g, lower - np.r_[c, np.zeros(7)],
+                                      upper - np.r_[c, np.zeros(7)])
         c = c + delta[:k]
-        turn = _rotation(delta[k:k + 3])
-        rotation = turn @ rotation
-        translation = translation + delta[k + 3:]
-        moved = (model.shape(base, c) - centre) @ rotation.T + centre + translation
+        rotation = _rotation(delta[k:k + 3]) @ rotation
+        translation = translation + delta[k + 3:k + 6]
+        scale *= 1.0 + delta[k + 6]
+        moved = (scale * (model.shape(base, c * column_scale) - centre) @ rotation.T + centre +
+                 translation)
         # (over what the scan decides: weakly held vertices behind the ears may still creep)
         step_mm = float(np.linalg.norm(moved[fitted] - x[fitted], axis=1).max())
         x = moved
@@ -289,5 +314,5 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejecti
     # Expression shapes, combined, can fold the inner lips (the ICT model's own people do):
     # repair that before the ICP takes this shape as its rest shape.
     uf = core.unfold(x, template.rest_shape(0), template.topology(0))
-    return ModelFit(np.asarray(uf.vertices), c, model, rotation, translation, centre,
+    return ModelFit(np.asarray(uf.vertices), c, model, rotation, translation, scale, centre,
                     orientation, int(uf.folded_before - uf.folded_after), log)

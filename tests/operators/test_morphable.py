@@ -40,6 +40,8 @@ def test_the_bounded_solver_finds_the_exact_minimum():
         g = rng.normal(size=k) * 3
         lower = np.where(rng.random(k) < 0.6, 0.0, -np.inf)
         upper = np.where(np.isfinite(lower), 1.0, np.inf)
+        if trial % 2:
+            lower[0] = upper[0] = 0.3  # a variable held fixed (the identity, fitting from a neutral)
         x = bounded_least_squares(h, g, lower, upper)
         expected = _box_qp_by_enumeration(h, g, lower, upper)
         np.testing.assert_allclose(x, expected, atol=1e-8, err_msg=f"trial {trial}")
@@ -88,8 +90,8 @@ def test_a_head_the_model_made_is_recovered(template, model):
     for name in ("mouthSmile_L", "mouthSmile_R", "jawOpen", "browInnerUp_L"):
         k = model.names.index(name)
         assert abs(found[k] - c[k]) < 0.05, (name, found[k], c[k])
-    # The identity too, but for what the registration's scale already took (mode 0 is mostly
-    # the head's size).
+    # The identity too, but for mode 0, which is mostly the head's size and trades off against
+    # the fit's own scale.
     assert np.corrcoef(found[:100], c[:100])[0, 1] > 0.99
     assert np.abs(found[1:10] - c[1:10]).max() < 0.1
     # Every face vertex lands where it really is, to a small fraction of a millimetre.
