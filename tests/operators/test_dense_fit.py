@@ -32,8 +32,8 @@ def _figures(f):
             "all_p95": f["all"]["correspondence"]["p95"]}
 
 
-# The big smiles are the hardest (the most skin slides); S2's small smile is the one the model
-# fits least well (scanned median 0.53 mm).
+# The big smiles are the hardest for a free-form fit (the most skin slides), and S2's are the
+# asymmetric ones.
 @pytest.mark.parametrize("name", ["S1_big_smile", "S2_big_smile", "S3_big_smile", "S2_small_smile",
                                   "S1_neutral"])
 def test_default_method_meets_the_pass_marks(_fit, name):
@@ -44,9 +44,10 @@ def test_default_method_meets_the_pass_marks(_fit, name):
         assert figures[key] <= mark, (key, figures[key])
     assert f["flipped_triangles"] == 0
     assert f["scanned"]["count"] > 5000  # most of the face is scanned
-    # With room to spare: the model's fits are within half of each mark.
-    assert figures["scanned_median"] < 0.6 and figures["scanned_p95"] < 1.5
-    assert figures["all_p95"] < 2.0
+    # With room to spare (measured on the 9 scans: scanned median 0.16-0.22 mm, p95 0.38-0.56,
+    # all p95 0.42-0.90).
+    assert figures["scanned_median"] < 0.3 and figures["scanned_p95"] < 0.8
+    assert figures["all_p95"] < 1.2
 
 
 @pytest.mark.parametrize("name", ["S1_neutral", "S2_neutral", "S3_small_smile"])
