@@ -66,7 +66,7 @@ METHODS = {
         "warp, and the non-rigid ICP keeps that shape rather than the generic head's: the model "
         "knows where skin slides in a smile, which the surface cannot show. Fitting an "
         "expression from the person's fitted neutral, only the model's expressions are fitted, "
-        "on the neutral's shape and at its scale.",
+        "on the neutral's shape.",
         robust_registration=True, check_landmarks=True, kernel="biharmonic", length_scale=1.0,
         regularization=0.0, affine=False, dense="nicp", prior="model"),
 }
@@ -213,16 +213,15 @@ class FitResult:
         return rows
 
 
-def person_template(template: Template, neutral: np.ndarray) -> tuple[Template, float]:
+def person_template(template: Template, neutral: np.ndarray) -> Template:
     """The template in the shape of a person's fitted neutral, brought into template space by
-    the similarity that best maps its face onto the generic face; and that similarity's scale
-    (template mm per unit of the neutral)."""
+    the similarity that best maps its face onto the generic face."""
     n = validate.points("neutral", neutral)
     # A subdivided fit keeps the template's vertices first (on the scan, where it was fitted).
     n = n[: template.num_vertices] if head_level(template, n, "neutral") else n
     face = template.regions.get("face", np.ones(template.num_vertices, bool))
     to_template = core.align_on_region(n, template.vertices, face, True)
-    return template.with_shape(np.asarray(to_template.apply(n))), float(to_template.scale)
+    return template.with_shape(np.asarray(to_template.apply(n)))
 
 
 def shrink_landmark_motion(template: Template, targets: Landmarks, ramp=(1.5, 3.0)) -> Landmarks:
@@ -246,21 +245,12 @@ def template_mm_per_real_mm(reg: Registration) -> float:
     return reg.scale / UNITS_TO_MM[units] if units in UNITS_TO_MM else 1.0
 
 
-def same_person_scale(reg: Registration, person_scale: float) -> float | None:
-    """The scale an expression scan should have: the neutral's (one person, one size), when
-    the neutral is in this scan's units (the two scales agree within 10%); None otherwise. The
-    landmarks' own scale moves with the expression (by 1.3% on S3's big smile, about 1 mm across
-    the face)."""
-    return person_scale if 0.9 < reg.scale / person_scale < 1.1 else None
-
-
 def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
                            regions=("rigid_forehead", "rigid_nose_bridge"),
-                           iterations: int = 6, scale: float | None = None) -> Registration:
+                           iterations: int = 6) -> Registration:
     """Registration refined by rigid ICP of the template's rigid regions (forehead, nose bridge,
     ears) onto the scan: for an expression scan fitted from the person's neutral, the parts that
-    do not move set the pose, not the landmarks of a moving mouth. `scale` (template mm per
-    scan unit) replaces the registration's, about the scan's centroid."""
+    do not move set the pose, not the landmarks of a moving mouth."""
     present = [r for r in regions if r in template.regions]
     if not present or scan.num_faces == 0:
         return reg
@@ -270,18 +260,13 @@ def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
     points = template.vertices[mask]
     bvh = core.TriangleBvh(scan.vertices, scan.faces)
     transform = reg.transform
-    if scale is not None:
-        c = scan.vertices.mean(axis=0)
-        rot = np.asarray(transform.rotation)
-        transform = core.SimilarityTransform(scale, rot, np.asarray(transform.translation) +
-                                             (transform.scale - scale) * rot @ c)
     for _ in range(iterations):
         in_scan = np.asarray(transform.inverse().apply(points))
         hits = bvh.closest_points(in_scan, 5.0 / transform.scale)
         ok = (np.asarray(hits.triangle) >= 0) & ~np.asarray(hits.on_boundary)
         if ok.sum() < 10:
             return reg
-        # Scan points onto the template's, keeping the scale (one person, one size).
+        # Scan points onto the template's, keeping the landmarks' scale (one person, one size).
         r = core.procrustes(np.asarray(hits.points)[ok] * transform.scale, points[ok],
                             allow_scale=False)
         transform = core.SimilarityTransform(transform.scale, np.asarray(r.transform.rotation),
@@ -302,7 +287,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         options = replace(options, method=DEFAULT_METHOD if template.model_path else "nicp")
     generic = template
     if options.neutral is not None:
-        template, person_scale = person_template(template, options.neutral)
+        template = person_template(template, options.neutral)
     if not isinstance(scan, Mesh):
         raise ValueError(f"`scan` should be a Mesh, got {type(scan).__name__}")
     if not isinstance(scan_landmarks, Landmarks):
@@ -354,8 +339,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     vertices, faces, level, sp = template.vertices, template.faces, 0, None
 
     if options.neutral is not None:
-        reg = clock("register_rigid_regions", refine_on_rigid_region, reg, scan, template,
-                    scale=same_person_scale(reg, person_scale))
+        reg = clock("register_rigid_regions", refine_on_rigid_region, reg, scan, template)
 
     # 2. Sparse adaptation: the RBF warp, or the morphable model fitted to landmarks and surface.
     targets = warp_landmarks.transformed(reg.matrix, "mm")
@@ -369,9 +353,10 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
         report(progress, "morphable model", 0.25)
         # From a neutral, the person is known: only the model's expressions are fitted, on the
-        # neutral's shape and at its scale (the model's offsets add to any identity). Without
-        # one, the model's own scale undoes the registration's, which sized the person to the
-        # template.
+        # neutral's shape (the model's offsets add to any identity). The model's own scale
+        # undoes the registration's, which sized the person to the template (or, from a
+        # neutral, took the landmarks' scale, which moves with the expression: by 1.3% on S3's
+        # big smile, about 1 mm across the face).
         from_neutral = options.neutral is not None
         model_fit = clock("model", fit_model, model, template, surface, targets,
                           options.dense_after_model.rejection(), options.model, excluded,

@@ -239,9 +239,9 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejecti
     lower = np.r_[np.where(model.is_expression, 0.0, -np.inf), np.full(7, -np.inf)]
     upper = np.r_[np.where(model.is_expression, 1.0, np.inf), np.full(7, np.inf)]
     if expressions_only:
-        # One person, one size: the neutral's identity and scale stay.
+        # One person: the neutral's identity stays. (Its size is measured again: the neutral may
+        # come in another frame's units, and the landmarks' scale moves with the expression.)
         lower[:k][~model.is_expression] = upper[:k][~model.is_expression] = 0.0
-        lower[-1] = upper[-1] = 0.0
     sqrt_lw = np.sqrt(o.landmark_weight)
     eye = np.eye(3)
 

@@ -238,3 +238,17 @@ def test_the_clone_command_inside_blender(tmp_path, fitted):
     r = run_blender("--python", MIMIC, "--", "clone", *map(str, args), "-o", str(tmp_path / "bl.ply"))
     assert r.returncode == 0, r.stdout + r.stderr
     assert np.abs(read_mesh(tmp_path / "bl.ply").vertices - read_mesh(tmp_path / "py.ply").vertices).max() < 1e-6
+
+
+def test_the_neutral_may_be_given_in_any_frame(fitted, scan_data, template):
+    # A fitted neutral in the template frame (mm, sized to the template) or in its scan's frame
+    # gives the same expression fit: the model measures the person's size on the expression
+    # scan itself. (Holding the neutral's scale instead put S2's smile 6% too small from a
+    # template-frame neutral: motion vectors 3.5 mm off.)
+    from mimic.operators import FitOptions, fit
+    neutral = fitted("S2_neutral")
+    s = scan_data("S2_big_smile")
+    in_scan = fitted("S2_big_smile", from_neutral=True).vertices_in("scan")
+    from_template = fit(s.mesh, s.landmarks, template,
+                        FitOptions(neutral=neutral.vertices)).vertices_in("scan")
+    assert np.abs(from_template - in_scan)[template.regions["face"]].max() < 0.05
