@@ -116,6 +116,12 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
                 "from_neutral": neutral_obj.name if neutral_obj is not None else None}
         if quality is not None:
             info["quality"] = quality.as_dict()
+        found = {}
+        if result.model_fit is not None:
+            model = result.model_fit.as_dict()
+            found = model["expressions"]
+            info["model"] = {"name": model["model"], "expressions": found,
+                             "pose_correction": model["pose_correction"]}
         obj["mimic_fit"] = json.dumps(info)
         obj[shape_keys.TEMPLATE_PROPERTY] = result.template.name
         if neutral_obj is not None:
@@ -125,6 +131,9 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
                f"landmarks, scale {reg.scale:.4g} mm per unit")
         if outliers:
             msg += f"; left out mis-placed landmarks {', '.join(outliers)}"
+        strong = [f"{name} {weight:.2f}" for name, weight in found.items() if weight >= 0.2][:4]
+        if strong:
+            msg += f"; expressions found: {', '.join(strong)}"
         self.report({"WARNING"} if outliers or reg.warnings else {"INFO"}, msg)
         return {"FINISHED"}
 

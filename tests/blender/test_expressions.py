@@ -180,7 +180,11 @@ def test_fit_from_the_neutral_in_blender(head_files):
     settings.neutral_object = neutral
     assert bpy.ops.mimic.fit_template() == {"FINISHED"}
     fitted = bpy.data.objects["S1_big_smile fitted"]
-    assert json.loads(fitted["mimic_fit"])["from_neutral"] == "S1_neutral"
+    info = json.loads(fitted["mimic_fit"])
+    assert info["from_neutral"] == "S1_neutral"
+    # S1's big smile is mouthSmile 1.0 on each side: the model finds it on the neutral.
+    assert min(info["model"]["expressions"]["mouthSmile_L"],
+               info["model"]["expressions"]["mouthSmile_R"]) > 0.8
     assert fitted["mimic_person"] == "S1"
     # The pipeline's fit from the neutral as Blender holds it (float32, turned Z up: the fit does
     # not depend on the neutral's frame, but rounding to float32 alone moves it by up to 0.3 mm

@@ -35,6 +35,9 @@ def test_fit_creates_the_head_over_the_scan(mimic_addon):
     info = json.loads(fitted["mimic_fit"])
     assert info["landmark_axes"] == "AS_IS" and info["outliers"] == []
     assert info["quality"]["flipped_triangles"] == 0
+    # The model method, with what it found: a neutral face, so no expression near full.
+    assert info["method"] == "model" and info["model"]["name"] == "ICT-FaceKit light"
+    assert max(info["model"]["expressions"].values(), default=0.0) < 0.6
 
 
 def test_fit_error_is_a_colour_attribute(mimic_addon):
