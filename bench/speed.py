@@ -52,7 +52,7 @@ def main():
         scan = read_mesh(SCAN)
         t = load_template()
         options = FitOptions(subdivisions=2)
-        options.dense.snap = False
+        options.dense_options().snap = False  # (the default method's dense settings)
         unsnapped = fit(scan, read_landmarks(LANDMARKS), t, options)
         head = unsnapped.vertices_in("scan")
         faces = np.asarray(t.subdivision(2).refined_faces)
