@@ -7,8 +7,10 @@ ICT-FaceKit "Light" face model (MIT licence, USC Institute for Creative Technolo
 (default: the team's shared copy, ../shared/data/ict/ict_face_model.npz). The model is ICT's 100
 identity modes (each about +1 sigma) and 57 ARKit-style expression shapes, as offsets from the
 neutral, kept for the template's vertices (ICT 0-11247), in millimetres, rounded to 0.01 mm and
-stored as int16, (vertex, axis, component): 3.8 MB instead of 22. The rounding moves a vertex of a person by about 0.03 mm at
-most (100 modes of 0.005 mm), below the scans' 0.08 mm range noise.
+stored as int16, (vertex, axis, component): 4.6 MB instead of 22. Measured on 20 random people
+(identity ~ N(0, 1), a fifth of the expressions on), the rounding moves a vertex by 0.044 mm
+(median) and 0.15 mm at most, below the fits' own error (a median of about 0.2 mm). A quantum of
+0.002 mm would take that to 0.009 and 0.035 mm for 6.1 MB.
 """
 import json
 import sys
