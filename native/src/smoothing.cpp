@@ -97,6 +97,21 @@ namespace mimic {
 
 namespace {
 
+// The triangles of `x` turned over against the reference's face normals: their count, with their
+// corners flagged in `verts`.
+Eigen::Index folded_vertices(const PointsRef& x, const Points& reference_normals,
+                             const Triangles& tris, Mask& verts) {
+  const Points fn = face_normals(x, tris);
+  verts = Mask::Constant(x.rows(), false);
+  Eigen::Index count = 0;
+  for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+    if (reference_normals.row(f).dot(fn.row(f)) > 0.0) continue;
+    ++count;
+    for (int k = 0; k < 3; ++k) verts[tris(f, k)] = true;
+  }
+  return count;
+}
+
 UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
                          const MeshTopology& topology, int max_rounds) {
   const std::string where = "unfold";
@@ -112,20 +127,8 @@ UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
   UnfoldResult out;
   out.vertices = vertices;
   out.moved = Mask::Constant(n, false);
-  auto folded = [&](const Points& x, Mask* verts) {
-    const Points fn = face_normals(x, tris);
-    Eigen::Index count = 0;
-    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
-      if (ref_normals.row(f).dot(fn.row(f)) > 0.0) continue;
-      ++count;
-      if (verts) {
-        for (int k = 0; k < 3; ++k) (*verts)[tris(f, k)] = true;
-      }
-    }
-    return count;
-  };
-  Mask folds = Mask::Constant(n, false);
-  out.folded_before = folded(out.vertices, &folds);
+  Mask folds;
+  out.folded_before = folded_vertices(out.vertices, ref_normals, tris, folds);
   out.folded_after = out.folded_before;
   Eigen::Index best_folds = out.folded_before;
   Points best = out.vertices;
@@ -174,8 +177,8 @@ UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
       }
     }
     out.moved = out.moved.array() || region.array();
-    Mask now = Mask::Constant(n, false);
-    out.folded_after = folded(out.vertices, &now);
+    Mask now;
+    out.folded_after = folded_vertices(out.vertices, ref_normals, tris, now);
     folds = folds.array() || now.array();
     if (out.folded_after < best_folds) {
       best_folds = out.folded_after;
@@ -189,20 +192,6 @@ UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
   return out;
 }
 
-
-// The vertices of the triangles of `x` turned over against `reference`, and their count.
-Eigen::Index folded_vertices(const PointsRef& x, const PointsRef& reference, const Triangles& tris,
-                             Mask& verts) {
-  const Points a = face_normals(reference, tris), b = face_normals(x, tris);
-  verts = Mask::Constant(x.rows(), false);
-  Eigen::Index count = 0;
-  for (Eigen::Index f = 0; f < tris.rows(); ++f) {
-    if (a.row(f).dot(b.row(f)) > 0.0) continue;
-    ++count;
-    for (int k = 0; k < 3; ++k) verts[tris(f, k)] = true;
-  }
-  return count;
-}
 
 // Each vertex's triangles, CSR.
 struct Incidence {
@@ -226,8 +215,10 @@ struct Incidence {
 int folded_around(const Points& x, const Points& reference_normals, const Triangles& tris,
                   const Incidence& inc, Eigen::Index v) {
   int count = 0;
-  for (int k = inc.offsets[static_cast<size_t>(v)]; k < inc.offsets[static_cast<size_t>(v) + 1]; ++k) {
-    const int f = inc.triangles[static_cast<size_t>(k)];
+  const auto first = static_cast<size_t>(inc.offsets[static_cast<size_t>(v)]);
+  const auto last = static_cast<size_t>(inc.offsets[static_cast<size_t>(v) + 1]);
+  for (size_t k = first; k < last; ++k) {
+    const int f = inc.triangles[k];
     const Eigen::RowVector3d a = x.row(tris(f, 0)), b = x.row(tris(f, 1)), c = x.row(tris(f, 2));
     if (!(reference_normals.row(f).dot((b - a).cross(c - a)) > 0.0)) ++count;
   }
@@ -252,9 +243,12 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
   // the copy's seam turns a neighbouring sliver over. There the displacement from the
   // reference is made harmonic over the folds and `rings` rings around them, which is smooth
   // across such a seam, with the rings growing until no fold is left.
+  if (out.folded_after == 0) return out;
+  const Triangles& tris = topology.triangles();
+  const Points ref_normals = face_normals(reference, tris);
   for (int rings = 1; rings <= max_rounds && out.folded_after > 0; ++rings) {
     Mask seeds;
-    folded_vertices(out.vertices, reference, topology.triangles(), seeds);
+    folded_vertices(out.vertices, ref_normals, tris, seeds);
     const Mask band = (rings_from_region(topology, seeds, rings).array() <= rings).matrix();
     Points x;
     try {
@@ -264,7 +258,7 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
       break;  // the band has taken a whole piece of the mesh: nothing to interpolate from
     }
     Mask unused;
-    const Eigen::Index left = folded_vertices(x, reference, topology.triangles(), unused);
+    const Eigen::Index left = folded_vertices(x, ref_normals, tris, unused);
     if (left < out.folded_after) {
       out.vertices = x;
       out.moved = out.moved.array() || band.array();
@@ -276,13 +270,11 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
   // (one step toward the reference's Laplacian coordinates), each move kept only when fewer of
   // that vertex's triangles are folded after it.
   if (out.folded_after > 0) {
-    const Triangles& tris = topology.triangles();
     const Incidence incidence(vertices.rows(), tris);
-    const Points ref_normals = face_normals(reference, tris);
     const auto& nb = topology.neighbour_indices();
     for (int pass = 0; pass < 4 * max_rounds && out.folded_after > 0; ++pass) {
       Mask seeds;
-      folded_vertices(out.vertices, reference, tris, seeds);
+      folded_vertices(out.vertices, ref_normals, tris, seeds);
       bool improved = false;
       for (Eigen::Index v = 0; v < seeds.size(); ++v) {
         if (!seeds[v] || topology.ring_end(v) == topology.ring_begin(v)) continue;
@@ -304,7 +296,7 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
         }
       }
       Mask unused;
-      out.folded_after = folded_vertices(out.vertices, reference, tris, unused);
+      out.folded_after = folded_vertices(out.vertices, ref_normals, tris, unused);
       if (!improved) break;
     }
   }
