@@ -15,7 +15,7 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .landmarks import UNITS_TO_MM, Landmarks
+from .landmarks import Landmarks
 from .mesh_io import Mesh
 from .progress import ProgressCallback, report
 from .expression import head_level
@@ -237,14 +237,6 @@ def shrink_landmark_motion(template: Template, targets: Landmarks, ramp=(1.5, 3.
     return Landmarks(list(targets.names), base + m * keep, targets.units, dict(targets.meta))
 
 
-def template_mm_per_real_mm(reg: Registration) -> float:
-    """How much template space is scaled against the real world: registration scales a person
-    to the template's size. From the scan's declared units, or those its size suggests; 1 when
-    neither is known."""
-    units = reg.declared_units if reg.declared_units in UNITS_TO_MM else reg.detected_units
-    return reg.scale / UNITS_TO_MM[units] if units in UNITS_TO_MM else 1.0
-
-
 def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
                            regions=("rigid_forehead", "rigid_nose_bridge"),
                            iterations: int = 6) -> Registration:
@@ -363,7 +355,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
                           None if progress is None else
                           lambda i, n: report(progress, "morphable model", 0.25 + 0.1 * i / n),
                           expressions_only=from_neutral,
-                          expression_scale=template_mm_per_real_mm(reg) if from_neutral else 1.0)
+                          expression_scale=reg.size_ratio if from_neutral else 1.0)
         vertices = model_fit.vertices
         shaped = template.with_shape(vertices)
         stages.append("sparse")

@@ -28,6 +28,7 @@ import numpy as np
 
 from . import validate
 from ._native import core
+from .dense import landmark_constraints
 from .landmarks import Landmarks
 
 MODEL_FORMAT = "mimic-morphable-model"
@@ -62,14 +63,20 @@ class MorphableModel:
         return base + (self.basis.reshape(n * 3, -1) @ c.astype(np.float32)).reshape(n, 3)
 
 
-def load_model(path: str | os.PathLike, template_vertices: np.ndarray) -> MorphableModel:
+def load_model(path: str | os.PathLike, template_vertices: np.ndarray,
+               template_name: str = "given") -> MorphableModel:
     """Reads a model file (see blend_files/build_model.py) and checks that it was built for these
-    template vertices."""
+    template vertices: as many, and its neutral their shape (a model of another head, or a
+    template re-shaped after the model was made, is refused)."""
     model = _read_model(str(Path(path).resolve()))
     v = validate.points("template vertices", template_vertices)
     if len(v) != model.num_vertices:
         raise ValueError(f"morphable model {model.name!r} has {model.num_vertices} vertices, the "
                          f"template {len(v)}")
+    off = float(np.abs(model.neutral - v).max())
+    if off > NEUTRAL_TOLERANCE_MM:
+        raise ValueError(f"morphable model {model.name!r} was built for another shape than "
+                         f"template {template_name} (vertices differ by up to {off:.3g} mm)")
     return model
 
 
@@ -99,15 +106,6 @@ def _read_model(path: str) -> MorphableModel:
     # float32: the model's 0.01 mm steps need no more, and it halves what each step reads.
     return MorphableModel(name, offsets * np.float32(q), tuple(names), kinds == "expression",
                           neutral, p)
-
-
-def check_model_fits(model: MorphableModel, template_vertices: np.ndarray, template_name: str):
-    """A clear error when the model's neutral is not this template's shape (a model built for a
-    different head, or a template re-shaped after the model was made)."""
-    off = float(np.abs(model.neutral - template_vertices).max())
-    if off > NEUTRAL_TOLERANCE_MM:
-        raise ValueError(f"morphable model {model.name!r} was built for another shape than "
-                         f"template {template_name} (vertices differ by up to {off:.3g} mm)")
 
 
 @dataclass
@@ -176,7 +174,6 @@ def bounded_least_squares(h: np.ndarray, g: np.ndarray, lower: np.ndarray, upper
     fixed = lower == upper          # held from the start, and never let go
     held = fixed.copy()
     at = np.where(fixed, lower, 0.0)
-    x = np.zeros(k)
     eps = 1e-12 * max(1.0, float(np.abs(g).max(initial=0.0)))
     for _ in range(max_rounds or 4 * k + 10):
         free = ~held
@@ -212,20 +209,17 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejecti
               expressions_only: bool = False, expression_scale: float = 1.0) -> ModelFit:
     """Fits `model` (offsets from `template`'s vertices) to `scan` (a ScanSurface in template
     space) and the landmark `targets` (template space). `rejection` is core.RejectionOptions.
+    (That the model is of this template was checked when it was loaded: see load_model.)
     With `expressions_only`, `template` is a person's neutral (the model's template in another
     shape, see Template.with_shape): the identity stays at zero and only the expressions (and
     the pose) are fitted, as offsets from that shape. `expression_scale`: template-space units
     per real millimetre, which the expressions' offsets (real millimetres of motion) are scaled
     by: template space holds a person scaled to the template's size."""
-    from .dense import landmark_constraints  # dense imports nothing from here
-
     o = (options or ModelOptions()).validated()
     base = template.vertices
     if len(base) != model.num_vertices:
         raise ValueError(f"morphable model {model.name!r} has {model.num_vertices} vertices, "
                          f"template {template.name} {len(base)}")
-    if not expressions_only:
-        check_model_fits(model, base, template.name)
     faces = template.faces
     fitted = template.fitted_region()
     corners, weights, positions = landmark_constraints(template, targets, exclude)

@@ -51,6 +51,14 @@ class Registration:
         return unit if 0.75 < ratio < 1.33 else UNKNOWN_UNITS
 
     @property
+    def size_ratio(self) -> float:
+        """Template millimetres per real millimetre: how much registration resized the person
+        to the template's size. From the declared units, or those the scale suggests; 1 when
+        neither is known."""
+        units = self.declared_units if self.declared_units in UNITS_TO_MM else self.detected_units
+        return self.scale / UNITS_TO_MM[units] if units in UNITS_TO_MM else 1.0
+
+    @property
     def matrix(self) -> np.ndarray:
         """4x4 template_from_scan."""
         return np.asarray(self.transform.matrix())

@@ -103,7 +103,7 @@ class Template:
             raise ValueError(f"template {self.name} has no morphable model: fit it with the "
                              "nicp method (--method nicp), which needs none")
         from .morphable import load_model
-        return self._cached("model", lambda: load_model(self.model_path, self.vertices))
+        return self._cached("model", lambda: load_model(self.model_path, self.vertices, self.name))
 
     def subdivision(self, level: int):
         """The cached native LoopSubdivision of this topology at `level` (0-3)."""

@@ -63,7 +63,7 @@ def test_the_model_free_method_meets_the_marks_on_neutrals(_fit, name):
 @pytest.mark.parametrize("name", ["S1_big_smile", "S3_big_smile"])
 def test_the_model_keeps_a_smile_s_correspondence_where_nicp_cannot(_fit, name):
     # On a big smile the surface does not show how far the cheeks' skin slid: nicp's median is
-    # 1.38-1.40 mm, over the mark; the model's is a third of that.
+    # 1.38-1.40 mm, over the mark; the model's is 0.21-0.22, about a sixth of that.
     _, model = _fit(name)
     _, nicp = _fit(name, "nicp")
     assert _figures(nicp)["scanned_median"] > 1.2
@@ -129,7 +129,7 @@ def test_every_method_fits_subdivided_heads(scan_data, template, method, level):
     assert np.median(d) < (0.2 if method == "thesis" else 0.01)
     e = np.linalg.norm(r.vertices_in("scan")[:template.num_vertices] - s.truth, axis=1)
     assert np.median(e[template.regions["face"]]) < {"model": 0.6, "nicp": 1.5, "thesis": 2.2}[method]
-    if method != "thesis":  # (the thesis's projection folds, by design)
+    if method != "thesis":  # (the thesis's method, as written, folds 559-863 triangles)
         assert core.count_flipped_triangles(template.rest_shape(level), r.vertices, r.faces) == 0
 
 

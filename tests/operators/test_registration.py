@@ -39,6 +39,11 @@ def test_any_units_give_the_same_fit(s1, template, mm_fit, units, factor):
     result = fit(scan, lm, template, FitOptions(subdivisions=1, until="sparse"))
     assert result.registration.scale == pytest.approx(mm_fit.registration.scale / factor, rel=1e-9)
     assert result.registration.detected_units == ("cm" if units == "cm" else "m")
+    # How much the person was resized to the template's size is the same in any units (S1 is
+    # a little larger than the template: 0.98); "unknown" units measure as metres.
+    assert result.registration.size_ratio == pytest.approx(mm_fit.registration.size_ratio,
+                                                           rel=1e-9)
+    assert 0.95 < mm_fit.registration.size_ratio < 1.0
     diff = np.linalg.norm(result.vertices_in("scan") / factor - mm_fit.vertices_in("scan"), axis=1)
     assert diff.max() < 0.1
 
