@@ -46,7 +46,6 @@ class MorphableModel:
     names: tuple                       #: (K,) component names
     is_expression: np.ndarray          #: (K,) bool: an expression (else an identity mode)
     neutral: np.ndarray                #: (N, 3) the shape the offsets are from (mm, 0.01 steps)
-    path: Path | None = None
 
     @property
     def num_components(self) -> int:
@@ -105,7 +104,7 @@ def _read_model(path: str) -> MorphableModel:
                          f"{offsets.shape[0]}")
     # float32: the model's 0.01 mm steps need no more, and it halves what each step reads.
     return MorphableModel(name, offsets * np.float32(q), tuple(names), kinds == "expression",
-                          neutral, p)
+                          neutral)
 
 
 @dataclass
