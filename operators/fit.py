@@ -310,7 +310,8 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
         return out
 
-    # Read once per template and process (about 60 ms), before anything else can fail late.
+    # Read once per template and process (70 ms in `bench/run speed`), before anything else can
+    # fail late.
     model = clock("load_model", generic.morphable_model) if wants_model else None
 
     # 1. Registration, then the landmarks' consistency; a mis-picked point is left out of both.

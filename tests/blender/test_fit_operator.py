@@ -35,7 +35,8 @@ def test_fit_creates_the_head_over_the_scan(mimic_addon):
     info = json.loads(fitted["mimic_fit"])
     assert info["landmark_axes"] == "AS_IS" and info["outliers"] == []
     assert info["quality"]["flipped_triangles"] == 0
-    # The model method, with what it found: a neutral face, so no expression near full.
+    # The model method, with what it found: a neutral face, so no expression near full (the
+    # strongest is eyeWide at 0.27).
     assert info["method"] == "model" and info["model"]["name"] == "ICT-FaceKit light"
     assert max(info["model"]["expressions"].values(), default=0.0) < 0.6
 

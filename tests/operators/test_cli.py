@@ -59,7 +59,12 @@ def test_the_full_fit_reports_its_quality(tmp_path):
     assert doc["method"]["name"] == "model" and doc["sparse"] is None
     m = doc["model"]
     assert len(m["identity"]) == 100 and m["model"] == "ICT-FaceKit light"
-    assert m["folds_removed"] >= 0 and m["scan_orientation"] == "outward"
+    assert m["scan_orientation"] == "outward"
+    # The expressions it combined folded the inner lips (13 triangles here), and the repair took
+    # them out before the ICP; the smile it found is S2's: mouthSmile 0.6 left, 0.3 right.
+    assert m["folds_removed"] > 0
+    assert 0.45 < m["expressions"]["mouthSmile_L"] < 0.75
+    assert 0.15 < m["expressions"]["mouthSmile_R"] < 0.45
     # The landmark vertices now follow the scan, a little off the picked points (1 mm noise).
     rows = doc["landmarks"]
     assert np.median([row["final_mm"] for row in rows]) < 1.5
