@@ -9,6 +9,7 @@ add_library(mimic_core STATIC
   src/procrustes.cpp
   src/projection.cpp
   src/rbf_warp.cpp
+  src/shape_model_fit.cpp
   src/smoothing.cpp
   src/triangle_bvh.cpp
 )

@@ -353,8 +353,6 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         from_neutral = options.neutral is not None
         model_fit = clock("model", fit_model, model, template, surface, targets,
                           options.dense_after_model.rejection(), options.model, excluded,
-                          None if progress is None else
-                          lambda i, n: report(progress, "morphable model", 0.25 + 0.1 * i / n),
                           expressions_only=from_neutral,
                           expression_scale=reg.size_ratio if from_neutral else 1.0)
         vertices = model_fit.vertices

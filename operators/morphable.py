@@ -15,7 +15,9 @@ a translation and a change of scale) that together minimise
   + landmark_weight * sum over landmarks of |l_j - p_j|^2
   + identity_prior * |c_identity|^2 + expression_prior * |c_expression|^2
 with matches re-found (closest point, rejected by distance, normal angle and scan boundary) at
-every step. Each step is a small bound-constrained least-squares problem (K + 7 unknowns).
+every step. Each step is a small bound-constrained least-squares problem (K + 7 unknowns). The
+core solves it (fit_shape_model, native/include/mimic/shape_model_fit.h); this module reads and
+checks the model, sets the bounds and priors, and repairs folds in the result.
 """
 from __future__ import annotations
 
@@ -164,148 +166,49 @@ class ModelFit:
                 "iterations": list(self.iterations)}
 
 
-def bounded_least_squares(h: np.ndarray, g: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                          max_rounds: int | None = None) -> np.ndarray:
-    """argmin 0.5 x'Hx - g'x subject to lower <= x <= upper (H symmetric positive definite;
-    bounds may be infinite), by an active set: variables that leave their box are held at the
-    bound, and a held one is let go when its gradient points back inside."""
-    k = len(g)
-    fixed = lower == upper          # held from the start, and never let go
-    held = fixed.copy()
-    at = np.where(fixed, lower, 0.0)
-    eps = 1e-12 * max(1.0, float(np.abs(g).max(initial=0.0)))
-    for _ in range(max_rounds or 4 * k + 10):
-        free = ~held
-        x = np.where(held, at, 0.0)
-        if free.any():
-            rhs = g[free] - h[np.ix_(free, held)] @ at[held]
-            x[free] = np.linalg.solve(h[np.ix_(free, free)], rhs)
-        out = free & ((x < lower) | (x > upper))
-        if out.any():
-            at[out] = np.clip(x[out], lower[out], upper[out])
-            held |= out
-            continue
-        grad = h @ x - g
-        back = held & ~fixed & (((at <= lower) & (grad < -eps)) | ((at >= upper) & (grad > eps)))
-        if not back.any():
-            break
-        j = np.flatnonzero(back)[np.argmax(np.abs(grad[back]))]
-        held[j] = False
-    return np.clip(x, lower, upper)
-
-
-def _rotation(omega: np.ndarray) -> np.ndarray:
-    theta = float(np.linalg.norm(omega))
-    if theta < 1e-15:
-        return np.eye(3)
-    k = omega / theta
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(theta) * kx + (1.0 - np.cos(theta)) * kx @ kx
-
-
 def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejection,
-              options: ModelOptions | None = None, exclude=(), progress=None,
+              options: ModelOptions | None = None, exclude=(),
               expressions_only: bool = False, expression_scale: float = 1.0) -> ModelFit:
     """Fits `model` (offsets from `template`'s vertices) to `scan` (a ScanSurface in template
-    space) and the landmark `targets` (template space). `rejection` is core.RejectionOptions.
-    (That the model is of this template was checked when it was loaded: see load_model.)
-    With `expressions_only`, `template` is a person's neutral (the model's template in another
-    shape, see Template.with_shape): the identity stays at zero and only the expressions (and
-    the pose) are fitted, as offsets from that shape. `expression_scale`: template-space units
-    per real millimetre, which the expressions' offsets (real millimetres of motion) are scaled
-    by: template space holds a person scaled to the template's size."""
+    space) and the landmark `targets` (template space), by the core's fit_shape_model.
+    `rejection` is core.RejectionOptions. (That the model is of this template was checked when
+    it was loaded: see load_model.) With `expressions_only`, `template` is a person's neutral
+    (the model's template in another shape, see Template.with_shape): the identity stays at zero
+    and only the expressions (and the pose) are fitted, as offsets from that shape.
+    `expression_scale`: template-space units per real millimetre, which the expressions' offsets
+    (real millimetres of motion) are scaled by: template space holds a person scaled to the
+    template's size."""
     o = (options or ModelOptions()).validated()
     base = template.vertices
     if len(base) != model.num_vertices:
         raise ValueError(f"morphable model {model.name!r} has {model.num_vertices} vertices, "
                          f"template {template.name} {len(base)}")
-    faces = template.faces
-    fitted = template.fitted_region()
-    corners, weights, positions = landmark_constraints(template, targets, exclude)
-    k = model.num_components
-    column_scale = np.where(model.is_expression, float(expression_scale), 1.0)
-    lm_basis = np.einsum("lc,lcdk->ldk", weights, model.basis[corners].astype(np.float64))
-    lm_basis *= column_scale
-    lm_base = np.einsum("lc,lcd->ld", weights, base[corners])
-    prior = np.where(model.is_expression, o.expression_prior, o.identity_prior)
-    # Unknowns: the coefficients, a turn, a move and a change of scale.
-    lower = np.r_[np.where(model.is_expression, 0.0, -np.inf), np.full(7, -np.inf)]
-    upper = np.r_[np.where(model.is_expression, 1.0, np.inf), np.full(7, np.inf)]
+    e = model.is_expression
+    lower = np.where(e, 0.0, -np.inf)
+    upper = np.where(e, 1.0, np.inf)
     if expressions_only:
         # One person: the neutral's identity stays. (Its size is measured again: the neutral may
         # come in another frame's units, and the landmarks' scale moves with the expression.)
-        lower[:k][~model.is_expression] = upper[:k][~model.is_expression] = 0.0
-    sqrt_lw = np.sqrt(o.landmark_weight)
-    eye = np.eye(3)
-
-    c = np.zeros(k)
-    rotation, translation, scale = np.eye(3), np.zeros(3), 1.0
-    centre = base[fitted].mean(axis=0)
-    orientation = None
-    x = base.copy()
-    log = []
-    for step in range(o.iterations):
-        normals = np.asarray(core.vertex_normals(x, faces))
-        hits = scan.bvh.closest_points(x, rejection.max_distance)
-        if orientation is None:
-            orientation = float(core.scan_orientation(hits, normals, rejection.max_distance))
-        rej = core.reject_matches(hits, normals, orientation, rejection, fitted)
-        ok = np.flatnonzero(np.asarray(rej.accepted))
-        n = np.asarray(hits.normals)[ok]
-        q = np.asarray(hits.points)[ok]
-        r = np.einsum("nd,nd->n", n, q - x[ok])          # what each match asks for
-        if o.trim_deviations > 0 and len(r) > 10:
-            med = np.median(r)
-            spread = 1.4826 * np.median(np.abs(r - med))
-            keep = np.abs(r - med) <= max(o.trim_deviations * spread, 0.5)
-            ok, n, q, r = ok[keep], n[keep], q[keep], r[keep]
-        if len(ok) < k // 4:
-            raise ValueError(f"the morphable model found only {len(ok)} matches on the scan "
-                             "(is the scan of a face, and are its landmarks right?)")
-        # x = sigma R (s - centre) + centre + t turns and scales about pivot = centre + t; a
-        # step turns by omega, moves by dt and scales by 1 + dsigma: d(n.x)/dc =
-        # sigma (R'n).basis, d/d(omega) = (x - pivot) x n, d/d(dt) = n, d/d(dsigma) =
-        # n.(x - pivot).
-        pivot = centre + translation
-        a_c = np.einsum("nd,ndk->nk", (n @ rotation).astype(np.float32), model.basis[ok])
-        a_c *= column_scale * scale
-        arm = x[ok] - pivot
-        rows = [np.hstack([a_c, np.cross(arm, n), n, np.einsum("nd,nd->n", n, arm)[:, None]])]
-        rhs = [r]
-        # Landmarks, three rows each.
-        lm = scale * (lm_base + lm_basis @ c - centre) @ rotation.T + pivot
-        lm_c = scale * np.einsum("de,lek->ldk", rotation, lm_basis)
-        for d in range(3):
-            rows.append(sqrt_lw * np.hstack([lm_c[:, d, :], np.cross(lm - pivot, eye[d]),
-                                             np.tile(eye[d], (len(lm), 1)),
-                                             (lm - pivot)[:, d:d + 1]]))
-            rhs.append(sqrt_lw * (positions[:, d] - lm[:, d]))
-        a = np.vstack(rows)
-        b = np.concatenate(rhs)
-        h = a.T @ a
-        g = a.T @ b
-        h[np.arange(k), np.arange(k)] += prior
-        g[:k] -= prior * c
-        delta = bounded_least_squares(h, g, lower - np.r_[c, np.zeros(7)],
-                                      upper - np.r_[c, np.zeros(7)])
-        c = c + delta[:k]
-        rotation = _rotation(delta[k:k + 3]) @ rotation
-        translation = translation + delta[k + 3:k + 6]
-        scale *= 1.0 + delta[k + 6]
-        moved = (scale * (model.shape(base, c * column_scale) - centre) @ rotation.T + centre +
-                 translation)
-        # (over what the scan decides: weakly held vertices behind the ears may still creep)
-        step_mm = float(np.linalg.norm(moved[fitted] - x[fitted], axis=1).max())
-        x = moved
-        log.append({"matched": int(len(ok)), "rms_plane_mm": float(np.sqrt(np.mean(r ** 2))),
-                    "landmark_rms_mm": float(np.sqrt(np.mean(np.sum((positions - lm) ** 2, 1)))),
-                    "step_mm": step_mm})
-        if progress:
-            progress(step + 1, o.iterations)
-        if step_mm < o.tolerance_mm:
-            break
+        lower[~e] = upper[~e] = 0.0
+    settings = core.ShapeModelFitOptions()
+    settings.iterations = o.iterations
+    settings.landmark_weight = o.landmark_weight
+    settings.tolerance = o.tolerance_mm
+    settings.trim_deviations = o.trim_deviations
+    settings.rejection = rejection
+    corners, weights, positions = landmark_constraints(template, targets, exclude)
+    r = core.fit_shape_model(base, model.basis.reshape(len(base) * 3, -1),
+                             np.where(e, float(expression_scale), 1.0),
+                             np.where(e, o.expression_prior, o.identity_prior), lower, upper,
+                             template.faces, template.fitted_region(), scan.bvh, corners, weights,
+                             positions, settings)
+    log = [{"matched": int(it.matched), "rms_plane_mm": float(it.rms_plane),
+            "landmark_rms_mm": float(it.landmark_rms), "step_mm": float(it.step)}
+           for it in r.iterations]
     # Expression shapes, combined, can fold the inner lips (the ICT model's own people do):
     # repair that before the ICP takes this shape as its rest shape.
-    uf = core.unfold(x, template.rest_shape(0), template.topology(0))
-    return ModelFit(np.asarray(uf.vertices), c, model, rotation, translation, scale, centre,
-                    orientation, int(uf.folded_before - uf.folded_after), log)
+    uf = core.unfold(np.asarray(r.vertices), template.rest_shape(0), template.topology(0))
+    return ModelFit(np.asarray(uf.vertices), np.asarray(r.coefficients), model,
+                    np.asarray(r.rotation), np.asarray(r.translation), float(r.scale),
+                    np.asarray(r.centre), float(r.orientation),
+                    int(uf.folded_before - uf.folded_after), log)

@@ -4,6 +4,7 @@
 
 #include "bindings.h"
 #include "mimic/nonrigid_icp.h"
+#include "mimic/shape_model_fit.h"
 
 namespace py = pybind11;
 
@@ -56,6 +57,50 @@ void bind_fitting(py::module_& m) {
           py::arg("initial"), py::arg("reference"), py::arg("scan"), py::arg("landmark_corners"),
           py::arg("landmark_weights"), py::arg("landmark_targets"), py::arg("candidates"),
           py::arg("options"));
+
+  py::class_<ShapeModelFitOptions>(m, "ShapeModelFitOptions")
+      .def(py::init<>())
+      .def_readwrite("iterations", &ShapeModelFitOptions::iterations)
+      .def_readwrite("landmark_weight", &ShapeModelFitOptions::landmark_weight)
+      .def_readwrite("tolerance", &ShapeModelFitOptions::tolerance)
+      .def_readwrite("trim_deviations", &ShapeModelFitOptions::trim_deviations)
+      .def_readwrite("trim_floor", &ShapeModelFitOptions::trim_floor)
+      .def_readwrite("fit_scale", &ShapeModelFitOptions::fit_scale)
+      .def_readwrite("rejection", &ShapeModelFitOptions::rejection);
+
+  py::class_<ShapeModelIteration>(m, "ShapeModelIteration")
+      .def_readonly("matched", &ShapeModelIteration::matched)
+      .def_readonly("rms_plane", &ShapeModelIteration::rms_plane)
+      .def_readonly("landmark_rms", &ShapeModelIteration::landmark_rms)
+      .def_readonly("step", &ShapeModelIteration::step);
+
+  py::class_<ShapeModelFitResult>(m, "ShapeModelFitResult")
+      .def_readonly("vertices", &ShapeModelFitResult::vertices)
+      .def_readonly("coefficients", &ShapeModelFitResult::coefficients)
+      .def_readonly("rotation", &ShapeModelFitResult::rotation)
+      .def_readonly("translation", &ShapeModelFitResult::translation)
+      .def_readonly("scale", &ShapeModelFitResult::scale)
+      .def_readonly("centre", &ShapeModelFitResult::centre)
+      .def_readonly("orientation", &ShapeModelFitResult::orientation)
+      .def_readonly("iterations", &ShapeModelFitResult::iterations);
+
+  m.def(
+      "fit_shape_model",
+      [](const PointsRef& base, const ShapeBasisRef& basis, const Eigen::VectorXd& column_scale,
+         const Eigen::VectorXd& prior, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+         const TrianglesRef& triangles, const Mask& fitted, const TriangleBvh& scan,
+         const Eigen::MatrixXi& corners, const Points& weights, const Points& targets,
+         const ShapeModelFitOptions& options) {
+        py::gil_scoped_release release;
+        return fit_shape_model(base, basis, column_scale, prior, lower, upper, triangles, fitted,
+                               scan, LandmarkConstraints{corners, weights, targets}, options);
+      },
+      py::arg("base"), py::arg("basis"), py::arg("column_scale"), py::arg("prior"),
+      py::arg("lower"), py::arg("upper"), py::arg("triangles"), py::arg("fitted"),
+      py::arg("scan"), py::arg("landmark_corners"), py::arg("landmark_weights"),
+      py::arg("landmark_targets"), py::arg("options"));
+  m.def("bounded_least_squares", &bounded_least_squares, py::arg("h"), py::arg("g"),
+        py::arg("lower"), py::arg("upper"));
 }
 
 }  // namespace mimic::python

@@ -9,6 +9,7 @@ add_executable(mimic_native_tests
   test_procrustes.cpp
   test_projection.cpp
   test_rbf_warp.cpp
+  test_shape_model_fit.cpp
   test_smoothing.cpp
   test_triangle_bvh.cpp
 )

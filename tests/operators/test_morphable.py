@@ -7,7 +7,8 @@ import pytest
 
 from conftest import SCANS
 from mimic.operators import FitOptions, Landmarks, Mesh, fit, load_template
-from mimic.operators.morphable import bounded_least_squares, load_model
+from mimic._core import bounded_least_squares
+from mimic.operators.morphable import load_model
 
 
 def _box_qp_by_enumeration(h, g, lower, upper):

@@ -1,0 +1,154 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "fixtures.h"
+#include "mimic/errors.h"
+#include "mimic/shape_model_fit.h"
+
+namespace mimic {
+namespace {
+
+TEST(BoundedLeastSquares, HoldsWhatLeavesItsBoxAndSolvesTheRest) {
+  const Eigen::VectorXd x =
+      bounded_least_squares(Eigen::MatrixXd::Identity(3, 3), Eigen::Vector3d(2.0, -1.0, 0.5),
+                            Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones());
+  EXPECT_TRUE(x.isApprox(Eigen::Vector3d(1.0, 0.0, 0.5)));
+  // Coupled: the free optimum (1/3, 1/3) breaks x0 >= 0.5; held there, x1 = (1 - 0.5) / 2.
+  Eigen::Matrix2d h;
+  h << 2.0, 1.0, 1.0, 2.0;
+  const double inf = std::numeric_limits<double>::infinity();
+  const Eigen::VectorXd y = bounded_least_squares(
+      h, Eigen::Vector2d(1.0, 1.0), Eigen::Vector2d(0.5, -inf), Eigen::Vector2d(inf, inf));
+  EXPECT_NEAR(y[0], 0.5, 1e-12);
+  EXPECT_NEAR(y[1], 0.25, 1e-12);
+  // A variable with lower = upper stays there.
+  const Eigen::VectorXd z = bounded_least_squares(
+      h, Eigen::Vector2d(1.0, 1.0), Eigen::Vector2d(0.2, -inf), Eigen::Vector2d(0.2, inf));
+  EXPECT_EQ(z[0], 0.2);
+  EXPECT_NEAR(z[1], 0.4, 1e-12);
+  EXPECT_THROW(bounded_least_squares(h, Eigen::Vector2d(1.0, 1.0), Eigen::Vector2d(1.0, 0.0),
+                                     Eigen::Vector2d(0.0, 1.0)),
+               InvalidInput);
+}
+
+// A 10 by 10 grid (the model's base) with two components, a bowl and a saddle, in z; the scan is
+// a 40 by 40 grid of the same surface with 0.6 of the bowl and 0.3 of the saddle, so every base
+// vertex can lie exactly on it; `size` scales the scan about the grid's centre.
+double bowl(double x, double y) { return ((x - 5) * (x - 5) + (y - 5) * (y - 5)) / 25.0; }
+double saddle(double x, double y) { return (x - 5) * (y - 5) / 25.0; }
+
+struct BowlAndSaddle {
+  explicit BowlAndSaddle(double size = 1.0) {
+    testing::grid(10, base, faces);
+    basis = ShapeBasis::Zero(3 * base.rows(), 2);
+    for (Eigen::Index i = 0; i < base.rows(); ++i) {
+      basis(3 * i + 2, 0) = static_cast<float>(bowl(base(i, 0), base(i, 1)));
+      basis(3 * i + 2, 1) = static_cast<float>(saddle(base(i, 0), base(i, 1)));
+    }
+    Points sv;
+    Triangles sf;
+    testing::grid(40, sv, sf);
+    sv *= 0.25;
+    for (Eigen::Index i = 0; i < sv.rows(); ++i) {
+      sv(i, 2) = 0.6 * bowl(sv(i, 0), sv(i, 1)) + 0.3 * saddle(sv(i, 0), sv(i, 1));
+    }
+    const Eigen::RowVector3d centre(5.0, 5.0, 0.0);
+    sv = ((sv.rowwise() - centre) * size).rowwise() + centre;
+    scan = std::make_unique<TriangleBvh>(sv, sf);
+    truth = base;
+    for (Eigen::Index i = 0; i < base.rows(); ++i) {
+      truth(i, 2) = 0.6 * bowl(base(i, 0), base(i, 1)) + 0.3 * saddle(base(i, 0), base(i, 1));
+    }
+    truth = ((truth.rowwise() - centre) * size).rowwise() + centre;
+    for (int l = 0; l < 4; ++l) {
+      const int v = (3 + 4 * (l / 2)) * 11 + 3 + 4 * (l % 2);
+      landmarks.corners.conservativeResize(l + 1, 3);
+      landmarks.corners.row(l) << v, v, v;
+      landmarks.weights.conservativeResize(l + 1, 3);
+      landmarks.weights.row(l) << 1.0, 0.0, 0.0;
+      landmarks.targets.conservativeResize(l + 1, 3);
+      landmarks.targets.row(l) = truth.row(v);
+    }
+  }
+  ShapeModelFitResult fit(const Eigen::Vector2d& lower, const Eigen::Vector2d& upper,
+                          int iterations = 20) const {
+    ShapeModelFitOptions o;
+    o.iterations = iterations;
+    o.tolerance = 1e-9;
+    return fit_shape_model(base, basis, Eigen::Vector2d::Ones(), Eigen::Vector2d::Constant(1e-9),
+                           lower, upper, faces, Mask::Constant(base.rows(), true), *scan, landmarks,
+                           o);
+  }
+  Points base, truth;
+  Triangles faces;
+  ShapeBasis basis;
+  std::unique_ptr<TriangleBvh> scan;
+  LandmarkConstraints landmarks;
+};
+
+TEST(ShapeModelFit, RecoversTheCoefficientsOfAShapeItCanMake) {
+  const BowlAndSaddle s;
+  const double inf = std::numeric_limits<double>::infinity();
+  const ShapeModelFitResult r =
+      s.fit(Eigen::Vector2d::Constant(-inf), Eigen::Vector2d::Constant(inf));
+  EXPECT_NEAR(r.coefficients[0], 0.6, 1e-6);
+  EXPECT_NEAR(r.coefficients[1], 0.3, 1e-6);
+  EXPECT_LT((r.vertices - s.truth).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_NEAR(r.scale, 1.0, 1e-6);
+  EXPECT_TRUE(r.rotation.isApprox(Eigen::Matrix3d::Identity(), 1e-6));
+  EXPECT_EQ(r.orientation, 1.0);
+  ASSERT_FALSE(r.iterations.empty());
+  EXPECT_LT(r.iterations.back().rms_plane, 1e-6);
+}
+
+TEST(ShapeModelFit, MeasuresTheScale) {
+  const BowlAndSaddle s(1.05);
+  const double inf = std::numeric_limits<double>::infinity();
+  const ShapeModelFitResult r =
+      s.fit(Eigen::Vector2d::Constant(-inf), Eigen::Vector2d::Constant(inf));
+  EXPECT_NEAR(r.scale, 1.05, 1e-6);
+  EXPECT_NEAR(r.coefficients[0], 0.6, 1e-5);
+  EXPECT_NEAR(r.coefficients[1], 0.3, 1e-5);
+  EXPECT_LT((r.vertices - s.truth).cwiseAbs().maxCoeff(), 1e-5);
+  // The Gauss-Newton step is the right one: the first alone takes the scale most of the way
+  // (a fit that only converged would agree in the end, whatever its steps).
+  const ShapeModelFitResult first =
+      s.fit(Eigen::Vector2d::Constant(-inf), Eigen::Vector2d::Constant(inf), 1);
+  EXPECT_NEAR(first.scale, 1.05, 0.01);
+  EXPECT_NEAR(first.coefficients[0], 0.6, 0.05);
+}
+
+TEST(ShapeModelFit, KeepsItsCoefficientsInTheirBounds) {
+  const BowlAndSaddle s;
+  const double inf = std::numeric_limits<double>::infinity();
+  // The bowl may not reach 0.6; the saddle is held at 0.
+  const ShapeModelFitResult r = s.fit(Eigen::Vector2d(-inf, 0.0), Eigen::Vector2d(0.4, 0.0));
+  EXPECT_EQ(r.coefficients[0], 0.4);
+  EXPECT_EQ(r.coefficients[1], 0.0);
+  EXPECT_GT(r.iterations.back().rms_plane, 1e-3);  // it cannot reach the scan, and says so
+}
+
+TEST(ShapeModelFit, RefusesBadInput) {
+  const BowlAndSaddle s;
+  const Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Ones();
+  const ShapeModelFitOptions o;
+  const Mask all = Mask::Constant(s.base.rows(), true);
+  EXPECT_THROW(fit_shape_model(s.base, s.basis.topRows(30), Eigen::Vector2d::Ones(), lo, lo, hi,
+                               s.faces, all, *s.scan, s.landmarks, o),
+               InvalidInput);
+  EXPECT_THROW(fit_shape_model(s.base, s.basis, Eigen::Vector3d::Ones(), lo, lo, hi, s.faces, all,
+                               *s.scan, s.landmarks, o),
+               InvalidInput);
+  EXPECT_THROW(fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
+                               Mask::Constant(s.base.rows(), false), *s.scan, s.landmarks, o),
+               InvalidInput);
+  Points far = s.base;
+  far.col(2).array() += 100.0;  // nothing within reach: no matches
+  EXPECT_THROW(fit_shape_model(far, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all,
+                               *s.scan, LandmarkConstraints{}, o),
+               InvalidInput);
+}
+
+}  // namespace
+}  // namespace mimic
