@@ -111,9 +111,9 @@ def test_the_same_command_inside_blender(tmp_path):
     assert run("fit", SCAN, "-l", LANDMARKS, "-o", str(out_py), "-q").returncode == 0
     r = run_blender("--python", MIMIC, "--", "fit", SCAN, "-l", LANDMARKS, "-o", str(out_bl), "-q")
     assert r.returncode == 0, r.stdout + r.stderr
-    # The same pipeline: equal up to the order of floating-point sums in threaded code, and the
-    # model stage's float32 products, which NumPy builds sum in their own order (5e-6 mm here).
-    assert np.abs(read_mesh(out_bl).vertices - read_mesh(out_py).vertices).max() < 1e-4
+    # The same pipeline: equal up to the order of floating-point sums in threaded code (3e-13 mm
+    # here, now that the model's fit runs in the core and not in each interpreter's NumPy).
+    assert np.abs(read_mesh(out_bl).vertices - read_mesh(out_py).vertices).max() < 1e-6
     r = run_blender("--python", MIMIC, "--", "fit", "/no/such/scan.ply", "-l", LANDMARKS,
                     "-o", str(out_bl))
     assert r.returncode == 2 and "no mesh file" in r.stderr
