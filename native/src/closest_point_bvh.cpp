@@ -112,45 +112,77 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
       key.swap(scratch);
     }
   }
-  triangles_.reset(new Triangle[n]);
+  sorted_.reset(new int[n]);
   codes_.reset(new std::uint32_t[n]);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index i = 0; i < nf; ++i) {
     const std::uint64_t k = key[static_cast<size_t>(i)];
-    const auto f = static_cast<int>(k & 0xffffffffu);
+    sorted_[static_cast<size_t>(i)] = static_cast<int>(k & 0xffffffffu);
     codes_[static_cast<size_t>(i)] = static_cast<std::uint32_t>(k >> 32);
-    Triangle& t = triangles_[static_cast<size_t>(i)];
-    t.id = f;
-    for (int c = 0; c < 3; ++c) {
-      for (int d = 0; d < 3; ++d) t.corner[c][d] = static_cast<float>(vertices(triangles(f, c), d));
-    }
   }
+  key.reset();
+  scratch.reset();
+  vertices_ = &vertices;
+  triangles_ = &triangles;
   // Every inner node has at least two children, so there are fewer than nf of them, and each
-  // thread holds at most one part-used batch of slots; the array is left uninitialised, and only
-  // the nodes made are touched (about a fifth of the bound: the rest is address space, never
-  // memory).
+  // thread holds at most one part-used batch of slots. Every packet holds a triangle; a leaf's
+  // packets lie together, so a batch may end with up to kLeafPackets - 1 slots left unused.
+  // Both arrays are left uninitialised, and only the slots used are touched (for nodes about a
+  // fifth of the bound: the rest is address space, never memory).
   const int threads = omp_get_max_threads();
-  nodes_.reset(new Node[n + static_cast<size_t>(kBatch) * static_cast<size_t>(threads) + 1]);
+  const size_t spare = static_cast<size_t>(kBatch) * static_cast<size_t>(threads) + 1;
+  nodes_.reset(new Node[n + spare]);
+  packets_.reset(new Packet[n + n / (kBatch - kLeafPackets + 1) + spare]);
   next_node_ = 1;
+  next_packet_ = 0;
   batches_.assign(static_cast<size_t>(threads), Batch{});
 #pragma omp parallel
 #pragma omp single
   build(0, 0, static_cast<int>(nf), 0);
   codes_.reset();
+  sorted_.reset();
+  vertices_ = nullptr;
+  triangles_ = nullptr;
   batches_.clear();
 }
 
-ClosestPointBvh::Box ClosestPointBvh::leaf_box(int begin, int end) const {
-  Box b{{kHuge, kHuge, kHuge}, {-kHuge, -kHuge, -kHuge}};
+ClosestPointBvh::Box ClosestPointBvh::make_leaf(int begin, int end, int& first, int& count) {
+  // The run's triangles, four to a packet; the last packet's unused lanes keep id -1 and far
+  // corners (no box includes them, and no search finds them).
+  count = (end - begin + kLanes - 1) / kLanes;
+  Batch& mine = batches_[static_cast<size_t>(omp_get_thread_num())];
+  if (mine.packet_end - mine.next_packet < count) {
+    mine.next_packet = next_packet_.fetch_add(kBatch, std::memory_order_relaxed);
+    mine.packet_end = mine.next_packet + kBatch;
+  }
+  first = mine.next_packet;
+  mine.next_packet += count;
+  Packet* const pk = &packets_[static_cast<size_t>(first)];
+  const double* const v = vertices_->data();  // both row-major
+  const int* const tri = triangles_->data();
+  Box box{{kHuge, kHuge, kHuge}, {-kHuge, -kHuge, -kHuge}};
   for (int i = begin; i < end; ++i) {
-    for (const auto& corner : triangles_[static_cast<size_t>(i)].corner) {
+    Packet& t = pk[(i - begin) / kLanes];
+    const int l = (i - begin) % kLanes, f = sorted_[static_cast<size_t>(i)];
+    t.id[l] = f;
+    for (int c = 0; c < 3; ++c) {
+      const double* const corner = v + 3 * static_cast<std::ptrdiff_t>(tri[3 * f + c]);
       for (int k = 0; k < 3; ++k) {
-        b.lo[k] = std::min(b.lo[k], corner[k]);
-        b.hi[k] = std::max(b.hi[k], corner[k]);
+        const auto x = static_cast<float>(corner[k]);
+        t.corner[c][k][l] = x;
+        box.lo[k] = std::min(box.lo[k], x);
+        box.hi[k] = std::max(box.hi[k], x);
       }
     }
   }
-  return b;
+  Packet& last = pk[count - 1];
+  for (int l = end - begin - kLanes * (count - 1); l < kLanes; ++l) {
+    last.id[l] = -1;
+    for (auto& corner : last.corner) {
+      for (auto& x : corner) x[l] = kHuge;
+    }
+  }
+  return box;
 }
 
 int ClosestPointBvh::split(int begin, int end) const {
@@ -188,9 +220,10 @@ ClosestPointBvh::Box ClosestPointBvh::build(int node, int begin, int end, int de
   for (int j = 0; j < runs; ++j) {
     const int b = bounds[j], e = bounds[j + 1];
     if (e - b <= kLeaf) {
-      nd.child[j] = b;
-      nd.count[j] = static_cast<std::uint8_t>(e - b);
-      boxes[j] = leaf_box(b, e);
+      int first = 0, count = 0;
+      boxes[j] = make_leaf(b, e, first, count);
+      nd.child[j] = first;
+      nd.count[j] = static_cast<std::uint8_t>(count);
       continue;
     }
     // Slots come from the shared counter a batch at a time: one atomic add per kBatch nodes
@@ -231,6 +264,58 @@ ClosestPointBvh::Box ClosestPointBvh::build(int node, int begin, int end, int de
   return all;
 }
 
+ClosestPointBvh::Lanes ClosestPointBvh::squared_distances(const Packet& t, float x, float y,
+                                                         float z, float& size2) {
+  // Each lane: the least of the distances to the three edges (the nearest point of a segment
+  // by its clamped parameter) and, when the point projects inside the triangle, to its plane.
+  // Inside is decided by the signs of n . (edge x (p - edge's start)), which round no worse
+  // than the coordinates do even for slivers. No branches: a degenerate triangle (n = 0) is
+  // its edges, and a zero edge its corner.
+  typedef int Mask __attribute__((vector_size(16)));
+  const Lanes zero = {0.0f, 0.0f, 0.0f, 0.0f}, one = zero + 1.0f;
+  const Lanes* const a = t.corner[0];
+  const Lanes* const b = t.corner[1];
+  const Lanes* const c = t.corner[2];
+  const Lanes ap[3] = {x - a[0], y - a[1], z - a[2]};
+  const Lanes bp[3] = {x - b[0], y - b[1], z - b[2]};
+  const Lanes cp[3] = {x - c[0], y - c[1], z - c[2]};
+  const Lanes ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+  const Lanes bc[3] = {c[0] - b[0], c[1] - b[1], c[2] - b[2]};
+  const Lanes ca[3] = {a[0] - c[0], a[1] - c[1], a[2] - c[2]};
+  auto dot = [](const Lanes* u, const Lanes* v) { return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]; };
+  auto cross = [](const Lanes* u, const Lanes* v, Lanes* out) {
+    out[0] = u[1] * v[2] - u[2] * v[1];
+    out[1] = u[2] * v[0] - u[0] * v[2];
+    out[2] = u[0] * v[1] - u[1] * v[0];
+  };
+  auto min = [](Lanes u, Lanes v) { return u < v ? u : v; };
+  // The squared distance from p to the segment from s along e, given p - s.
+  auto segment = [&](const Lanes* e, const Lanes* sp) {
+    const Lanes ee = dot(e, e);
+    Lanes s = ee > zero ? dot(sp, e) / ee : zero;
+    s = s < zero ? zero : s;
+    s = s > one ? one : s;
+    const Lanes r[3] = {sp[0] - s * e[0], sp[1] - s * e[1], sp[2] - s * e[2]};
+    return dot(r, r);
+  };
+  Lanes n[3], side[3];
+  cross(ab, bc, n);  // = (b - a) x (c - a)
+  const Lanes nn = dot(n, n);
+  Mask inside = nn > zero;
+  cross(ab, ap, side);
+  inside &= dot(n, side) >= zero;
+  cross(bc, bp, side);
+  inside &= dot(n, side) >= zero;
+  cross(ca, cp, side);
+  inside &= dot(n, side) >= zero;
+  const Lanes h = dot(n, ap);
+  const Lanes plane = h * h / (inside ? nn : one);
+  const Lanes edges = min(min(segment(ab, ap), segment(bc, bp)), segment(ca, cp));
+  const Lanes longest = min(min(-dot(ab, ab), -dot(bc, bc)), -dot(ca, ca));
+  size2 = -std::min(std::min(longest[0], longest[1]), std::min(longest[2], longest[3]));
+  return inside ? min(plane, edges) : edges;
+}
+
 double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& triangle,
                                 Eigen::Vector3d& weights) const {
   double best = max_d2;
@@ -248,22 +333,43 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
   stack[top++] = {0, 0, 0.0};
   const auto qx = static_cast<float>(q[0]), qy = static_cast<float>(q[1]),
              qz = static_cast<float>(q[2]);
-  const float slack = 1e-6f * (std::abs(qx) + std::abs(qy) + std::abs(qz)) + 1e-30f;
+  const float qnorm = std::abs(qx) + std::abs(qy) + std::abs(qz);
+  const float slack = 1e-6f * qnorm + 1e-30f;
+  double best_d = std::sqrt(best);
   while (top > 0) {
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
     if (e.count > 0) {
-      for (int i = e.index; i < e.index + e.count; ++i) {
-        const Triangle& t = triangles_[static_cast<size_t>(i)];
-        const Eigen::Vector3d a(t.corner[0][0], t.corner[0][1], t.corner[0][2]);
-        const Eigen::Vector3d b(t.corner[1][0], t.corner[1][1], t.corner[1][2]);
-        const Eigen::Vector3d c(t.corner[2][0], t.corner[2][1], t.corner[2][2]);
-        const Eigen::Vector3d w = closest_point_on_triangle(q, a, b, c);
-        const double d2 = (w[0] * a + w[1] * b + w[2] * c - q).squaredNorm();
-        if (d2 < best) {
-          best = d2;
-          triangle = t.id;
-          weights = w;
+      for (int p = e.index; p < e.index + e.count; ++p) {
+        const Packet& pk = packets_[static_cast<size_t>(p)];
+        float size2 = 0.0f;
+        const Lanes d2 = squared_distances(pk, qx, qy, qz, size2);
+        const float least = std::min(std::min(d2[0], d2[1]), std::min(d2[2], d2[3]));
+        // Each float distance is within `tol` of the exact one (float rounds a difference by
+        // 6e-8 of its size; tol is 60 times that of the coordinates, the distance and the
+        // longest edge). So a lane may hold a point nearer than `best` only when its distance
+        // less tol is below best's, and may be the nearest of the packet only when within 2 tol
+        // of the least. Those few lanes (2 per query on S1dense) are measured again in double,
+        // which alone decides; the results are those of the search in double, bit for bit.
+        const float dl = std::sqrt(least);
+        const float tol = 4e-6f * (qnorm + dl + 2.0f * std::sqrt(size2)) + 1e-30f;
+        if (static_cast<double>(dl) - tol >= best_d) continue;
+        const double cut =
+            std::min(static_cast<double>(dl) + 2.0 * tol, best_d + static_cast<double>(tol));
+        const double cut2 = cut * cut;
+        for (int l = 0; l < kLanes; ++l) {
+          if (!(static_cast<double>(d2[l]) <= cut2) || pk.id[l] < 0) continue;
+          const Eigen::Vector3d a(pk.corner[0][0][l], pk.corner[0][1][l], pk.corner[0][2][l]);
+          const Eigen::Vector3d b(pk.corner[1][0][l], pk.corner[1][1][l], pk.corner[1][2][l]);
+          const Eigen::Vector3d c(pk.corner[2][0][l], pk.corner[2][1][l], pk.corner[2][2][l]);
+          const Eigen::Vector3d w = closest_point_on_triangle(q, a, b, c);
+          const double dx2 = (w[0] * a + w[1] * b + w[2] * c - q).squaredNorm();
+          if (dx2 < best) {
+            best = dx2;
+            best_d = std::sqrt(dx2);
+            triangle = pk.id[l];
+            weights = w;
+          }
         }
       }
       continue;

@@ -2,8 +2,9 @@
 // A bounding volume hierarchy for closest-point queries on triangles. Built in linear time after
 // a radix sort of the triangles' centroids along a Morton curve: each node splits its run of
 // triangles where the Morton codes' highest differing bit changes (the split a linear BVH
-// makes), twice, so that it has up to four children. Nodes and triangles lie in two flat arrays
-// in curve order, each triangle with its corners in float beside its id. Traversal visits the
+// makes), twice, so that it has up to four children. A leaf's triangles are stored four to a
+// packet, their corners in float axis by axis, so that a query is measured against four at
+// once in SIMD. Nodes and packets lie in two flat arrays in curve order. Traversal visits the
 // nearest child first and prunes by box distance, so that a query far from the surface costs
 // about as little as a near one. Private to triangle_bvh.cpp.
 
@@ -20,7 +21,9 @@ namespace mimic::detail {
 class ClosestPointBvh {
  public:
   static constexpr int kWidth = 4;  // children per node
+  static constexpr int kLanes = 4;  // triangles per packet
   static constexpr int kLeaf = 8;   // at most this many triangles in a leaf
+  static constexpr int kLeafPackets = (kLeaf + kLanes - 1) / kLanes;
 
   /// @pre vertices finite; triangles index into vertices; at least one triangle
   ClosestPointBvh(const Points& vertices, const Triangles& triangles);
@@ -31,30 +34,40 @@ class ClosestPointBvh {
                  Eigen::Vector3d& weights) const;
 
  private:
-  struct Triangle {
-    float corner[3][3];
-    int id;
+  typedef float Lanes __attribute__((vector_size(16)));  // one value of each triangle
+  struct Packet {
+    Lanes corner[3][3];  // [corner][axis]
+    int id[kLanes];      // -1 in a packet's unused lanes (the last packet's)
   };
   struct Node {
     float lo[3][kWidth], hi[3][kWidth];  // per axis, per child: one SSE load each
-    int child[kWidth];                   // an inner node, or a leaf's first triangle; -1: none
-    std::uint8_t count[kWidth];          // 0 for an inner node, else the leaf's triangles
+    int child[kWidth];                   // an inner node, or a leaf's first packet; -1: none
+    std::uint8_t count[kWidth];          // 0 for an inner node, else the leaf's packets
   };
   struct Box {
     float lo[3], hi[3];
   };
 
-  Box leaf_box(int begin, int end) const;
+  /// The squared distances, in float, from (x, y, z) to the packet's four triangles, and the
+  /// squared length of the longest of their edges (unused lanes count as a far point).
+  static Lanes squared_distances(const Packet& t, float x, float y, float z, float& size2);
+  /// A leaf of the run [begin, end) of sorted triangles: its packets, and their box.
+  Box make_leaf(int begin, int end, int& first, int& count);
   int split(int begin, int end) const;
   Box build(int node, int begin, int end, int depth);
 
-  std::unique_ptr<Triangle[]> triangles_;  // in Morton order
-  std::unique_ptr<std::uint32_t[]> codes_;   // theirs, while the tree is built
+  std::unique_ptr<Packet[]> packets_;  // in the leaves' order
+  // While the tree is built: the triangles in Morton order, their codes, and the mesh.
+  std::unique_ptr<int[]> sorted_;
+  std::unique_ptr<std::uint32_t[]> codes_;
+  const Points* vertices_ = nullptr;
+  const Triangles* triangles_ = nullptr;
   std::unique_ptr<Node[]> nodes_;  // nodes_[0] is the root
-  std::atomic<int> next_node_{1};
+  std::atomic<int> next_node_{1}, next_packet_{0};
   static constexpr int kBatch = 64;
   struct alignas(64) Batch {  // one per thread, a cache line each
-    int next = 0, end = 0;
+    int next = 0, end = 0;                // node slots
+    int next_packet = 0, packet_end = 0;  // packet slots
   };
   std::vector<Batch> batches_;
 };

@@ -52,6 +52,7 @@ std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
   constexpr int kBits = 6;
   constexpr size_t kCells = size_t{1} << (3 * kBits);
   std::vector<std::uint32_t> key(static_cast<size_t>(n));
+#pragma omp parallel for schedule(static)
   for (Eigen::Index i = 0; i < n; ++i) {
     std::uint32_t code = 0;
     for (int d = 0; d < 3; ++d) {
@@ -364,10 +365,8 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
   // First every search, in the spatial order, then every fill in that order. A fill reads the
   // scan's own corners and normals, memory the search did not touch; asking for those of the
   // fills a few places ahead lets these reads overlap instead of stalling each fill in turn
-  // (a level-2 head onto S1dense, one thread: 163 ms before, 141 after).
-  std::unique_ptr<int[]> found(new int[static_cast<size_t>(n)]);
-  std::unique_ptr<double[]> found_d2(new double[static_cast<size_t>(n)]);
-  std::unique_ptr<Eigen::Vector3d[]> found_w(new Eigen::Vector3d[static_cast<size_t>(n)]);
+  // (a level-2 head onto S1dense, one thread: 163 ms before, 141 after). The search leaves its
+  // triangle, squared distance and weights in the row it fills.
 #pragma omp parallel
   {
 #pragma omp for schedule(dynamic, 256)
@@ -379,19 +378,19 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
         r2 = std::min(r2, r * r);
       }
       // closest sets the triangle (-1: none) and, for a hit, the weights.
-      found_d2[static_cast<size_t>(k)] = bvh.closest(queries.row(i).transpose(), r2,
-                                                     found[static_cast<size_t>(k)],
-                                                     found_w[static_cast<size_t>(k)]);
+      Eigen::Vector3d w;
+      hits.distance[i] = bvh.closest(queries.row(i).transpose(), r2, hits.triangle[i], w);
+      hits.barycentric.row(i) = w.transpose();
     }
 #pragma omp for schedule(static)
     for (Eigen::Index k = 0; k < n; ++k) {
       constexpr Eigen::Index kAhead = 8;
       if (k + 2 * kAhead < n) {
-        const int t = found[static_cast<size_t>(k + 2 * kAhead)];
+        const int t = hits.triangle[order[static_cast<size_t>(k + 2 * kAhead)]];
         if (t >= 0) prefetch(&triangles_(t, 0));
       }
       if (k + kAhead < n) {
-        const int t = found[static_cast<size_t>(k + kAhead)];
+        const int t = hits.triangle[order[static_cast<size_t>(k + kAhead)]];
         if (t >= 0) {
           for (int c = 0; c < 3; ++c) {
             prefetch(&vertices_(triangles_(t, c), 0));
@@ -399,8 +398,9 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
           }
         }
       }
-      const auto ks = static_cast<size_t>(k);
-      fill(hits, order[ks], found[ks], found_w[ks], std::sqrt(found_d2[ks]));
+      const Eigen::Index i = order[static_cast<size_t>(k)];
+      const Eigen::Vector3d w = hits.barycentric.row(i).transpose();
+      fill(hits, i, hits.triangle[i], w, std::sqrt(hits.distance[i]));
     }
   }
   return hits;

@@ -27,6 +27,19 @@ TEST(ClosestPointOnTriangle, EveryVoronoiRegion) {
   EXPECT_NEAR(hyp[1], 0.5, 1e-15);
 }
 
+// A triangle with no area is its edges (the regions' divisions would be 0 / 0).
+TEST(ClosestPointOnTriangle, TrianglesWithNoArea) {
+  const Eigen::Vector3d a(0, 0, 0), c(2, 2, 0);
+  const Eigen::Vector3d twice = closest_point_on_triangle({0.5, 0.0, 3.0}, a, a, c);
+  ASSERT_TRUE(twice.allFinite());
+  EXPECT_NEAR(twice.sum(), 1.0, 1e-15);
+  EXPECT_NEAR(twice[2], 0.125, 1e-15);  // (0.25, 0.25, 0): an eighth of the way along a-c
+  const Eigen::Vector3d line = closest_point_on_triangle({3.0, 1.0, 0.0}, a, {1, 1, 0}, c);
+  EXPECT_TRUE(line.isApprox(Eigen::Vector3d(0.0, 0.0, 1.0)));  // past c
+  const Eigen::Vector3d point = closest_point_on_triangle({1.0, 0.0, 0.0}, c, c, c);
+  EXPECT_DOUBLE_EQ(point.sum(), 1.0);
+}
+
 TEST(TriangleBvh, ClosestPointsOnAGridAndItsBoundary) {
   Points v;
   Triangles f;
@@ -154,6 +167,58 @@ TEST(TriangleBvh, ClosestPointsMatchBruteForce) {
   expect_closest_points_match_brute_force(48, 20, 2000);
   // Big enough that the tree's top is built by parallel tasks.
   expect_closest_points_match_brute_force(400, 120, 150);
+}
+
+// A leaf's triangles are measured four at a time in float, without branches, and only the
+// nearest few again in double. Triangles that are not proper triangles take other paths there:
+// a corner repeated (two edges of zero length), three corners on a line (no normal), slivers
+// (a normal that rounds badly), and triangles far bigger than their neighbours. Each query must
+// still find the same distance as a search of every triangle in double.
+TEST(TriangleBvh, ClosestPointsOnDegenerateAndSliverTriangles) {
+  Points v;
+  Triangles f;
+  grid(12, v, f);  // 288 triangles over [0, 12]^2
+  std::vector<Eigen::RowVector3d> extra;
+  std::vector<Eigen::RowVector3i> faces;
+  auto add = [&](const Eigen::RowVector3d& a, const Eigen::RowVector3d& b,
+                 const Eigen::RowVector3d& c) {
+    const int n = static_cast<int>(v.rows() + extra.size());
+    extra.insert(extra.end(), {a, b, c});
+    faces.emplace_back(n, n + 1, n + 2);
+  };
+  for (int i = 0; i < 6; ++i) {
+    const double x = 2.0 * i, z = 0.5 + 0.3 * i;
+    add({x, 3.0, z}, {x, 3.0, z}, {x + 1.0, 4.0, z});              // a corner twice
+    add({x, 6.0, z}, {x + 0.5, 6.5, z}, {x + 1.0, 7.0, z});        // a line
+    add({x, 8.0, z}, {x, 8.0, z}, {x, 8.0, z});                    // a point
+    add({x, 9.0, z}, {x + 3.0, 9.0, z}, {x + 1.5, 9.0 + 1e-5, z});  // a sliver
+  }
+  add({-40.0, -40.0, 2.5}, {60.0, -40.0, 2.5}, {10.0, 60.0, 2.5});  // spans everything
+  const Eigen::Index nv = v.rows();
+  v.conservativeResize(nv + static_cast<Eigen::Index>(extra.size()), 3);
+  for (size_t i = 0; i < extra.size(); ++i) v.row(nv + static_cast<Eigen::Index>(i)) = extra[i];
+  const Eigen::Index nf = f.rows();
+  f.conservativeResize(nf + static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t i = 0; i < faces.size(); ++i) f.row(nf + static_cast<Eigen::Index>(i)) = faces[i];
+  const TriangleBvh bvh(v, f);
+  Points q = Points::Random(3000, 3);
+  q.col(0) = (q.col(0).array() + 1.0) * 7.0 - 1.0;
+  q.col(1) = (q.col(1).array() + 1.0) * 7.0 - 1.0;
+  q.col(2) = q.col(2).array() * 4.0 + 1.0;
+  const SurfaceHits h = bvh.closest_points(q);
+  int on_extra = 0;
+  for (Eigen::Index i = 0; i < q.rows(); ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (Eigen::Index t = 0; t < f.rows(); ++t) {
+      const Eigen::Vector3d a = v.row(f(t, 0)), b = v.row(f(t, 1)), c = v.row(f(t, 2));
+      const Eigen::Vector3d w = closest_point_on_triangle(q.row(i).transpose(), a, b, c);
+      best = std::min(best, (w[0] * a + w[1] * b + w[2] * c - q.row(i).transpose()).norm());
+    }
+    ASSERT_NEAR(h.distance[i], best, 1e-5) << i;
+    ASSERT_NEAR((h.points.row(i) - q.row(i)).norm(), best, 1e-5) << i;
+    on_extra += h.triangle[i] >= nf;
+  }
+  EXPECT_GT(on_extra, 300);  // the odd triangles are found, not only the grid's
 }
 
 // The tree splits runs of triangles where their Morton codes differ; a run that shares one

@@ -6,6 +6,8 @@
 /// exact closest points over triangles, not only vertices.
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <limits>
 #include <memory>
 #include <vector>
@@ -89,15 +91,41 @@ class TriangleBvh {
             double distance) const;
 };
 
+/// The point of the segments ab, bc and ca nearest to p, as barycentric weights (wa, wb, wc) of
+/// the triangle they bound: what a triangle with no area (a corner repeated, or its corners on
+/// a line) is.
+inline Eigen::Vector3d closest_point_on_edges(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                              const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d* corner[3] = {&a, &b, &c};
+  Eigen::Vector3d best(1.0, 0.0, 0.0);
+  double best_d2 = (p - a).squaredNorm();
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d& x = *corner[k];
+    const Eigen::Vector3d e = *corner[(k + 1) % 3] - x;
+    const double ee = e.squaredNorm();
+    const double t = ee > 0.0 ? std::clamp((p - x).dot(e) / ee, 0.0, 1.0) : 0.0;
+    const double d2 = (x + t * e - p).squaredNorm();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best.setZero();
+      best[k] = 1.0 - t;
+      best[(k + 1) % 3] = t;
+    }
+  }
+  return best;
+}
+
 /// The point of triangle (a, b, c) closest to p, as barycentric weights (wa, wb, wc). A weight
-/// is exactly zero when the point lies on the opposite edge or at a corner. Inline: it is the
-/// inner loop of every closest-point query.
+/// is exactly zero when the point lies on the opposite edge or at a corner. A triangle with no
+/// area is its edges. Inline: it is the inner loop of every closest-point query.
 inline Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
                                                  const Eigen::Vector3d& b,
                                                  const Eigen::Vector3d& c) {
   // Voronoi regions of the triangle's features, tested in turn (Ericson, Real-Time Collision
-  // Detection, 5.1.5).
+  // Detection, 5.1.5). Its divisions are by squared edge lengths and the squared area, all
+  // positive once the normal is not zero.
   const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  if (!(ab.cross(ac).squaredNorm() > 0.0)) return closest_point_on_edges(p, a, b, c);
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
   if (d1 <= 0.0 && d2 <= 0.0) return {1.0, 0.0, 0.0};
   const Eigen::Vector3d bp = p - b;
