@@ -22,7 +22,7 @@ class ClosestPointBvh {
  public:
   static constexpr int kWidth = 4;  // children per node
   static constexpr int kLanes = 4;  // triangles per packet
-  static constexpr int kLeaf = 8;   // at most this many triangles in a leaf
+  static constexpr int kLeaf = 12;  // at most this many triangles in a leaf
   static constexpr int kLeafPackets = (kLeaf + kLanes - 1) / kLanes;
 
   /// @pre vertices finite; triangles index into vertices; at least one triangle
