@@ -121,6 +121,18 @@ struct NonrigidIcp::Problem {
   }
 };
 
+void LandmarkConstraints::validate(Eigen::Index num_vertices, const std::string& where) const {
+  const Eigen::Index nl = corners.rows();
+  if (weights.rows() != nl || targets.rows() != nl || (nl > 0 && corners.cols() != 3)) {
+    throw InvalidInput(where + ": landmark corners, weights and targets must have the same rows");
+  }
+  if (nl > 0 && (corners.minCoeff() < 0 || corners.maxCoeff() >= num_vertices)) {
+    throw InvalidInput(where + ": a landmark refers to a vertex outside the template");
+  }
+  detail::require_finite(weights, where, "landmark weights");
+  detail::require_finite(targets, where, "landmark targets");
+}
+
 NonrigidIcp::NonrigidIcp(Eigen::Index num_vertices, const TrianglesRef& triangles)
     : topology_(num_vertices, triangles) {
   laplacian_ = topology_.graph_laplacian();
@@ -143,15 +155,7 @@ NonrigidIcpResult NonrigidIcp::fit(const PointsRef& initial, const PointsRef& re
   if (candidates.size() != 0 && candidates.size() != n) {
     throw InvalidInput(where + ": candidates must have one flag per vertex");
   }
-  const Eigen::Index nl = landmarks.corners.rows();
-  if (landmarks.weights.rows() != nl || landmarks.targets.rows() != nl ||
-      (nl > 0 && landmarks.corners.cols() != 3)) {
-    throw InvalidInput(where + ": landmark corners, weights and targets must have the same rows");
-  }
-  if (nl > 0 && (landmarks.corners.minCoeff() < 0 || landmarks.corners.maxCoeff() >= n)) {
-    throw InvalidInput(where + ": a landmark refers to a vertex outside the template");
-  }
-  detail::require_finite(landmarks.targets, where, "landmark targets");
+  landmarks.validate(n, where);
   validate(o, where);
 
   Problem p{*this,
@@ -166,6 +170,7 @@ NonrigidIcpResult NonrigidIcp::fit(const PointsRef& initial, const PointsRef& re
   if (p.candidates.size() == 0) p.candidates = Mask::Constant(n, true);
   p.last_points = Points::Constant(n, 3, std::numeric_limits<double>::quiet_NaN());
   std::vector<Eigen::Triplet<double>> ct;
+  const Eigen::Index nl = landmarks.corners.rows();
   for (Eigen::Index l = 0; l < nl; ++l) {
     Eigen::RowVector3d cx = Eigen::RowVector3d::Zero();
     for (int a = 0; a < 3; ++a) {

@@ -23,6 +23,8 @@ void require_size(Eigen::Index got, Eigen::Index want, const std::string& where,
   }
 }
 
+constexpr Eigen::Index kMinMatches = 10;
+
 double median(std::vector<double> v) {
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
@@ -102,13 +104,7 @@ ShapeModelFitResult fit_shape_model(const PointsRef& base, const ShapeBasisRef& 
   require_size(upper.size(), k, where, "upper");
   detail::require_one_per_vertex(fitted, n, where, "fitted region");
   detail::require_finite(base, where, "base");
-  if (landmarks.corners.cols() != 3 || landmarks.weights.rows() != nl ||
-      landmarks.targets.rows() != nl) {
-    throw InvalidInput(where + ": landmark corners, weights and targets need one row each");
-  }
-  if (nl > 0 && (landmarks.corners.minCoeff() < 0 || landmarks.corners.maxCoeff() >= n)) {
-    throw InvalidInput(where + ": a landmark corner is outside the mesh");
-  }
+  landmarks.validate(n, where);
   if (o.iterations < 1) throw InvalidInput(where + ": iterations must be at least 1");
   if (fitted.count() == 0) throw InvalidInput(where + ": no vertex is in the fitted region");
   // Unknowns: the coefficients, then a turn, a move and a change of scale.
@@ -177,7 +173,9 @@ ShapeModelFitResult fit_shape_model(const PointsRef& base, const ShapeBasisRef& 
       r.resize(kept);
     }
     const auto m = static_cast<Eigen::Index>(ok.size());
-    if (m < k / 4) {
+    // A quarter of the model's components, and never fewer than kMinMatches: too few points
+    // of the surface to say anything about the shape.
+    if (m < std::max<Eigen::Index>(k / 4, kMinMatches)) {
       throw InvalidInput(where + ": the model found only " + std::to_string(m) +
                          " matches on the scan (is the scan of a face, and are its landmarks "
                          "right?)");

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include "fixtures.h"
 #include "mimic/errors.h"
@@ -143,11 +145,24 @@ TEST(ShapeModelFit, RefusesBadInput) {
   EXPECT_THROW(fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
                                Mask::Constant(s.base.rows(), false), *s.scan, s.landmarks, o),
                InvalidInput);
+  // Landmarks checked as the ICP checks them (one rule, LandmarkConstraints::validate).
+  LandmarkConstraints nan_target = s.landmarks, off_mesh = s.landmarks;
+  nan_target.targets(0, 1) = std::numeric_limits<double>::quiet_NaN();
+  off_mesh.corners(0, 2) = static_cast<int>(s.base.rows());
+  for (const LandmarkConstraints& bad : {nan_target, off_mesh}) {
+    EXPECT_THROW(fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
+                                 all, *s.scan, bad, o),
+                 InvalidInput);
+  }
   Points far = s.base;
-  far.col(2).array() += 100.0;  // nothing within reach: no matches
-  EXPECT_THROW(fit_shape_model(far, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all,
-                               *s.scan, LandmarkConstraints{}, o),
-               InvalidInput);
+  far.col(2).array() += 100.0;  // nothing within reach: no matches (and no landmarks to hold)
+  try {
+    fit_shape_model(far, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all, *s.scan,
+                    LandmarkConstraints{}, o);
+    ADD_FAILURE() << "a fit with no matches was accepted";
+  } catch (const InvalidInput& e) {
+    EXPECT_NE(std::string(e.what()).find("found only 0 matches"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <string>
 #include <vector>
 
 #include "mimic/mesh_topology.h"
@@ -31,6 +32,10 @@ struct LandmarkConstraints {
   Eigen::MatrixXi corners;  ///< #L by 3 vertex ids
   Points weights;           ///< #L by 3 barycentric weights
   Points targets;           ///< #L by 3 where the landmarks should be
+
+  /// @throws InvalidInput(`where`: ...) unless the three have one row per landmark, the corners
+  /// are vertices of a mesh of num_vertices, and weights and targets are finite
+  void validate(Eigen::Index num_vertices, const std::string& where) const;
 };
 
 struct NonrigidIcpOptions {
