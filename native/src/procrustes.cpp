@@ -6,6 +6,7 @@
 #include <cmath>
 #include <string>
 
+#include "median.h"
 #include "mimic/errors.h"
 
 namespace mimic {
@@ -14,14 +15,7 @@ namespace {
 // Median of the norm of a 3-D standard normal vector: turns a median residual into a sigma.
 constexpr double kChi3Median = 1.5381722544550522;
 
-double median(std::vector<double> values) {
-  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  if (values.size() % 2 == 1) return *mid;
-  const double upper = *mid;
-  const double lower = *std::max_element(values.begin(), mid);
-  return 0.5 * (lower + upper);
-}
+using detail::median;
 
 // True when the weighted, centred points span less than a plane (all on one line or a point).
 bool collinear(const PointsRef& p, const Eigen::VectorXd& w, const Eigen::RowVector3d& mean) {

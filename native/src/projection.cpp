@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "median.h"
 #include "mimic/errors.h"
 
 namespace mimic {
@@ -73,9 +75,7 @@ double scan_orientation(const SurfaceHits& hits, const PointsRef& vertex_normals
     }
   }
   if (dots.empty()) return 1.0;
-  auto mid = dots.begin() + static_cast<std::ptrdiff_t>(dots.size() / 2);
-  std::nth_element(dots.begin(), mid, dots.end());
-  return *mid < 0.0 ? -1.0 : 1.0;
+  return detail::median(std::move(dots)) < 0.0 ? -1.0 : 1.0;
 }
 
 MatchRejection reject_matches(const SurfaceHits& hits, const PointsRef& vertex_normals,

@@ -6,8 +6,10 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "median.h"
 #include "mimic/errors.h"
 #include "mimic/mesh_topology.h"
 
@@ -25,11 +27,7 @@ void require_size(Eigen::Index got, Eigen::Index want, const std::string& where,
 
 constexpr Eigen::Index kMinMatches = 10;
 
-double median(std::vector<double> v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
+using detail::median;
 
 }  // namespace
 
