@@ -150,13 +150,7 @@ ClosestPointBvh::Box ClosestPointBvh::make_leaf(int begin, int end, int& first, 
   // The run's triangles, four to a packet; the last packet's unused lanes keep id -1 and far
   // corners (no box includes them, and no search finds them).
   count = (end - begin + kLanes - 1) / kLanes;
-  Batch& mine = batches_[static_cast<size_t>(omp_get_thread_num())];
-  if (mine.packet_end - mine.next_packet < count) {
-    mine.next_packet = next_packet_.fetch_add(kBatch, std::memory_order_relaxed);
-    mine.packet_end = mine.next_packet + kBatch;
-  }
-  first = mine.next_packet;
-  mine.next_packet += count;
+  first = batches_[static_cast<size_t>(omp_get_thread_num())].packets.take(next_packet_, count);
   Packet* const pk = &packets_[static_cast<size_t>(first)];
   const double* const v = vertices_->data();  // both row-major
   const int* const tri = triangles_->data();
@@ -226,14 +220,7 @@ ClosestPointBvh::Box ClosestPointBvh::build(int node, int begin, int end, int de
       nd.count[j] = static_cast<std::uint8_t>(count);
       continue;
     }
-    // Slots come from the shared counter a batch at a time: one atomic add per kBatch nodes
-    // instead of one per node, and a thread's nodes lie together.
-    Batch& mine = batches_[static_cast<size_t>(omp_get_thread_num())];
-    if (mine.next == mine.end) {
-      mine.next = next_node_.fetch_add(kBatch, std::memory_order_relaxed);
-      mine.end = mine.next + kBatch;
-    }
-    const int child = mine.next++;
+    const int child = batches_[static_cast<size_t>(omp_get_thread_num())].nodes.take(next_node_, 1);
     nd.child[j] = child;
     nd.count[j] = 0;
     if (e - b > kTaskSize && depth < 8) {
@@ -265,7 +252,7 @@ ClosestPointBvh::Box ClosestPointBvh::build(int node, int begin, int end, int de
 }
 
 ClosestPointBvh::Lanes ClosestPointBvh::squared_distances(const Packet& t, float x, float y,
-                                                         float z, float& size2) {
+                                                          float z, float& size2) {
   // Each lane: the least of the distances to the three edges (the nearest point of a segment
   // by its clamped parameter) and, when the point projects inside the triangle, to its plane.
   // Inside is decided by the signs of n . (edge x (p - edge's start)), which round no worse

@@ -64,10 +64,23 @@ class ClosestPointBvh {
   const Triangles* triangles_ = nullptr;
   std::unique_ptr<Node[]> nodes_;  // nodes_[0] is the root
   std::atomic<int> next_node_{1}, next_packet_{0};
+  // Slots of the node and packet arrays come from their shared counters a batch at a time: one
+  // atomic add per kBatch slots instead of one per slot, and a thread's slots lie together.
   static constexpr int kBatch = 64;
+  struct Slots {
+    int next = 0, end = 0;
+    /// The first of `count` consecutive slots, from this batch or a new one of `counter`'s.
+    int take(std::atomic<int>& counter, int count) {
+      if (end - next < count) {
+        next = counter.fetch_add(kBatch, std::memory_order_relaxed);
+        end = next + kBatch;
+      }
+      next += count;
+      return next - count;
+    }
+  };
   struct alignas(64) Batch {  // one per thread, a cache line each
-    int next = 0, end = 0;                // node slots
-    int next_packet = 0, packet_end = 0;  // packet slots
+    Slots nodes, packets;
   };
   std::vector<Batch> batches_;
 };

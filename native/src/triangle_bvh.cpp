@@ -378,7 +378,7 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
         r2 = std::min(r2, r * r);
       }
       // closest sets the triangle (-1: none) and, for a hit, the weights.
-      Eigen::Vector3d w;
+      Eigen::Vector3d w = Eigen::Vector3d::Zero();
       hits.distance[i] = bvh.closest(queries.row(i).transpose(), r2, hits.triangle[i], w);
       hits.barycentric.row(i) = w.transpose();
     }
