@@ -150,8 +150,8 @@ TEST(ShapeModelFit, RefusesBadInput) {
   nan_target.targets(0, 1) = std::numeric_limits<double>::quiet_NaN();
   off_mesh.corners(0, 2) = static_cast<int>(s.base.rows());
   for (const LandmarkConstraints& bad : {nan_target, off_mesh}) {
-    EXPECT_THROW(fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
-                                 all, *s.scan, bad, o),
+    EXPECT_THROW(fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all,
+                                 *s.scan, bad, o),
                  InvalidInput);
   }
   Points far = s.base;

@@ -99,6 +99,18 @@ TEST(TriangleBvh, RefusesEmptyAndBadInput) {
 namespace mimic {
 namespace {
 
+// The reference: the distance from p to the nearest of all the triangles, each measured in
+// double.
+double distance_by_every_triangle(const Points& v, const Triangles& f, const Eigen::Vector3d& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (Eigen::Index t = 0; t < f.rows(); ++t) {
+    const Eigen::Vector3d a = v.row(f(t, 0)), b = v.row(f(t, 1)), c = v.row(f(t, 2));
+    const Eigen::Vector3d w = closest_point_on_triangle(p, a, b, c);
+    best = std::min(best, (w[0] * a + w[1] * b + w[2] * c - p).norm());
+  }
+  return best;
+}
+
 void expect_closest_points_match_brute_force(int segments, int rings, int queries) {
   Points v;
   Triangles f;
@@ -110,12 +122,7 @@ void expect_closest_points_match_brute_force(int segments, int rings, int querie
   Eigen::VectorXd hint = Eigen::VectorXd::Constant(q.rows(), 40.0);
   const SurfaceHits hinted = bvh.closest_points(q, 50.0, hint);
   for (Eigen::Index i = 0; i < q.rows(); ++i) {
-    double best = std::numeric_limits<double>::infinity();
-    for (Eigen::Index t = 0; t < f.rows(); ++t) {
-      const Eigen::Vector3d a = v.row(f(t, 0)), b = v.row(f(t, 1)), c = v.row(f(t, 2));
-      const Eigen::Vector3d w = closest_point_on_triangle(q.row(i).transpose(), a, b, c);
-      best = std::min(best, (w[0] * a + w[1] * b + w[2] * c - q.row(i).transpose()).norm());
-    }
+    const double best = distance_by_every_triangle(v, f, q.row(i).transpose());
     ASSERT_NEAR(h.distance[i], best, 1e-5) << i;
     ASSERT_NEAR((h.points.row(i) - q.row(i)).norm(), best, 1e-5) << i;
     if (best < 40.0) ASSERT_NEAR(hinted.distance[i], best, 1e-5) << i;
@@ -188,9 +195,9 @@ TEST(TriangleBvh, ClosestPointsOnDegenerateAndSliverTriangles) {
   };
   for (int i = 0; i < 6; ++i) {
     const double x = 2.0 * i, z = 0.5 + 0.3 * i;
-    add({x, 3.0, z}, {x, 3.0, z}, {x + 1.0, 4.0, z});              // a corner twice
-    add({x, 6.0, z}, {x + 0.5, 6.5, z}, {x + 1.0, 7.0, z});        // a line
-    add({x, 8.0, z}, {x, 8.0, z}, {x, 8.0, z});                    // a point
+    add({x, 3.0, z}, {x, 3.0, z}, {x + 1.0, 4.0, z});               // a corner twice
+    add({x, 6.0, z}, {x + 0.5, 6.5, z}, {x + 1.0, 7.0, z});         // a line
+    add({x, 8.0, z}, {x, 8.0, z}, {x, 8.0, z});                     // a point
     add({x, 9.0, z}, {x + 3.0, 9.0, z}, {x + 1.5, 9.0 + 1e-5, z});  // a sliver
   }
   add({-40.0, -40.0, 2.5}, {60.0, -40.0, 2.5}, {10.0, 60.0, 2.5});  // spans everything
@@ -208,12 +215,7 @@ TEST(TriangleBvh, ClosestPointsOnDegenerateAndSliverTriangles) {
   const SurfaceHits h = bvh.closest_points(q);
   int on_extra = 0;
   for (Eigen::Index i = 0; i < q.rows(); ++i) {
-    double best = std::numeric_limits<double>::infinity();
-    for (Eigen::Index t = 0; t < f.rows(); ++t) {
-      const Eigen::Vector3d a = v.row(f(t, 0)), b = v.row(f(t, 1)), c = v.row(f(t, 2));
-      const Eigen::Vector3d w = closest_point_on_triangle(q.row(i).transpose(), a, b, c);
-      best = std::min(best, (w[0] * a + w[1] * b + w[2] * c - q.row(i).transpose()).norm());
-    }
+    const double best = distance_by_every_triangle(v, f, q.row(i).transpose());
     ASSERT_NEAR(h.distance[i], best, 1e-5) << i;
     ASSERT_NEAR((h.points.row(i) - q.row(i)).norm(), best, 1e-5) << i;
     on_extra += h.triangle[i] >= nf;
@@ -227,8 +229,8 @@ TEST(TriangleBvh, ClosestPointsOnDegenerateAndSliverTriangles) {
 TEST(TriangleBvh, ClosestPointsWhenTrianglesShareAMortonCell) {
   Points v;
   Triangles f;
-  grid(30, v, f);        // 1800 triangles over [0, 30]^2 ...
-  v *= 1e-6;             // ... shrunk into one cell of the grid below
+  grid(30, v, f);  // 1800 triangles over [0, 30]^2 ...
+  v *= 1e-6;       // ... shrunk into one cell of the grid below
   const Eigen::Index n = v.rows();
   v.conservativeResize(n + 3, 3);
   v.bottomRows(3) << 1000.0, 0.0, 0.0, 1001.0, 0.0, 0.0, 1000.0, 1.0, 0.0;  // spans the grid
