@@ -180,9 +180,6 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejecti
     template's size."""
     o = (options or ModelOptions()).validated()
     base = template.vertices
-    if len(base) != model.num_vertices:
-        raise ValueError(f"morphable model {model.name!r} has {model.num_vertices} vertices, "
-                         f"template {template.name} {len(base)}")
     e = model.is_expression
     lower = np.where(e, 0.0, -np.inf)
     upper = np.where(e, 1.0, np.inf)
@@ -197,7 +194,7 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejecti
     settings.trim_deviations = o.trim_deviations
     settings.rejection = rejection
     corners, weights, positions = landmark_constraints(template, targets, exclude)
-    r = core.fit_shape_model(base, model.basis.reshape(len(base) * 3, -1),
+    r = core.fit_shape_model(base, model.basis.reshape(model.num_vertices * 3, -1),
                              np.where(e, float(expression_scale), 1.0),
                              np.where(e, o.expression_prior, o.identity_prior), lower, upper,
                              template.faces, template.fitted_region(), scan.bvh, corners, weights,

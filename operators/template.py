@@ -102,7 +102,7 @@ class Template:
         if self.model_path is None:
             raise ValueError(f"template {self.name} has no morphable model: fit it with the "
                              "nicp method (--method nicp), which needs none")
-        from .morphable import load_model
+        from .morphable import load_model  # (morphable imports dense, which imports this)
         return self._cached("model", lambda: load_model(self.model_path, self.vertices, self.name))
 
     def subdivision(self, level: int):
