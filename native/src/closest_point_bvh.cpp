@@ -333,10 +333,10 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
         const Lanes d2 = squared_distances(pk, qx, qy, qz, size2);
         const float least = std::min(std::min(d2[0], d2[1]), std::min(d2[2], d2[3]));
         // Each float distance is within `tol` of the exact one (float rounds a difference by
-        // 6e-8 of its size; tol is 60 times that of the coordinates, the distance and the
+        // 6e-8 of its size; tol is 67 times that of the coordinates, the distance and the
         // longest edge). So a lane may hold a point nearer than `best` only when its distance
         // less tol is below best's, and may be the nearest of the packet only when within 2 tol
-        // of the least. Those few lanes (2 per query on S1dense) are measured again in double,
+        // of the least. Those few lanes (2.4 a query on S1dense) are measured again in double,
         // which alone decides; the results are those of the search in double, bit for bit.
         const float dl = std::sqrt(least);
         const float tol = 4e-6f * (qnorm + dl + 2.0f * std::sqrt(size2)) + 1e-30f;
