@@ -137,14 +137,9 @@ TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangle
     throw InvalidInput(where + ": a triangle refers to a vertex outside [0, " +
                        std::to_string(vertices.rows()) + ")");
   }
-  // ... then the boundary and the vertex normals.
-#pragma omp parallel sections
-  {
-#pragma omp section
-    find_boundary(vertices_.rows(), triangles_, boundary_edge_bits_, boundary_vertex_);
-#pragma omp section
-    normals_ = mimic::vertex_normals(vertices_, triangles_);
-  }
+  // ... then the boundary and the vertex normals, each on every thread.
+  find_boundary(vertices_.rows(), triangles_, boundary_edge_bits_, boundary_vertex_);
+  normals_ = mimic::vertex_normals(vertices_, triangles_);
 }
 
 void TriangleBvh::prepare(bool closest_points, bool rays) const {
