@@ -221,27 +221,34 @@ Points face_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
 }
 
 Points vertex_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
-  // Each thread sums its faces' area-weighted normals into its own buffer, then the buffers add.
+  // Each thread owns a range of vertices and sums, over every face, the area-weighted normals
+  // that fall on its own: no buffer per thread, and each vertex's sum is taken in face order,
+  // the same on any number of threads.
   const Eigen::Index nv = vertices.rows();
   Points n = Points::Zero(nv, 3);
 #pragma omp parallel
   {
-    Points local = Points::Zero(nv, 3);
-#pragma omp for schedule(static) nowait
+    const Eigen::Index threads = omp_get_num_threads(), me = omp_get_thread_num();
+    const auto v0 = static_cast<unsigned>(nv * me / threads);
+    const auto span = static_cast<unsigned>(nv * (me + 1) / threads) - v0;
+    auto mine = [&](int v) { return static_cast<unsigned>(v) - v0 < span; };
     for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
-      const Eigen::RowVector3d a = vertices.row(triangles(f, 0));
+      const int i = triangles(f, 0), j = triangles(f, 1), k = triangles(f, 2);
+      const bool oi = mine(i), oj = mine(j), ok = mine(k);
+      if (!(oi || oj || ok)) continue;
+      const Eigen::RowVector3d a = vertices.row(i);
       // The unnormalised cross product weights each face by twice its area.
-      const Eigen::RowVector3d c =
-          (vertices.row(triangles(f, 1)) - a).cross(vertices.row(triangles(f, 2)) - a);
-      for (int k = 0; k < 3; ++k) local.row(triangles(f, k)) += c;
+      const Eigen::RowVector3d c = (vertices.row(j) - a).cross(vertices.row(k) - a);
+      if (oi) n.row(i) += c;
+      if (oj) n.row(j) += c;
+      if (ok) n.row(k) += c;
     }
-#pragma omp critical
-    n += local;
-  }
-#pragma omp parallel for schedule(static)
-  for (Eigen::Index v = 0; v < nv; ++v) {
-    const double len = n.row(v).norm();
-    if (len > 0.0) n.row(v) /= len;
+#pragma omp barrier
+#pragma omp for schedule(static)
+    for (Eigen::Index v = 0; v < nv; ++v) {
+      const double len = n.row(v).norm();
+      if (len > 0.0) n.row(v) /= len;
+    }
   }
   return n;
 }

@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -130,6 +131,22 @@ TEST(MeshTopology, NormalsOfTheIcosahedronPointOutward) {
   }
   // By symmetry each vertex normal is the vertex's own direction.
   EXPECT_LT((vertex_normals(v, f) - v).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(MeshTopology, VertexNormalsDoNotDependOnTheNumberOfThreads) {
+  // Each vertex's sum is taken in face order whatever the threads: the same bits on 1, 2 or 3.
+  Points v;
+  Triangles f;
+  cylinder(2.0, 3.0, 37, 23, v, f);
+  for (Eigen::Index i = 0; i < v.rows(); ++i) v(i, 0) += 0.01 * std::sin(7.0 * i);  // uneven
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const Points one = vertex_normals(v, f);
+  for (int t : {2, 3}) {
+    omp_set_num_threads(t);
+    EXPECT_TRUE((vertex_normals(v, f).array() == one.array()).all()) << t << " threads";
+  }
+  omp_set_num_threads(threads);
 }
 
 TEST(MeshTopology, CountsFlippedTriangles) {
