@@ -35,23 +35,21 @@ constexpr int kTaskSize = 1 << 14;
 
 ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triangles) {
   const Eigen::Index nf = triangles.rows();
-  // Morton codes of the centroids over their bounding cube, 10 bits per axis.
+  // Morton codes of the centroids, 10 bits per axis, over the bounding cube of the vertices:
+  // it holds the centroids, and takes a pass over the vertices instead of one more over the
+  // triangles' corners. (Vertices of no triangle may widen it, which coarsens the codes and so
+  // the tree, but changes no result.)
   // Scratch arrays are left uninitialised (new T[n]): each is first written by the threads that
   // fill it, page by page, instead of being zeroed by one thread beforehand.
   const auto n = static_cast<size_t>(nf);
-  std::unique_ptr<float[]> centroid(new float[3 * n]);
   float lo[3] = {kHuge, kHuge, kHuge}, hi[3] = {-kHuge, -kHuge, -kHuge};
 #pragma omp parallel
   {
     float tlo[3] = {kHuge, kHuge, kHuge}, thi[3] = {-kHuge, -kHuge, -kHuge};
 #pragma omp for schedule(static) nowait
-    for (Eigen::Index f = 0; f < nf; ++f) {
+    for (Eigen::Index v = 0; v < vertices.rows(); ++v) {
       for (int k = 0; k < 3; ++k) {
-        const auto c =
-            static_cast<float>((vertices(triangles(f, 0), k) + vertices(triangles(f, 1), k) +
-                                vertices(triangles(f, 2), k)) /
-                               3.0);
-        centroid[static_cast<size_t>(3 * f + k)] = c;
+        const auto c = static_cast<float>(vertices(v, k));
         tlo[k] = std::min(tlo[k], c);
         thi[k] = std::max(thi[k], c);
       }
@@ -64,13 +62,16 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
   }
   const float extent =
       std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], std::numeric_limits<float>::min()});
-  // (code, triangle) in one word, so that the sort moves both.
+  // (code, triangle) in one word, so that the sort moves both; the tree is built from it.
   std::unique_ptr<std::uint64_t[]> key(new std::uint64_t[n]), scratch(new std::uint64_t[n]);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index f = 0; f < nf; ++f) {
     std::uint32_t code = 0;
     for (int k = 0; k < 3; ++k) {
-      const float c = centroid[static_cast<size_t>(3 * f + k)];
+      const auto c =
+          static_cast<float>((vertices(triangles(f, 0), k) + vertices(triangles(f, 1), k) +
+                              vertices(triangles(f, 2), k)) /
+                             3.0);
       const auto cell = static_cast<std::uint32_t>(
           std::clamp((c - lo[k]) / extent * 1023.0f + 0.5f, 0.0f, 1023.0f));
       code |= spread_bits(cell) << k;
@@ -112,16 +113,8 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
       key.swap(scratch);
     }
   }
-  sorted_.reset(new int[n]);
-  codes_.reset(new std::uint32_t[n]);
-#pragma omp parallel for schedule(static)
-  for (Eigen::Index i = 0; i < nf; ++i) {
-    const std::uint64_t k = key[static_cast<size_t>(i)];
-    sorted_[static_cast<size_t>(i)] = static_cast<int>(k & 0xffffffffu);
-    codes_[static_cast<size_t>(i)] = static_cast<std::uint32_t>(k >> 32);
-  }
-  key.reset();
   scratch.reset();
+  sorted_ = std::move(key);
   vertices_ = &vertices;
   triangles_ = &triangles;
   // Every inner node has at least two children, so there are fewer than nf of them, and each
@@ -139,7 +132,6 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
 #pragma omp parallel
 #pragma omp single
   build(0, 0, static_cast<int>(nf), 0);
-  codes_.reset();
   sorted_.reset();
   vertices_ = nullptr;
   triangles_ = nullptr;
@@ -157,7 +149,7 @@ ClosestPointBvh::Box ClosestPointBvh::make_leaf(int begin, int end, int& first, 
   Box box{{kHuge, kHuge, kHuge}, {-kHuge, -kHuge, -kHuge}};
   for (int i = begin; i < end; ++i) {
     Packet& t = pk[(i - begin) / kLanes];
-    const int l = (i - begin) % kLanes, f = sorted_[static_cast<size_t>(i)];
+    const int l = (i - begin) % kLanes, f = triangle_at(i);
     t.id[l] = f;
     for (int c = 0; c < 3; ++c) {
       const double* const corner = v + 3 * static_cast<std::ptrdiff_t>(tri[3 * f + c]);
@@ -182,15 +174,14 @@ ClosestPointBvh::Box ClosestPointBvh::make_leaf(int begin, int end, int& first, 
 int ClosestPointBvh::split(int begin, int end) const {
   // The first triangle whose code differs from the run's first in the highest bit that differs
   // across the run; the middle when the whole run shares one code.
-  const std::uint32_t first = codes_[static_cast<size_t>(begin)];
-  const std::uint32_t last = codes_[static_cast<size_t>(end - 1)];
+  const std::uint32_t first = code_at(begin), last = code_at(end - 1);
   if (first == last) return begin + (end - begin) / 2;
   const int bit = 31 - __builtin_clz(first ^ last);
   const std::uint32_t prefix = first >> bit;
-  int a = begin, b = end - 1;  // codes_[a] has the prefix, codes_[b] does not
+  int a = begin, b = end - 1;  // code a has the prefix, code b does not
   while (b - a > 1) {
     const int m = a + (b - a) / 2;
-    (codes_[static_cast<size_t>(m)] >> bit == prefix ? a : b) = m;
+    (code_at(m) >> bit == prefix ? a : b) = m;
   }
   return b;
 }

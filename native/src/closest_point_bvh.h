@@ -57,9 +57,11 @@ class ClosestPointBvh {
   Box build(int node, int begin, int end, int depth);
 
   std::unique_ptr<Packet[]> packets_;  // in the leaves' order
-  // While the tree is built: the triangles in Morton order, their codes, and the mesh.
-  std::unique_ptr<int[]> sorted_;
-  std::unique_ptr<std::uint32_t[]> codes_;
+  // While the tree is built: the triangles in Morton order, each (code << 32 | triangle), and
+  // the mesh.
+  std::unique_ptr<std::uint64_t[]> sorted_;
+  std::uint32_t code_at(int i) const { return static_cast<std::uint32_t>(sorted_[i] >> 32); }
+  int triangle_at(int i) const { return static_cast<int>(sorted_[i] & 0xffffffffu); }
   const Points* vertices_ = nullptr;
   const Triangles* triangles_ = nullptr;
   std::unique_ptr<Node[]> nodes_;  // nodes_[0] is the root
