@@ -221,17 +221,19 @@ Points face_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
 }
 
 Points vertex_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
-  // Each thread owns a range of vertices and sums, over every face, the area-weighted normals
-  // that fall on its own: no buffer per thread, and each vertex's sum is taken in face order,
-  // the same on any number of threads.
+  // Each thread owns a range of vertices: it zeroes them, sums over every face the
+  // area-weighted normals that fall on them, and normalises them. No buffer per thread, no
+  // wait for the others, and each vertex's sum is taken in face order, the same on any number
+  // of threads.
   const Eigen::Index nv = vertices.rows();
-  Points n = Points::Zero(nv, 3);
+  Points n(nv, 3);
 #pragma omp parallel
   {
     const Eigen::Index threads = omp_get_num_threads(), me = omp_get_thread_num();
-    const auto v0 = static_cast<unsigned>(nv * me / threads);
-    const auto span = static_cast<unsigned>(nv * (me + 1) / threads) - v0;
-    auto mine = [&](int v) { return static_cast<unsigned>(v) - v0 < span; };
+    const Eigen::Index v0 = nv * me / threads, v1 = nv * (me + 1) / threads;
+    n.middleRows(v0, v1 - v0).setZero();
+    const auto span = static_cast<unsigned>(v1 - v0);
+    auto mine = [&](int v) { return static_cast<unsigned>(v - v0) < span; };
     for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
       const int i = triangles(f, 0), j = triangles(f, 1), k = triangles(f, 2);
       const bool oi = mine(i), oj = mine(j), ok = mine(k);
@@ -243,9 +245,7 @@ Points vertex_normals(const PointsRef& vertices, const TrianglesRef& triangles) 
       if (oj) n.row(j) += c;
       if (ok) n.row(k) += c;
     }
-#pragma omp barrier
-#pragma omp for schedule(static)
-    for (Eigen::Index v = 0; v < nv; ++v) {
+    for (Eigen::Index v = v0; v < v1; ++v) {
       const double len = n.row(v).norm();
       if (len > 0.0) n.row(v) /= len;
     }

@@ -119,20 +119,23 @@ TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangle
   const std::string where = "TriangleBvh";
   if (triangles.rows() == 0) throw InvalidInput(where + ": the mesh has no triangles");
   if (vertices.rows() == 0) throw InvalidInput(where + ": the mesh has no vertices");
-  // Each step is two independent jobs, mostly serial: one thread each. First the copies, the
-  // triangles' with their check (an exception may not leave a section: it waits for its end) ...
-  bool indices_valid = true;
+  // First the copies with their checks, two serial jobs side by side (an exception may not
+  // leave a section: each check's result waits for the sections' end) ...
+  bool finite = true, indices_valid = true;
 #pragma omp parallel sections
   {
 #pragma omp section
-    vertices_ = vertices;
+    {
+      vertices_ = vertices;
+      finite = vertices_.allFinite();
+    }
 #pragma omp section
     {
       triangles_ = triangles;
       indices_valid = triangles_.minCoeff() >= 0 && triangles_.maxCoeff() < vertices.rows();
     }
   }
-  detail::require_finite(vertices_, where, "vertices");
+  if (!finite) detail::require_finite(vertices_, where, "vertices");  // throws its message
   if (!indices_valid) {
     throw InvalidInput(where + ": a triangle refers to a vertex outside [0, " +
                        std::to_string(vertices.rows()) + ")");
