@@ -11,6 +11,7 @@
 #endif
 
 #include "mimic/triangle_bvh.h"
+#include "radix_sort.h"
 
 namespace mimic::detail {
 
@@ -62,6 +63,7 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
   }
   const float extent =
       std::max({hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], std::numeric_limits<float>::min()});
+  const float scale = 1023.0f / extent;  // a product per axis below, not a division
   // (code, triangle) in one word, so that the sort moves both; the tree is built from it.
   std::unique_ptr<std::uint64_t[]> key(new std::uint64_t[n]), scratch(new std::uint64_t[n]);
 #pragma omp parallel for schedule(static)
@@ -72,46 +74,17 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
           static_cast<float>((vertices(triangles(f, 0), k) + vertices(triangles(f, 1), k) +
                               vertices(triangles(f, 2), k)) /
                              3.0);
-      const auto cell = static_cast<std::uint32_t>(
-          std::clamp((c - lo[k]) / extent * 1023.0f + 0.5f, 0.0f, 1023.0f));
+      const auto cell =
+          static_cast<std::uint32_t>(std::clamp((c - lo[k]) * scale + 0.5f, 0.0f, 1023.0f));
       code |= spread_bits(cell) << k;
     }
     key[static_cast<size_t>(f)] = (std::uint64_t{code} << 32) | static_cast<std::uint32_t>(f);
   }
-  // Least significant digit first radix sort on the 30 code bits, 10 at a time. Each thread
-  // counts and moves its own block of keys, behind the blocks before it, so the sort is stable
-  // and its result does not depend on the number of threads.
-  constexpr size_t kDigits = 1024;
-  std::vector<std::vector<size_t>> at;
-#pragma omp parallel
+  // Sorted by the 30 code bits, 10 at a time.
   {
-#pragma omp single
-    at.resize(static_cast<size_t>(omp_get_num_threads()));
-    const auto me = static_cast<size_t>(omp_get_thread_num());
-    const size_t threads = at.size(), total = n;
-    const size_t k0 = total * me / threads, k1 = total * (me + 1) / threads;
-    for (int pass = 0; pass < 3; ++pass) {
-      const int shift = 32 + 10 * pass;
-      std::vector<size_t>& mine = at[me];
-      mine.assign(kDigits, 0);
-      for (size_t k = k0; k < k1; ++k) ++mine[(key[k] >> shift) & (kDigits - 1)];
-#pragma omp barrier
-#pragma omp single
-      {
-        size_t sum = 0;
-        for (size_t d = 0; d < kDigits; ++d) {
-          for (auto& counts : at) {
-            const size_t c = counts[d];
-            counts[d] = sum;
-            sum += c;
-          }
-        }
-      }
-      for (size_t k = k0; k < k1; ++k) scratch[mine[(key[k] >> shift) & (kDigits - 1)]++] = key[k];
-#pragma omp barrier
-#pragma omp single
-      key.swap(scratch);
-    }
+    std::uint64_t *sorted = key.get(), *spare = scratch.get();
+    radix_sort(sorted, spare, n, 32, 3, 10);
+    if (sorted != key.get()) key.swap(scratch);
   }
   scratch.reset();
   sorted_ = std::move(key);

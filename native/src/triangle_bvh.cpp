@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <string>
 
 #include "closest_point_bvh.h"
 #include "mimic/errors.h"
+#include "radix_sort.h"
 
 namespace mimic {
 
@@ -37,36 +39,39 @@ bool intersect_exact(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const E
   return true;
 }
 
-// An order of the queries in which neighbours in space are neighbours in time: a counting sort
+// An order of the queries in which neighbours in space are neighbours in time: a radix sort
 // by the Morton code of a 64^3 grid over their bounding box. Coherent queries traverse the BVH
 // through warm caches (about 1.6 times faster for a mesh's vertices).
 std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
   const Eigen::Index n = q.rows();
   std::vector<Eigen::Index> order(static_cast<size_t>(n));
-  if (n < 4096) {
+  if (n < 4096 || n > std::numeric_limits<std::uint32_t>::max()) {
     for (Eigen::Index i = 0; i < n; ++i) order[static_cast<size_t>(i)] = i;
     return order;
   }
   const Eigen::RowVector3d lo = q.colwise().minCoeff();
   const double extent = std::max((q.colwise().maxCoeff() - lo).maxCoeff(), 1e-300);
   constexpr int kBits = 6;
-  constexpr size_t kCells = size_t{1} << (3 * kBits);
-  std::vector<std::uint32_t> key(static_cast<size_t>(n));
+  const double scale = ((1 << kBits) - 1) / extent;
+  // (code << 32 | query) in one word, so that the sort moves both.
+  std::unique_ptr<std::uint64_t[]> key(new std::uint64_t[static_cast<size_t>(n)]);
+  std::unique_ptr<std::uint64_t[]> scratch(new std::uint64_t[static_cast<size_t>(n)]);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index i = 0; i < n; ++i) {
-    std::uint32_t code = 0;
+    std::uint64_t code = 0;
     for (int d = 0; d < 3; ++d) {
       const auto c = static_cast<std::uint32_t>(
-          std::clamp((q(i, d) - lo[d]) / extent * ((1 << kBits) - 1) + 0.5, 0.0,
-                     static_cast<double>((1 << kBits) - 1)));
-      for (int b = 0; b < kBits; ++b) code |= ((c >> b) & 1u) << (3 * b + d);
+          std::clamp((q(i, d) - lo[d]) * scale + 0.5, 0.0, static_cast<double>((1 << kBits) - 1)));
+      for (int b = 0; b < kBits; ++b) code |= std::uint64_t{(c >> b) & 1u} << (3 * b + d);
     }
-    key[static_cast<size_t>(i)] = code;
+    key[static_cast<size_t>(i)] = code << 32 | static_cast<std::uint64_t>(i);
   }
-  std::vector<std::uint32_t> start(kCells + 1, 0);
-  for (std::uint32_t k : key) ++start[k + 1];
-  for (size_t c = 1; c <= kCells; ++c) start[c] += start[c - 1];
-  for (Eigen::Index i = 0; i < n; ++i) order[start[key[static_cast<size_t>(i)]]++] = i;
+  std::uint64_t *sorted = key.get(), *spare = scratch.get();
+  detail::radix_sort(sorted, spare, static_cast<size_t>(n), 32, 2, 3 * kBits / 2);
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index k = 0; k < n; ++k) {
+    order[static_cast<size_t>(k)] = static_cast<Eigen::Index>(sorted[k] & 0xffffffffu);
+  }
   return order;
 }
 
