@@ -84,6 +84,7 @@ def main():
                     os.path.join(tmp, "head.ply"), peer, BUILD)
         out["shrinkwrap"] = json.load(open(peer))
         out["vertices"] = len(head)
+        out["closest_point_lanes"] = _core.closest_point_lanes()
         out["scan_vertices"], out["scan_triangles"] = scan.num_vertices, scan.num_faces
     print(json.dumps(out))
 

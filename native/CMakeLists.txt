@@ -23,3 +23,7 @@ target_link_libraries(mimic_core
 # the scan's search structures in `./mimic fit` took about 40 ms longer that way on S1dense.
 target_compile_options(mimic_core PRIVATE -Wall -Wextra -Wpedantic
                                           $<$<CXX_COMPILER_ID:GNU>:-fno-optimize-strlen>)
+# GCC notes that 8-float vectors would pass between functions differently without AVX. In the
+# closest-point search they pass only within its AVX2 version, where everything is inlined.
+set_source_files_properties(src/closest_point_bvh.cpp PROPERTIES
+                            COMPILE_OPTIONS $<$<CXX_COMPILER_ID:GNU>:-Wno-psabi>)

@@ -35,6 +35,9 @@ void bind_surface(py::module_& m) {
 
   m.def("face_normals", &face_normals, py::arg("vertices"), py::arg("triangles"));
   m.def("vertex_normals", &vertex_normals, py::arg("vertices"), py::arg("triangles"));
+  m.def("closest_point_lanes", &closest_point_lanes,
+        "Triangles a closest-point search measures at once here: 8 with AVX2, else 4 (or with "
+        "MIMIC_NO_AVX2 set).");
   m.def("count_flipped_triangles", &count_flipped_triangles, py::arg("reference"),
         py::arg("deformed"), py::arg("triangles"));
   m.def("distance_from_region", &distance_from_region, py::arg("topology"), py::arg("vertices"),

@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
+#include <type_traits>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -34,7 +36,8 @@ constexpr int kTaskSize = 1 << 14;
 
 }  // namespace
 
-ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triangles) {
+ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triangles)
+    : wide_(closest_point_lanes() == 8) {
   const Eigen::Index nf = triangles.rows();
   // Morton codes of the centroids, 10 bits per axis, over the bounding cube of the vertices:
   // it holds the centroids, and takes a pass over the vertices instead of one more over the
@@ -215,43 +218,46 @@ ClosestPointBvh::Box ClosestPointBvh::build(int node, int begin, int end, int de
   return all;
 }
 
-ClosestPointBvh::Lanes ClosestPointBvh::squared_distances(const Packet& t, float x, float y,
-                                                          float z, float& size2) {
-  // Each lane: the least of the distances to the three edges (the nearest point of a segment
-  // by its clamped parameter) and, when the point projects inside the triangle, to its plane.
-  // Inside is decided by the signs of n . (edge x (p - edge's start)), which round no worse
-  // than the coordinates do even for slivers. No branches: a degenerate triangle (n = 0) is
-  // its edges, and a zero edge its corner.
-  typedef int Mask __attribute__((vector_size(16)));
-  const Lanes zero = {0.0f, 0.0f, 0.0f, 0.0f}, one = zero + 1.0f;
-  const Lanes* const a = t.corner[0];
-  const Lanes* const b = t.corner[1];
-  const Lanes* const c = t.corner[2];
-  const Lanes ap[3] = {x - a[0], y - a[1], z - a[2]};
-  const Lanes bp[3] = {x - b[0], y - b[1], z - b[2]};
-  const Lanes cp[3] = {x - c[0], y - c[1], z - c[2]};
-  const Lanes ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-  const Lanes bc[3] = {c[0] - b[0], c[1] - b[1], c[2] - b[2]};
-  const Lanes ca[3] = {a[0] - c[0], a[1] - c[1], a[2] - c[2]};
-  auto dot = [](const Lanes* u, const Lanes* v) { return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]; };
-  auto cross = [](const Lanes* u, const Lanes* v, Lanes* out) {
+namespace {
+
+// The squared distances, in float, from (x, y, z) to the triangles (a, b, c) of each lane of V
+// (4 or 8 floats), and the squared length of each one's longest edge. Each lane: the least of
+// the distances to the three edges (the nearest point of a segment by its clamped parameter)
+// and, when the point projects inside the triangle, to its plane. Inside is decided by the
+// signs of n . (edge x (p - edge's start)), which round no worse than the coordinates do even
+// for slivers. No branches: a degenerate triangle (n = 0) is its edges, and a zero edge its
+// corner. Always inlined, so that each search below compiles it for its own instruction set.
+template <class V>
+inline __attribute__((always_inline)) V squared_distances(const V* a, const V* b, const V* c,
+                                                          float x, float y, float z, V& longest2) {
+  typedef int Mask __attribute__((vector_size(sizeof(V))));
+  const V zero = {}, one = zero + 1.0f;
+  const V ap[3] = {x - a[0], y - a[1], z - a[2]};
+  const V bp[3] = {x - b[0], y - b[1], z - b[2]};
+  const V cp[3] = {x - c[0], y - c[1], z - c[2]};
+  const V ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+  const V bc[3] = {c[0] - b[0], c[1] - b[1], c[2] - b[2]};
+  const V ca[3] = {a[0] - c[0], a[1] - c[1], a[2] - c[2]};
+  auto dot = [](const V* u, const V* v) { return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]; };
+  auto cross = [](const V* u, const V* v, V* out) {
     out[0] = u[1] * v[2] - u[2] * v[1];
     out[1] = u[2] * v[0] - u[0] * v[2];
     out[2] = u[0] * v[1] - u[1] * v[0];
   };
-  auto min = [](Lanes u, Lanes v) { return u < v ? u : v; };
+  auto min = [](V u, V v) { return u < v ? u : v; };
+  auto max = [](V u, V v) { return u > v ? u : v; };
   // The squared distance from p to the segment from s along e, given p - s.
-  auto segment = [&](const Lanes* e, const Lanes* sp) {
-    const Lanes ee = dot(e, e);
-    Lanes s = ee > zero ? dot(sp, e) / ee : zero;
-    s = s < zero ? zero : s;
-    s = s > one ? one : s;
-    const Lanes r[3] = {sp[0] - s * e[0], sp[1] - s * e[1], sp[2] - s * e[2]};
+  auto segment = [&](const V* e, const V* sp) {
+    const V ee = dot(e, e);
+    V t = ee > zero ? dot(sp, e) / ee : zero;
+    t = t < zero ? zero : t;
+    t = t > one ? one : t;
+    const V r[3] = {sp[0] - t * e[0], sp[1] - t * e[1], sp[2] - t * e[2]};
     return dot(r, r);
   };
-  Lanes n[3], side[3];
+  V n[3], side[3];
   cross(ab, bc, n);  // = (b - a) x (c - a)
-  const Lanes nn = dot(n, n);
+  const V nn = dot(n, n);
   Mask inside = nn > zero;
   cross(ab, ap, side);
   inside &= dot(n, side) >= zero;
@@ -259,16 +265,26 @@ ClosestPointBvh::Lanes ClosestPointBvh::squared_distances(const Packet& t, float
   inside &= dot(n, side) >= zero;
   cross(ca, cp, side);
   inside &= dot(n, side) >= zero;
-  const Lanes h = dot(n, ap);
-  const Lanes plane = h * h / (inside ? nn : one);
-  const Lanes edges = min(min(segment(ab, ap), segment(bc, bp)), segment(ca, cp));
-  const Lanes longest = min(min(-dot(ab, ab), -dot(bc, bc)), -dot(ca, ca));
-  size2 = -std::min(std::min(longest[0], longest[1]), std::min(longest[2], longest[3]));
+  const V h = dot(n, ap);
+  const V plane = h * h / (inside ? nn : one);
+  const V edges = min(min(segment(ab, ap), segment(bc, bp)), segment(ca, cp));
+  longest2 = max(max(dot(ab, ab), dot(bc, bc)), dot(ca, ca));
   return inside ? min(plane, edges) : edges;
 }
 
-double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& triangle,
-                                Eigen::Vector3d& weights) const {
+// The least of a vector's lanes.
+template <class V>
+inline __attribute__((always_inline)) float least_lane(V v) {
+  float m = v[0];
+  for (int l = 1; l < static_cast<int>(sizeof(V) / sizeof(float)); ++l) m = std::min(m, v[l]);
+  return m;
+}
+
+}  // namespace
+
+template <int kPerTest>
+inline __attribute__((always_inline)) double ClosestPointBvh::search(
+    const Eigen::Vector3d& q, double max_d2, int& triangle, Eigen::Vector3d& weights) const {
   double best = max_d2;
   triangle = -1;
   struct Entry {
@@ -291,34 +307,56 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
     const Entry e = stack[--top];
     if (e.d2 >= best) continue;
     if (e.count > 0) {
-      for (int p = e.index; p < e.index + e.count; ++p) {
-        const Packet& pk = packets_[static_cast<size_t>(p)];
-        float size2 = 0.0f;
-        const Lanes d2 = squared_distances(pk, qx, qy, qz, size2);
-        const float least = std::min(std::min(d2[0], d2[1]), std::min(d2[2], d2[3]));
+      // The leaf's packets, kPerTest at a time: a vector of 4 x kPerTest lanes per axis of
+      // each corner. A missing last packet is far corners, like a packet's unused lanes.
+      static_assert(kPerTest == 1 || kPerTest == 2);
+      using Wide = std::conditional_t<kPerTest == 1, Lanes, Lanes8>;
+      for (int p = e.index; p < e.index + e.count; p += kPerTest) {
+        const int here = std::min(kPerTest, e.index + e.count - p);
+        const Packet* pk[kPerTest];
+        for (int i = 0; i < kPerTest; ++i)
+          pk[i] = &packets_[static_cast<size_t>(p + std::min(i, here - 1))];
+        Wide corner[3][3];
+        for (int c = 0; c < 3; ++c) {
+          for (int k = 0; k < 3; ++k) {
+            if constexpr (kPerTest == 1) {
+              corner[c][k] = pk[0]->corner[c][k];
+            } else {
+              const Lanes far = {kHuge, kHuge, kHuge, kHuge};
+              const Lanes second = here == 2 ? pk[1]->corner[c][k] : far;
+              corner[c][k] =
+                  __builtin_shufflevector(pk[0]->corner[c][k], second, 0, 1, 2, 3, 4, 5, 6, 7);
+            }
+          }
+        }
+        Wide longest2;
+        const Wide d2 =
+            squared_distances<Wide>(corner[0], corner[1], corner[2], qx, qy, qz, longest2);
         // Each float distance is within `tol` of the exact one (float rounds a difference by
         // 6e-8 of its size; tol is 67 times that of the coordinates, the distance and the
         // longest edge). So a lane may hold a point nearer than `best` only when its distance
-        // less tol is below best's, and may be the nearest of the packet only when within 2 tol
+        // less tol is below best's, and may be the nearest of the test only when within 2 tol
         // of the least. Those few lanes (2.4 a query on S1dense) are measured again in double,
-        // which alone decides; the results are those of the search in double, bit for bit.
-        const float dl = std::sqrt(least);
-        const float tol = 4e-6f * (qnorm + dl + 2.0f * std::sqrt(size2)) + 1e-30f;
+        // which alone decides; the results are those of a search in double.
+        const float dl = std::sqrt(least_lane(d2));
+        const float tol = 4e-6f * (qnorm + dl + 2.0f * std::sqrt(-least_lane(-longest2))) + 1e-30f;
         if (static_cast<double>(dl) - tol >= best_d) continue;
         const double cut =
             std::min(static_cast<double>(dl) + 2.0 * tol, best_d + static_cast<double>(tol));
         const double cut2 = cut * cut;
-        for (int l = 0; l < kLanes; ++l) {
-          if (!(static_cast<double>(d2[l]) <= cut2) || pk.id[l] < 0) continue;
-          const Eigen::Vector3d a(pk.corner[0][0][l], pk.corner[0][1][l], pk.corner[0][2][l]);
-          const Eigen::Vector3d b(pk.corner[1][0][l], pk.corner[1][1][l], pk.corner[1][2][l]);
-          const Eigen::Vector3d c(pk.corner[2][0][l], pk.corner[2][1][l], pk.corner[2][2][l]);
+        for (int l = 0; l < kLanes * here; ++l) {
+          const Packet& t = *pk[l / kLanes];
+          const int j = l % kLanes;
+          if (!(static_cast<double>(d2[l]) <= cut2) || t.id[j] < 0) continue;
+          const Eigen::Vector3d a(t.corner[0][0][j], t.corner[0][1][j], t.corner[0][2][j]);
+          const Eigen::Vector3d b(t.corner[1][0][j], t.corner[1][1][j], t.corner[1][2][j]);
+          const Eigen::Vector3d c(t.corner[2][0][j], t.corner[2][1][j], t.corner[2][2][j]);
           const Eigen::Vector3d w = closest_point_on_triangle(q, a, b, c);
           const double dx2 = (w[0] * a + w[1] * b + w[2] * c - q).squaredNorm();
           if (dx2 < best) {
             best = dx2;
             best_d = std::sqrt(dx2);
-            triangle = pk.id[l];
+            triangle = t.id[j];
             weights = w;
           }
         }
@@ -371,4 +409,37 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
   return best;
 }
 
+double ClosestPointBvh::closest_narrow(const Eigen::Vector3d& q, double max_d2, int& triangle,
+                                       Eigen::Vector3d& weights) const {
+  return search<1>(q, max_d2, triangle, weights);
+}
+
+#if defined(MIMIC_WIDE_SEARCH)
+// The same search, compiled for AVX2 (without FMA, so that every operation rounds as the
+// narrow one's does), measuring two packets per test.
+__attribute__((target("avx2"))) double ClosestPointBvh::closest_wide(
+    const Eigen::Vector3d& q, double max_d2, int& triangle, Eigen::Vector3d& weights) const {
+  return search<2>(q, max_d2, triangle, weights);
+}
+#endif
+
+double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& triangle,
+                                Eigen::Vector3d& weights) const {
+#if defined(MIMIC_WIDE_SEARCH)
+  if (wide_) return closest_wide(q, max_d2, triangle, weights);
+#endif
+  return closest_narrow(q, max_d2, triangle, weights);
+}
+
 }  // namespace mimic::detail
+
+namespace mimic {
+
+int closest_point_lanes() {
+#if defined(MIMIC_WIDE_SEARCH)
+  if (__builtin_cpu_supports("avx2") && std::getenv("MIMIC_NO_AVX2") == nullptr) return 8;
+#endif
+  return 4;
+}
+
+}  // namespace mimic

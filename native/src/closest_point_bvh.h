@@ -4,9 +4,10 @@
 // triangles where the Morton codes' highest differing bit changes (the split a linear BVH
 // makes), twice, so that it has up to four children. A leaf's triangles are stored four to a
 // packet, their corners in float axis by axis, so that a query is measured against four at
-// once in SIMD. Nodes and packets lie in two flat arrays in curve order. Traversal visits the
-// nearest child first and prunes by box distance, so that a query far from the surface costs
-// about as little as a near one. Private to triangle_bvh.cpp.
+// once in SIMD (SSE), or against two packets at once where the processor has AVX2. Nodes and
+// packets lie in two flat arrays in curve order. Traversal visits the nearest child first and
+// prunes by box distance, so that a query far from the surface costs about as little as a near
+// one. Private to triangle_bvh.cpp.
 
 #include <Eigen/Core>
 #include <atomic>
@@ -16,13 +17,19 @@
 
 #include "mimic/types.h"
 
+// The search that measures eight triangles at once: x86-64 compilers that take per-function
+// instruction sets.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define MIMIC_WIDE_SEARCH 1
+#endif
+
 namespace mimic::detail {
 
 class ClosestPointBvh {
  public:
   static constexpr int kWidth = 4;  // children per node
   static constexpr int kLanes = 4;  // triangles per packet
-  static constexpr int kLeaf = 12;  // at most this many triangles in a leaf
+  static constexpr int kLeaf = 16;  // at most this many triangles in a leaf: two AVX2 tests
   static constexpr int kLeafPackets = (kLeaf + kLanes - 1) / kLanes;
 
   /// @pre vertices finite; triangles index into vertices; at least one triangle
@@ -34,7 +41,8 @@ class ClosestPointBvh {
                  Eigen::Vector3d& weights) const;
 
  private:
-  typedef float Lanes __attribute__((vector_size(16)));  // one value of each triangle
+  typedef float Lanes __attribute__((vector_size(16)));   // one value of each triangle
+  typedef float Lanes8 __attribute__((vector_size(32)));  // of each of two packets
   struct Packet {
     Lanes corner[3][3];  // [corner][axis]
     int id[kLanes];      // -1 in a packet's unused lanes (the last packet's)
@@ -48,14 +56,22 @@ class ClosestPointBvh {
     float lo[3], hi[3];
   };
 
-  /// The squared distances, in float, from (x, y, z) to the packet's four triangles, and the
-  /// squared length of the longest of their edges (unused lanes count as a far point).
-  static Lanes squared_distances(const Packet& t, float x, float y, float z, float& size2);
+  /// closest() measuring kPerTest packets at a time; compiled by the two below.
+  template <int kPerTest>
+  double search(const Eigen::Vector3d& q, double max_d2, int& triangle,
+                Eigen::Vector3d& weights) const;
+  double closest_narrow(const Eigen::Vector3d& q, double max_d2, int& triangle,
+                        Eigen::Vector3d& weights) const;
+#if defined(MIMIC_WIDE_SEARCH)
+  double closest_wide(const Eigen::Vector3d& q, double max_d2, int& triangle,
+                      Eigen::Vector3d& weights) const;
+#endif
   /// A leaf of the run [begin, end) of sorted triangles: its packets, and their box.
   Box make_leaf(int begin, int end, int& first, int& count);
   int split(int begin, int end) const;
   Box build(int node, int begin, int end, int depth);
 
+  bool wide_ = false;                  // closest() takes closest_wide()
   std::unique_ptr<Packet[]> packets_;  // in the leaves' order
   // While the tree is built: the triangles in Morton order, each (code << 32 | triangle), and
   // the mesh.

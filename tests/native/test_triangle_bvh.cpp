@@ -2,6 +2,8 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdlib>
+#include <functional>
 #include <limits>
 
 #include "fixtures.h"
@@ -99,6 +101,23 @@ TEST(TriangleBvh, RefusesEmptyAndBadInput) {
 namespace mimic {
 namespace {
 
+// Runs `test` with each closest-point search this machine has: eight triangles at once (AVX2)
+// where it can, and four (MIMIC_NO_AVX2 set). The search is chosen when a BVH's point structure
+// is built, which is inside `test`.
+void with_each_search_width(const std::function<void()>& test) {
+  const bool avx2 = closest_point_lanes() == 8;
+  setenv("MIMIC_NO_AVX2", "1", 1);
+  EXPECT_EQ(closest_point_lanes(), 4);
+  {
+    SCOPED_TRACE("four triangles at once");
+    test();
+  }
+  unsetenv("MIMIC_NO_AVX2");
+  if (!avx2) return;
+  SCOPED_TRACE("eight triangles at once");
+  test();
+}
+
 // The reference: the distance from p to the nearest of all the triangles, each measured in
 // double.
 double distance_by_every_triangle(const Points& v, const Triangles& f, const Eigen::Vector3d& p) {
@@ -171,9 +190,11 @@ TEST(TriangleBvh, RaysMatchBruteForce) {
 }
 
 TEST(TriangleBvh, ClosestPointsMatchBruteForce) {
-  expect_closest_points_match_brute_force(48, 20, 2000);
-  // Big enough that the tree's top is built by parallel tasks.
-  expect_closest_points_match_brute_force(400, 120, 150);
+  with_each_search_width([] {
+    expect_closest_points_match_brute_force(48, 20, 2000);
+    // Big enough that the tree's top is built by parallel tasks.
+    expect_closest_points_match_brute_force(400, 120, 150);
+  });
 }
 
 // A leaf's triangles are measured four at a time in float, without branches, and only the
@@ -207,20 +228,22 @@ TEST(TriangleBvh, ClosestPointsOnDegenerateAndSliverTriangles) {
   const Eigen::Index nf = f.rows();
   f.conservativeResize(nf + static_cast<Eigen::Index>(faces.size()), 3);
   for (size_t i = 0; i < faces.size(); ++i) f.row(nf + static_cast<Eigen::Index>(i)) = faces[i];
-  const TriangleBvh bvh(v, f);
   Points q = Points::Random(3000, 3);
   q.col(0) = (q.col(0).array() + 1.0) * 7.0 - 1.0;
   q.col(1) = (q.col(1).array() + 1.0) * 7.0 - 1.0;
   q.col(2) = q.col(2).array() * 4.0 + 1.0;
-  const SurfaceHits h = bvh.closest_points(q);
-  int on_extra = 0;
-  for (Eigen::Index i = 0; i < q.rows(); ++i) {
-    const double best = distance_by_every_triangle(v, f, q.row(i).transpose());
-    ASSERT_NEAR(h.distance[i], best, 1e-5) << i;
-    ASSERT_NEAR((h.points.row(i) - q.row(i)).norm(), best, 1e-5) << i;
-    on_extra += h.triangle[i] >= nf;
-  }
-  EXPECT_GT(on_extra, 300);  // the odd triangles are found, not only the grid's
+  with_each_search_width([&] {
+    const TriangleBvh bvh(v, f);
+    const SurfaceHits h = bvh.closest_points(q);
+    int on_extra = 0;
+    for (Eigen::Index i = 0; i < q.rows(); ++i) {
+      const double best = distance_by_every_triangle(v, f, q.row(i).transpose());
+      ASSERT_NEAR(h.distance[i], best, 1e-5) << i;
+      ASSERT_NEAR((h.points.row(i) - q.row(i)).norm(), best, 1e-5) << i;
+      on_extra += h.triangle[i] >= nf;
+    }
+    EXPECT_GT(on_extra, 300);  // the odd triangles are found, not only the grid's
+  });
 }
 
 // The tree splits runs of triangles where their Morton codes differ; a run that shares one
@@ -236,26 +259,28 @@ TEST(TriangleBvh, ClosestPointsWhenTrianglesShareAMortonCell) {
   v.bottomRows(3) << 1000.0, 0.0, 0.0, 1001.0, 0.0, 0.0, 1000.0, 1.0, 0.0;  // spans the grid
   f.conservativeResize(f.rows() + 1, 3);
   f.bottomRows(1) << static_cast<int>(n), static_cast<int>(n + 1), static_cast<int>(n + 2);
-  const TriangleBvh bvh(v, f);
-  Points q(4, 3);
-  q << 12e-6, 7e-6, 2.0, 31e-6, 15e-6, -1.0, 1000.25, 0.25, 3.0, 500.0, 0.0, 0.0;
-  const SurfaceHits h = bvh.closest_points(q);
-  EXPECT_NEAR(h.distance[0], 2.0, 1e-9);
-  EXPECT_TRUE(h.points.row(0).isApprox(Eigen::RowVector3d(12e-6, 7e-6, 0.0), 1e-6));
-  EXPECT_NEAR(h.distance[1], std::hypot(1e-6, 1.0), 1e-9);
-  EXPECT_TRUE(h.on_boundary[1]);
-  EXPECT_EQ(h.triangle[2], f.rows() - 1);
-  EXPECT_NEAR(h.distance[2], 3.0, 1e-9);
-  EXPECT_NEAR(h.distance[3], 500.0 - 30e-6, 1e-6);  // the patch's far corner, not the triangle
+  with_each_search_width([&] {
+    const TriangleBvh bvh(v, f);
+    Points q(4, 3);
+    q << 12e-6, 7e-6, 2.0, 31e-6, 15e-6, -1.0, 1000.25, 0.25, 3.0, 500.0, 0.0, 0.0;
+    const SurfaceHits h = bvh.closest_points(q);
+    EXPECT_NEAR(h.distance[0], 2.0, 1e-9);
+    EXPECT_TRUE(h.points.row(0).isApprox(Eigen::RowVector3d(12e-6, 7e-6, 0.0), 1e-6));
+    EXPECT_NEAR(h.distance[1], std::hypot(1e-6, 1.0), 1e-9);
+    EXPECT_TRUE(h.on_boundary[1]);
+    EXPECT_EQ(h.triangle[2], f.rows() - 1);
+    EXPECT_NEAR(h.distance[2], 3.0, 1e-9);
+    EXPECT_NEAR(h.distance[3], 500.0 - 30e-6, 1e-6);  // the patch's far corner, not the triangle
 
-  Points one(3, 3);
-  one << 0, 0, 0, 1, 0, 0, 0, 1, 0;
-  Triangles tri(1, 3);
-  tri << 0, 1, 2;
-  const TriangleBvh single(one, tri);
-  const SurfaceHits s = single.closest_points(Points(Eigen::RowVector3d(2.0, 2.0, 1.0)));
-  EXPECT_EQ(s.triangle[0], 0);
-  EXPECT_NEAR(s.distance[0], std::sqrt(1.5 * 1.5 * 2 + 1.0), 1e-12);
+    Points one(3, 3);
+    one << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+    Triangles tri(1, 3);
+    tri << 0, 1, 2;
+    const TriangleBvh single(one, tri);
+    const SurfaceHits s = single.closest_points(Points(Eigen::RowVector3d(2.0, 2.0, 1.0)));
+    EXPECT_EQ(s.triangle[0], 0);
+    EXPECT_NEAR(s.distance[0], std::sqrt(1.5 * 1.5 * 2 + 1.0), 1e-12);
+  });
 }
 
 }  // namespace

@@ -115,6 +115,11 @@ inline Eigen::Vector3d closest_point_on_edges(const Eigen::Vector3d& p, const Ei
   return best;
 }
 
+/// Triangles that a closest-point search measures at once on this machine: 8 where the
+/// processor has AVX2, else 4. Setting the environment variable MIMIC_NO_AVX2 (to anything)
+/// keeps them at 4; the results are the same either way.
+int closest_point_lanes();
+
 /// The point of triangle (a, b, c) closest to p, as barycentric weights (wa, wb, wc). A weight
 /// is exactly zero when the point lies on the opposite edge or at a corner. A triangle with no
 /// area is its edges. Inline: it is the inner loop of every closest-point query.
