@@ -25,7 +25,7 @@ head = mesh_object("head", head_mesh)
 rows = {}
 for mode in ("NEAREST_SURFACEPOINT", "PROJECT"):
     times = []
-    for run in range(5):
+    for run in range(9):
         target = mesh_object(f"scan{mode}{run}", scan_mesh)  # cold: a new target, no BVH yet
         mod = head.modifiers.new("wrap", "SHRINKWRAP")
         mod.target = target

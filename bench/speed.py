@@ -19,6 +19,7 @@ from mimic.operators.background import run_blender
 from mimic.operators import FitOptions, Mesh, fit, load_template, read_landmarks, read_mesh, write_mesh
 
 SCAN = SHARED / "scans" / "S1dense_neutral.ply"
+RUNS = 15  # of each projection, ours
 LANDMARKS = SHARED / "scans" / "S1dense_neutral_landmarks.json"
 
 
@@ -75,9 +76,11 @@ def main():
             bvh.prepare(closest_points=False, rays=True)
             _core.normal_projection(bvh, head, normals, 10.0)
 
-        out["ours_nearest_ms"] = median_ms(nearest, 5, 1)[0]
-        out["ours_snap_ms"] = median_ms(lambda: nearest(30), 5, 1)[0]
-        out["ours_project_ms"] = median_ms(along_normals, 5, 1)[0]
+        # 15 runs of about 0.1 s: a median over 2 s, which a second of the machine's noise does
+        # not move (with 5 it moved by up to 40%).
+        out["ours_nearest_ms"], out["ours_runs"] = median_ms(nearest, RUNS, 1)
+        out["ours_snap_ms"] = median_ms(lambda: nearest(30), RUNS, 1)[0]
+        out["ours_project_ms"] = median_ms(along_normals, RUNS, 1)[0]
         write_mesh(os.path.join(tmp, "head.ply"), Mesh(head, faces))
         peer = os.path.join(tmp, "peer.json")
         run_blender("--python", ROOT / "bench" / "blender_shrinkwrap.py", "--", SCAN,
