@@ -220,16 +220,55 @@ ClosestPointBvh::Box ClosestPointBvh::build(int node, int begin, int end, int de
 
 namespace {
 
+// Everything below that takes or returns a vector of floats is always inlined, so that each
+// search compiles it for its own instruction set: a call between a function built for AVX2 and
+// one built without would pass an 8-float vector differently (a crash, at -O0).
+#define MIMIC_INLINE inline __attribute__((always_inline))
+
+template <class V>
+MIMIC_INLINE V dot(const V* u, const V* v) {
+  return u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+}
+
+template <class V>
+MIMIC_INLINE void cross(const V* u, const V* v, V* out) {
+  out[0] = u[1] * v[2] - u[2] * v[1];
+  out[1] = u[2] * v[0] - u[0] * v[2];
+  out[2] = u[0] * v[1] - u[1] * v[0];
+}
+
+template <class V>
+MIMIC_INLINE V lane_min(V u, V v) {
+  return u < v ? u : v;
+}
+
+template <class V>
+MIMIC_INLINE V lane_max(V u, V v) {
+  return u > v ? u : v;
+}
+
+// The squared distance from p to the segment from s along e, given p - s.
+template <class V>
+MIMIC_INLINE V segment_squared_distance(const V* e, const V* sp) {
+  const V zero = {}, one = zero + 1.0f;
+  const V ee = dot(e, e);
+  V t = ee > zero ? dot(sp, e) / ee : zero;
+  t = t < zero ? zero : t;
+  t = t > one ? one : t;
+  const V r[3] = {sp[0] - t * e[0], sp[1] - t * e[1], sp[2] - t * e[2]};
+  return dot(r, r);
+}
+
 // The squared distances, in float, from (x, y, z) to the triangles (a, b, c) of each lane of V
 // (4 or 8 floats), and the squared length of each one's longest edge. Each lane: the least of
 // the distances to the three edges (the nearest point of a segment by its clamped parameter)
 // and, when the point projects inside the triangle, to its plane. Inside is decided by the
 // signs of n . (edge x (p - edge's start)), which round no worse than the coordinates do even
 // for slivers. No branches: a degenerate triangle (n = 0) is its edges, and a zero edge its
-// corner. Always inlined, so that each search below compiles it for its own instruction set.
+// corner.
 template <class V>
-inline __attribute__((always_inline)) V squared_distances(const V* a, const V* b, const V* c,
-                                                          float x, float y, float z, V& longest2) {
+MIMIC_INLINE V squared_distances(const V* a, const V* b, const V* c, float x, float y, float z,
+                                 V& longest2) {
   typedef int Mask __attribute__((vector_size(sizeof(V))));
   const V zero = {}, one = zero + 1.0f;
   const V ap[3] = {x - a[0], y - a[1], z - a[2]};
@@ -238,23 +277,6 @@ inline __attribute__((always_inline)) V squared_distances(const V* a, const V* b
   const V ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
   const V bc[3] = {c[0] - b[0], c[1] - b[1], c[2] - b[2]};
   const V ca[3] = {a[0] - c[0], a[1] - c[1], a[2] - c[2]};
-  auto dot = [](const V* u, const V* v) { return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]; };
-  auto cross = [](const V* u, const V* v, V* out) {
-    out[0] = u[1] * v[2] - u[2] * v[1];
-    out[1] = u[2] * v[0] - u[0] * v[2];
-    out[2] = u[0] * v[1] - u[1] * v[0];
-  };
-  auto min = [](V u, V v) { return u < v ? u : v; };
-  auto max = [](V u, V v) { return u > v ? u : v; };
-  // The squared distance from p to the segment from s along e, given p - s.
-  auto segment = [&](const V* e, const V* sp) {
-    const V ee = dot(e, e);
-    V t = ee > zero ? dot(sp, e) / ee : zero;
-    t = t < zero ? zero : t;
-    t = t > one ? one : t;
-    const V r[3] = {sp[0] - t * e[0], sp[1] - t * e[1], sp[2] - t * e[2]};
-    return dot(r, r);
-  };
   V n[3], side[3];
   cross(ab, bc, n);  // = (b - a) x (c - a)
   const V nn = dot(n, n);
@@ -267,14 +289,16 @@ inline __attribute__((always_inline)) V squared_distances(const V* a, const V* b
   inside &= dot(n, side) >= zero;
   const V h = dot(n, ap);
   const V plane = h * h / (inside ? nn : one);
-  const V edges = min(min(segment(ab, ap), segment(bc, bp)), segment(ca, cp));
-  longest2 = max(max(dot(ab, ab), dot(bc, bc)), dot(ca, ca));
-  return inside ? min(plane, edges) : edges;
+  const V edges =
+      lane_min(lane_min(segment_squared_distance(ab, ap), segment_squared_distance(bc, bp)),
+               segment_squared_distance(ca, cp));
+  longest2 = lane_max(lane_max(dot(ab, ab), dot(bc, bc)), dot(ca, ca));
+  return inside ? lane_min(plane, edges) : edges;
 }
 
 // The least of a vector's lanes.
 template <class V>
-inline __attribute__((always_inline)) float least_lane(V v) {
+MIMIC_INLINE float least_lane(V v) {
   float m = v[0];
   for (int l = 1; l < static_cast<int>(sizeof(V) / sizeof(float)); ++l) m = std::min(m, v[l]);
   return m;
@@ -283,8 +307,8 @@ inline __attribute__((always_inline)) float least_lane(V v) {
 }  // namespace
 
 template <int kPerTest>
-inline __attribute__((always_inline)) double ClosestPointBvh::search(
-    const Eigen::Vector3d& q, double max_d2, int& triangle, Eigen::Vector3d& weights) const {
+MIMIC_INLINE double ClosestPointBvh::search(const Eigen::Vector3d& q, double max_d2, int& triangle,
+                                            Eigen::Vector3d& weights) const {
   double best = max_d2;
   triangle = -1;
   struct Entry {
