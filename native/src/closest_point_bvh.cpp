@@ -312,8 +312,8 @@ MIMIC_INLINE double ClosestPointBvh::search(const Eigen::Vector3d& q, double max
   double best = max_d2;
   triangle = -1;
   struct Entry {
-    int index;  // an inner node, or a leaf's first triangle
-    int count;  // 0 for an inner node
+    int index;  // an inner node, or a leaf's first packet
+    int count;  // 0 for an inner node, else the leaf's packets
     double d2;
   };
   // Depth-first: at most (width - 1) entries wait per level. Along any path a split by code
