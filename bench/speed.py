@@ -52,8 +52,8 @@ def main():
         # refined head as it comes to that stage (fitted at level 0, subdivided, not yet snapped).
         scan = read_mesh(SCAN)
         t = load_template()
-        options = FitOptions(subdivisions=2)
-        options.dense_options().snap = False  # (the default method's dense settings)
+        options = FitOptions(subdivisions=2).for_template(t)
+        options.dense_options().snap = False  # (the template's default method's dense settings)
         unsnapped = fit(scan, read_landmarks(LANDMARKS), t, options)
         head = unsnapped.vertices_in("scan")
         faces = np.asarray(t.subdivision(2).refined_faces)

@@ -139,6 +139,13 @@ class FitOptions:
         self.landmark_motion_ramp = tuple(ramp)
         return self
 
+    def for_template(self, template: Template) -> "FitOptions":
+        """These options with the method decided: the one chosen, else DEFAULT_METHOD for a
+        template with a morphable model and "nicp" for one without."""
+        if self.method is not None:
+            return self
+        return replace(self, method=DEFAULT_METHOD if template.model_path else "nicp")
+
     def uses_model(self) -> bool:
         """Whether the fit starts from the template's morphable model (from a neutral: its
         expressions on the person's neutral)."""
@@ -152,7 +159,10 @@ class FitOptions:
         return self.dense if self.neutral is None else self.dense_from_neutral
 
     def resolved_method(self) -> Method:
-        m = METHODS[self.method or DEFAULT_METHOD]
+        if self.method is None:
+            raise ValueError("no fitting method chosen yet: FitOptions.for_template(template) "
+                             "picks the template's default")
+        m = METHODS[self.method]
         changes = {k: v for k, v in (("kernel", self.kernel), ("length_scale", self.length_scale),
                                      ("regularization", self.regularization)) if v is not None}
         return replace(m, **changes)
@@ -273,10 +283,8 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     The scan and its landmarks are in the scan's own frame and units; the result is in template
     space, with `FitResult.vertices_in("scan")` for the scan's frame.
     """
-    options = (options or FitOptions()).validated()
     template = template or load_template()
-    if options.method is None:
-        options = replace(options, method=DEFAULT_METHOD if template.model_path else "nicp")
+    options = (options or FitOptions()).validated().for_template(template)
     generic = template
     if options.neutral is not None:
         template = person_template(template, options.neutral)
@@ -310,8 +318,8 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
         return out
 
-    # Read once per template and process (70 ms in `bench/run speed`), before anything else can
-    # fail late.
+    # Read once per template and process (68-98 ms in `./mimic fit` on S1dense), before anything
+    # else can fail late.
     model = clock("load_model", generic.morphable_model) if wants_model else None
 
     # 1. Registration, then the landmarks' consistency; a mis-picked point is left out of both.
@@ -340,10 +348,11 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         targets = shrink_landmark_motion(template, targets, options.landmark_motion_ramp)
     excluded = check.inconsistent if check else ()
     dense = surface = model_fit = None
-    shaped = template  #: the template in the shape the dense stage keeps
-    if model is not None:
+    if model is not None or last >= STAGES.index("dense"):
         report(progress, "scan search structure", 0.2)
         surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
+    shaped = template  #: the template in the shape the dense stage keeps
+    if model is not None:
         report(progress, "morphable model", 0.25)
         # From a neutral, the person is known: only the model's expressions are fitted, on the
         # neutral's shape (the model's offsets add to any identity). The model's own scale
@@ -359,7 +368,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         shaped = template.with_shape(vertices)
         stages.append("sparse")
     elif last >= STAGES.index("sparse"):
-        report(progress, "rbf warp", 0.2)
+        report(progress, "rbf warp", 0.25)
         sp = clock("rbf", sparse_fit, template, targets, kernel=method.kernel,
                    length_scale=method.length_scale, regularization=method.regularization,
                    affine=method.affine, exclude=excluded)
@@ -368,9 +377,6 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
 
     # 3. Dense adaptation, and Loop subdivision with stencils cached on the template.
     if last >= STAGES.index("dense"):
-        if surface is None:
-            report(progress, "scan search structure", 0.3)
-            surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
         if method.dense == "nicp":
             report(progress, "non-rigid ICP", 0.35)
             # The refined template's stencils and topology do not depend on the scan: build them

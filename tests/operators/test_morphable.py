@@ -122,6 +122,18 @@ def test_a_template_without_a_model_says_which_method_to_use():
         face.morphable_model()
 
 
+def test_the_default_method_follows_the_template(template):
+    # One place decides it (FitOptions.for_template, which fit() calls): the model where the
+    # template has one, nicp where it has none; a method chosen is kept; and nothing guesses
+    # before the template is known.
+    assert FitOptions().for_template(template).method == "model"
+    assert FitOptions().for_template(load_template("mediapipe_face")).method == "nicp"
+    assert FitOptions(method="thesis").for_template(template).method == "thesis"
+    assert FitOptions().for_template(template).dense_options().landmark_weight == 0.1
+    with pytest.raises(ValueError, match="no fitting method chosen yet"):
+        FitOptions().dense_options()
+
+
 def test_a_model_of_another_head_is_refused(tmp_path, template):
     path = template.model_path
     with np.load(path) as f:
