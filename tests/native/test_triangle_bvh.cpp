@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <functional>
 #include <limits>
+#include <string>
 
 #include "fixtures.h"
 #include "mimic/errors.h"
@@ -105,7 +106,8 @@ namespace {
 // where it can, and four (MIMIC_NO_AVX2 set). The search is chosen when a BVH's point structure
 // is built, which is inside `test`.
 void with_each_search_width(const std::function<void()>& test) {
-  const bool avx2 = closest_point_lanes() == 8;
+  const char* const given = std::getenv("MIMIC_NO_AVX2");  // the caller's, put back after
+  const std::string kept = given ? given : "";
   setenv("MIMIC_NO_AVX2", "1", 1);
   EXPECT_EQ(closest_point_lanes(), 4);
   {
@@ -113,9 +115,11 @@ void with_each_search_width(const std::function<void()>& test) {
     test();
   }
   unsetenv("MIMIC_NO_AVX2");
-  if (!avx2) return;
-  SCOPED_TRACE("eight triangles at once");
-  test();
+  if (closest_point_lanes() == 8) {
+    SCOPED_TRACE("eight triangles at once");
+    test();
+  }
+  if (given) setenv("MIMIC_NO_AVX2", kept.c_str(), 1);
 }
 
 // The reference: the distance from p to the nearest of all the triangles, each measured in
