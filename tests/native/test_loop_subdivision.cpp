@@ -5,6 +5,7 @@
 #include "fixtures.h"
 #include "mimic/errors.h"
 #include "mimic/loop_subdivision.h"
+#include "refusals.h"
 
 namespace mimic {
 namespace {
@@ -78,12 +79,7 @@ TEST(LoopSubdivision, OpenMeshWithBoundaryStaysPlanar) {
 TEST(LoopSubdivision, RefusesNonTrianglesAndBadTopology) {
   Faces quads(1, 4);
   quads << 0, 1, 2, 3;
-  try {
-    LoopSubdivision loop(4, quads, 1);
-    FAIL() << "no exception";
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("triangulate"), std::string::npos) << e.what();
-  }
+  testing::expect_refused([&] { LoopSubdivision loop(4, quads, 1); }, {"triangulate"});
   const Triangles f = icosahedron_faces();
   EXPECT_THROW(LoopSubdivision(12, f, 4), InvalidInput);
   EXPECT_THROW(LoopSubdivision(12, f, -1), InvalidInput);

@@ -7,6 +7,7 @@
 #include "fixtures.h"
 #include "mimic/errors.h"
 #include "mimic/procrustes.h"
+#include "refusals.h"
 
 namespace mimic {
 namespace {
@@ -85,11 +86,8 @@ TEST(Procrustes, RefusesBadInput) {
   Eigen::VectorXd w = Eigen::VectorXd::Ones(a.rows());
   w[0] = -1.0;
   EXPECT_THROW(procrustes(a, a, w), InvalidInput);
-  try {
-    procrustes(a.topRows(2), a.topRows(2));
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("at least 3"), std::string::npos) << e.what();
-  }
+  // (This one used to pass when nothing was thrown.)
+  testing::expect_refused([&] { procrustes(a.topRows(2), a.topRows(2)); }, {"at least 3"});
 }
 
 TEST(RobustProcrustes, NamesTheMisplacedPairAndIgnoresIt) {

@@ -6,6 +6,7 @@
 #include "fixtures.h"
 #include "mimic/errors.h"
 #include "mimic/rbf_warp.h"
+#include "refusals.h"
 
 namespace mimic {
 namespace {
@@ -35,14 +36,7 @@ TEST(RbfKernel, NamesRoundTripAndUnknownNamesAreListed) {
   for (const auto& name : rbf_kernel_names()) {
     EXPECT_EQ(rbf_kernel_name(rbf_kernel_from_name(name)), name);
   }
-  try {
-    rbf_kernel_from_name("cubic");
-    FAIL() << "no exception";
-  } catch (const InvalidInput& e) {
-    const std::string msg = e.what();
-    EXPECT_NE(msg.find("'cubic'"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("thin_plate"), std::string::npos) << msg;
-  }
+  testing::expect_refused([] { rbf_kernel_from_name("cubic"); }, {"'cubic'", "thin_plate"});
 }
 
 TEST(RbfWarp, InterpolatesAtTheCentresForEveryKernel) {
@@ -122,13 +116,7 @@ TEST(RbfWarp, RefusesBadCentres) {
   const Points d = bumps(c);
   Points dup = c;
   dup.row(6) = dup.row(1);
-  try {
-    RbfWarp w(dup, d);
-    FAIL() << "no exception";
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find("centres 1 and 6 coincide"), std::string::npos)
-        << e.what();
-  }
+  testing::expect_refused([&] { RbfWarp w(dup, d); }, {"centres 1 and 6 coincide"});
   Points flat = c;
   flat.col(2).setZero();
   EXPECT_THROW(RbfWarp(flat, d), InvalidInput);

@@ -8,6 +8,7 @@
 #include "fixtures.h"
 #include "mimic/errors.h"
 #include "mimic/shape_model_fit.h"
+#include "refusals.h"
 
 namespace mimic {
 namespace {
@@ -132,62 +133,51 @@ TEST(ShapeModelFit, KeepsItsCoefficientsInTheirBounds) {
   EXPECT_GT(r.iterations.back().rms_plane, 1e-3);  // it cannot reach the scan, and says so
 }
 
-// Runs `call`, which must throw InvalidInput with `part` in its message.
-template <class F>
-void expect_refused(F call, const std::string& part) {
-  try {
-    call();
-    ADD_FAILURE() << "accepted; expected an error with \"" << part << "\"";
-  } catch (const InvalidInput& e) {
-    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-  }
-}
-
 TEST(ShapeModelFit, RefusesBadInput) {
   const BowlAndSaddle s;
   const Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Ones();
   const ShapeModelFitOptions o;
   const Mask all = Mask::Constant(s.base.rows(), true);
-  expect_refused(
+  testing::expect_refused(
       [&] {
         fit_shape_model(s.base, s.basis.topRows(30), Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
                         all, *s.scan, s.landmarks, o);
       },
-      "the basis (3 rows a vertex) has 30 entries, needs 363");
-  expect_refused(
+      {"the basis (3 rows a vertex) has 30 entries, needs 363"});
+  testing::expect_refused(
       [&] {
         fit_shape_model(s.base, s.basis, Eigen::Vector3d::Ones(), lo, lo, hi, s.faces, all, *s.scan,
                         s.landmarks, o);
       },
-      "column_scale has 3 entries, needs 2");
-  expect_refused(
+      {"column_scale has 3 entries, needs 2"});
+  testing::expect_refused(
       [&] {
         fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
                         Mask::Constant(s.base.rows(), false), *s.scan, s.landmarks, o);
       },
-      "no vertex is in the fitted region");
+      {"no vertex is in the fitted region"});
   // Landmarks checked as the ICP checks them (one rule, LandmarkConstraints::validate).
   LandmarkConstraints nan_target = s.landmarks, off_mesh = s.landmarks;
   nan_target.targets(0, 1) = std::numeric_limits<double>::quiet_NaN();
   off_mesh.corners(0, 2) = static_cast<int>(s.base.rows());
   for (const auto& [bad, part] :
-       {std::pair{nan_target, "landmark targets contains NaN"},
-        std::pair{off_mesh, "a landmark refers to a vertex outside the template"}}) {
-    expect_refused(
+       {std::pair{nan_target, std::string("landmark targets contains NaN")},
+        std::pair{off_mesh, std::string("a landmark refers to a vertex outside the template")}}) {
+    testing::expect_refused(
         [&] {
           fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all,
                           *s.scan, bad, o);
         },
-        part);
+        {part});
   }
   Points far = s.base;
   far.col(2).array() += 100.0;  // nothing within reach: no matches (and no landmarks to hold)
-  expect_refused(
+  testing::expect_refused(
       [&] {
         fit_shape_model(far, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all, *s.scan,
                         LandmarkConstraints{}, o);
       },
-      "found only 0 matches");
+      {"found only 0 matches"});
 }
 
 }  // namespace
