@@ -21,16 +21,6 @@ namespace {
 
 constexpr float kHuge = 1e30f;
 
-// The 10 low bits of x spread out to every third bit: one axis of a 30-bit Morton code.
-std::uint32_t spread_bits(std::uint32_t x) {
-  x &= 0x3ffu;
-  x = (x | (x << 16)) & 0x030000ffu;
-  x = (x | (x << 8)) & 0x0300f00fu;
-  x = (x | (x << 4)) & 0x030c30c3u;
-  x = (x | (x << 2)) & 0x09249249u;
-  return x;
-}
-
 // Runs longer than this are built as tasks of their own, near the root.
 constexpr int kTaskSize = 1 << 14;
 
@@ -79,7 +69,7 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
                              3.0);
       const auto cell =
           static_cast<std::uint32_t>(std::clamp((c - lo[k]) * scale + 0.5f, 0.0f, 1023.0f));
-      code |= spread_bits(cell) << k;
+      code |= morton_axis(cell) << k;
     }
     key[static_cast<size_t>(f)] = (std::uint64_t{code} << 32) | static_cast<std::uint32_t>(f);
   }

@@ -1,7 +1,7 @@
 #pragma once
-// A parallel radix sort of 64-bit words by some of their bits, for the spatial orders of the
-// closest-point search (the scan's triangles along a Morton curve, and the queries). Private to
-// the core's sources.
+// The spatial orders of the closest-point search (the scan's triangles and the queries, each
+// along a Morton curve): the curve's codes, and a parallel radix sort of 64-bit words by some
+// of their bits. Private to the core's sources.
 
 #include <omp.h>
 
@@ -11,6 +11,17 @@
 #include <vector>
 
 namespace mimic::detail {
+
+/// The 10 low bits of x spread out to every third bit: one axis of a 30-bit Morton code (axis
+/// k's shifted left by k).
+inline std::uint32_t morton_axis(std::uint32_t x) {
+  x &= 0x3ffu;
+  x = (x | (x << 16)) & 0x030000ffu;
+  x = (x | (x << 8)) & 0x0300f00fu;
+  x = (x | (x << 4)) & 0x030c30c3u;
+  x = (x | (x << 2)) & 0x09249249u;
+  return x;
+}
 
 /// Sorts key[0, n) by bits [low, low + passes * digit_bits) of each word, stably (words equal
 /// there keep their order), least significant digit first; scratch holds n words. On return

@@ -40,8 +40,8 @@ bool intersect_exact(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const E
 }
 
 // An order of the queries in which neighbours in space are neighbours in time: a radix sort
-// by the Morton code of a 64^3 grid over their bounding box. Coherent queries traverse the BVH
-// through warm caches (about 1.6 times faster for a mesh's vertices).
+// by the Morton code of a 64^3 grid over their bounding box (18 of the curve's 30 bits). Coherent
+// queries traverse the BVH through warm caches (about 1.6 times faster for a mesh's vertices).
 std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
   const Eigen::Index n = q.rows();
   std::vector<Eigen::Index> order(static_cast<size_t>(n));
@@ -58,13 +58,13 @@ std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
   std::unique_ptr<std::uint64_t[]> scratch(new std::uint64_t[static_cast<size_t>(n)]);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index i = 0; i < n; ++i) {
-    std::uint64_t code = 0;
+    std::uint32_t code = 0;
     for (int d = 0; d < 3; ++d) {
       const auto c = static_cast<std::uint32_t>(
           std::clamp((q(i, d) - lo[d]) * scale + 0.5, 0.0, static_cast<double>((1 << kBits) - 1)));
-      for (int b = 0; b < kBits; ++b) code |= std::uint64_t{(c >> b) & 1u} << (3 * b + d);
+      code |= detail::morton_axis(c) << d;
     }
-    key[static_cast<size_t>(i)] = code << 32 | static_cast<std::uint64_t>(i);
+    key[static_cast<size_t>(i)] = std::uint64_t{code} << 32 | static_cast<std::uint64_t>(i);
   }
   std::uint64_t *sorted = key.get(), *spare = scratch.get();
   detail::radix_sort(sorted, spare, static_cast<size_t>(n), 32, 2, 3 * kBits / 2);
