@@ -156,7 +156,9 @@ ShapeModelFitResult fit_shape_model(const PointsRef& base, const ShapeBasisRef& 
       ok.push_back(i);
       r.push_back(hits.normals.row(i).dot(hits.points.row(i) - x.row(i)));
     }
-    if (o.trim_deviations > 0.0 && r.size() > 10) {
+    // (Trimmed only when there are more matches than the fewest a step may use, so that the
+    // median and its deviation mean something.)
+    if (o.trim_deviations > 0.0 && static_cast<Eigen::Index>(r.size()) > kMinMatches) {
       const double med = median(r);
       std::vector<double> dev(r.size());
       for (size_t j = 0; j < r.size(); ++j) dev[j] = std::abs(r[j] - med);
