@@ -318,7 +318,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
         return out
 
-    # Read once per template and process (68-98 ms in `./mimic fit` on S1dense), before anything
+    # Read once per template and process (64-98 ms in `./mimic fit` on S1dense), before anything
     # else can fail late.
     model = clock("load_model", generic.morphable_model) if wants_model else None
 
