@@ -11,6 +11,8 @@ from conftest import ROOT, SCANS, run_blender
 from mimic.operators import read_mesh
 
 MIMIC = str(ROOT / "mimic")
+#: The interpreter Debian's Blender runs on, with the NumPy it sees.
+BLENDER_PYTHON = "/usr/bin/python3"
 SCAN = str(SCANS / "S2_small_smile.ply.xz")
 LANDMARKS = str(SCANS / "S2_small_smile_landmarks.json")
 
@@ -107,13 +109,23 @@ def test_register_and_subdivide_commands(tmp_path):
 
 @pytest.mark.skipif(shutil.which("blender") is None, reason="Blender is not installed")
 def test_the_same_command_inside_blender(tmp_path):
+    """Blender runs the command on the interpreter and NumPy it was built with, so the reference
+    is the command line on that same interpreter, whichever Python runs this test (the NumPy 2
+    tier runs it too). With one NumPy and one core on both sides the results are the same
+    bytes: what this checks is Blender's side of the command line, not NumPy's rounding."""
     out_py, out_bl = tmp_path / "py.ply", tmp_path / "bl.ply"
-    assert run("fit", SCAN, "-l", LANDMARKS, "-o", str(out_py), "-q").returncode == 0
+    probe = run_blender("--python-expr", "import sys, numpy; print('numpy', numpy.__version__, "
+                        "numpy.__file__, sys.version_info[:2])")
+    blender_numpy = next(line for line in probe.stdout.splitlines() if line.startswith("numpy "))
+    python = BLENDER_PYTHON
+    mine = subprocess.run([python, "-c", "import sys, numpy; print('numpy', numpy.__version__, "
+                           "numpy.__file__, sys.version_info[:2])"],
+                          capture_output=True, text=True).stdout.strip()
+    assert mine == blender_numpy, f"Blender runs {blender_numpy}, {python} has {mine}"
+    assert run("fit", SCAN, "-l", LANDMARKS, "-o", str(out_py), "-q", python=python).returncode == 0
     r = run_blender("--python", MIMIC, "--", "fit", SCAN, "-l", LANDMARKS, "-o", str(out_bl), "-q")
     assert r.returncode == 0, r.stdout + r.stderr
-    # The same pipeline: equal up to the order of floating-point sums in threaded code (3e-13 mm
-    # here, now that the model's fit runs in the core and not in each interpreter's NumPy).
-    assert np.abs(read_mesh(out_bl).vertices - read_mesh(out_py).vertices).max() < 1e-6
+    assert out_bl.read_bytes() == out_py.read_bytes()
     r = run_blender("--python", MIMIC, "--", "fit", "/no/such/scan.ply", "-l", LANDMARKS,
                     "-o", str(out_bl))
     assert r.returncode == 2 and "no mesh file" in r.stderr
