@@ -1,6 +1,8 @@
 #pragma once
 #include <pybind11/pybind11.h>
 
+#include "index_arrays.h"
+
 namespace mimic::python {
 
 void bind_registration(pybind11::module_& m);

@@ -39,7 +39,7 @@ KdTree::KdTree(const PointsRef& points, int leaf_size) : points_(points) {
   const std::string where = "KdTree";
   if (points_.rows() == 0) throw InvalidInput(where + ": no points to index");
   if (leaf_size < 1) throw InvalidInput(where + ": leaf_size must be at least 1");
-  detail::require_finite(points_, where, "points");
+  detail::require_coordinates(points_, where, "points");
   index_ = std::make_unique<Index>(&points_, leaf_size);
 }
 
@@ -49,7 +49,7 @@ KdTree& KdTree::operator=(KdTree&&) noexcept = default;
 
 void KdTree::nearest(const PointsRef& queries, Eigen::VectorXi& indices,
                      Eigen::VectorXd& distances) const {
-  detail::require_finite(queries, "KdTree::nearest", "queries");
+  detail::require_coordinates(queries, "KdTree::nearest", "queries");
   const Eigen::Index n = queries.rows();
   indices.resize(n);
   distances.resize(n);
@@ -73,7 +73,7 @@ void KdTree::knn(const PointsRef& queries, int k, Eigen::MatrixXi& indices,
     throw InvalidInput(where + ": k must be in [1, " + std::to_string(size()) + "], got " +
                        std::to_string(k));
   }
-  detail::require_finite(queries, where, "queries");
+  detail::require_coordinates(queries, where, "queries");
   const Eigen::Index n = queries.rows();
   indices.resize(n, k);
   distances.resize(n, k);

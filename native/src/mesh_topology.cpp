@@ -208,6 +208,7 @@ Eigen::SparseMatrix<double> MeshTopology::graph_laplacian() const {
 }
 
 Points face_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
+  detail::require_triangle_indices(triangles, vertices.rows(), __func__);
   Points n(triangles.rows(), 3);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
@@ -221,6 +222,7 @@ Points face_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
 }
 
 Points vertex_normals(const PointsRef& vertices, const TrianglesRef& triangles) {
+  detail::require_triangle_indices(triangles, vertices.rows(), __func__);
   // Each thread owns a range of vertices: it zeroes them, sums over every face the
   // area-weighted normals that fall on them, and normalises them. No buffer per thread, no
   // wait for the others, and each vertex's sum is taken in face order, the same on any number
@@ -260,6 +262,7 @@ Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef
                        std::to_string(reference.rows()) + " vertices but deformed has " +
                        std::to_string(deformed.rows()));
   }
+  detail::require_triangle_indices(triangles, reference.rows(), __func__);
   const Points a = face_normals(reference, triangles);
   const Points b = face_normals(deformed, triangles);
   Eigen::Index flipped = 0;
@@ -314,7 +317,7 @@ Eigen::VectorXi rings_from_region(const MeshTopology& topology, const Mask& sour
   const std::string where = __func__;
   const Eigen::Index n = topology.num_vertices();
   detail::require_one_per_vertex(sources, n, where, "region");
-  if (max_rings < 0) throw InvalidInput(where + ": max_rings must be non-negative");
+  detail::require_iterations(max_rings, where, "max_rings");
   Eigen::VectorXi rings = Eigen::VectorXi::Constant(n, max_rings + 1);
   std::vector<int> front;
   for (Eigen::Index v = 0; v < n; ++v) {

@@ -19,6 +19,9 @@ void validate(const NonrigidIcpOptions& o, const std::string& where) {
   if (o.stiffness.empty() || o.iterations_per_stage < 1) {
     throw InvalidInput(where + ": needs at least one stiffness stage and one iteration");
   }
+  detail::require_iterations(static_cast<long long>(o.stiffness.size()) * o.iterations_per_stage,
+                             where, "stiffness stages times iterations_per_stage", 1,
+                             detail::kMaxSolverIterations);
   for (double s : o.stiffness) {
     if (!(s >= 0.0) || !std::isfinite(s)) throw InvalidInput(where + ": stiffness must be >= 0");
   }

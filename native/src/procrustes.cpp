@@ -131,6 +131,7 @@ RobustProcrustesResult robust_procrustes(const PointsRef& source, const PointsRe
                        ": tukey_c and outlier_sigmas must be positive and "
                        "max_iterations at least 1");
   }
+  detail::require_iterations(options.max_iterations, where, "max_iterations", 1);
 
   RobustProcrustesResult out;
   static_cast<ProcrustesResult&>(out) = procrustes(source, target, prior, options.fit);

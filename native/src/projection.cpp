@@ -15,10 +15,12 @@ SurfaceHits cylindrical_projection(const TriangleBvh& scan, const PointsRef& ver
                                    const Eigen::Vector3d& axis_point,
                                    const Eigen::Vector3d& axis_direction, double max_distance) {
   const std::string where = __func__;
-  if (!axis_point.allFinite() || !axis_direction.allFinite() || !(axis_direction.norm() > 0.0)) {
-    throw InvalidInput(where + ": the axis needs a finite point and a non-zero direction");
-  }
-  const Eigen::RowVector3d a = axis_direction.normalized().transpose();
+  detail::require_coordinates(vertices, where, "vertices");
+  detail::require_coordinates(axis_point.transpose(), where, "axis_point");
+  detail::require_finite(axis_direction, where, "axis_direction");
+  const double big = axis_direction.cwiseAbs().maxCoeff();
+  if (!(big > 0.0)) throw InvalidInput(where + ": the axis direction is zero");
+  const Eigen::RowVector3d a = (axis_direction / big).normalized().transpose();
   const Eigen::RowVector3d c = axis_point.transpose();
   Points dirs(vertices.rows(), 3);
   for (Eigen::Index i = 0; i < vertices.rows(); ++i) {
@@ -177,7 +179,7 @@ SnapResult snap_to_surface(const PointsRef& vertices, const MeshTopology& topolo
     throw InvalidInput(where + ": " + std::to_string(n) + " vertices for a topology of " +
                        std::to_string(topology.num_vertices()));
   }
-  if (diffusion_passes < 0) throw InvalidInput(where + ": diffusion_passes must be >= 0");
+  detail::require_iterations(diffusion_passes, where, "diffusion_passes");
   if (candidates.size() != 0 && candidates.size() != n) {
     throw InvalidInput(where + ": " + std::to_string(candidates.size()) + " candidate flags for " +
                        std::to_string(n) + " vertices");

@@ -41,6 +41,9 @@ Eigen::VectorXd bounded_least_squares(const Eigen::MatrixXd& h, const Eigen::Vec
   if ((lower.array() > upper.array()).any() || lower.hasNaN() || upper.hasNaN()) {
     throw InvalidInput(where + ": every lower bound must be at most its upper bound");
   }
+  detail::require_finite(h, where, "H");
+  detail::require_finite(g, where, "g");
+  if (k == 0) return Eigen::VectorXd();  // nothing to solve for
   const Eigen::Array<bool, Eigen::Dynamic, 1> fixed = lower.array() == upper.array();
   Eigen::Array<bool, Eigen::Dynamic, 1> held = fixed;
   Eigen::VectorXd at = fixed.select(lower, Eigen::VectorXd::Zero(k));
@@ -102,8 +105,15 @@ ShapeModelFitResult fit_shape_model(const PointsRef& base, const ShapeBasisRef& 
   require_size(upper.size(), k, where, "upper");
   detail::require_one_per_vertex(fitted, n, where, "fitted region");
   detail::require_finite(base, where, "base");
+  detail::require_finite(basis, where, "basis");
+  detail::require_finite(column_scale, where, "column_scale");
+  detail::require_finite(prior, where, "prior");
+  if (lower.hasNaN() || upper.hasNaN() || (lower.array() > upper.array()).any()) {
+    throw InvalidInput(where + ": every lower bound must be at most its upper bound");
+  }
+  detail::require_triangle_indices(triangles, n, where);
   landmarks.validate(n, where);
-  if (o.iterations < 1) throw InvalidInput(where + ": iterations must be at least 1");
+  detail::require_iterations(o.iterations, where, "iterations", 1, detail::kMaxSolverIterations);
   if (fitted.count() == 0) throw InvalidInput(where + ": no vertex is in the fitted region");
   // Unknowns: the coefficients, then a turn, a move and a change of scale.
   const Eigen::Index u = k + 7;

@@ -20,7 +20,7 @@ void check(const PointsRef& vertices, const MeshTopology& topology, const Mask& 
                        " vertices for a topology of " + std::to_string(topology.num_vertices()));
   }
   if (mask.size() != 0) detail::require_one_per_vertex(mask, vertices.rows(), where, "mask");
-  if (iterations < 0) throw InvalidInput(where + ": iterations must be non-negative");
+  detail::require_iterations(iterations, where, "iterations");
   detail::require_finite(vertices, where, "vertices");
 }
 
@@ -72,7 +72,7 @@ Mask border_ring(const MeshTopology& topology, const Mask& region, int width) {
   const std::string where = __func__;
   const Eigen::Index n = topology.num_vertices();
   detail::require_one_per_vertex(region, n, where, "region");
-  if (width < 1) throw InvalidInput(where + ": width must be at least 1");
+  detail::require_iterations(width, where, "width", 1);
   const auto& nb = topology.neighbour_indices();
   Mask ring = Mask::Constant(n, false);
   for (Eigen::Index v = 0; v < n; ++v) {
@@ -313,7 +313,8 @@ Points keep_unfolded_at_folds(const PointsRef& before, const PointsRef& after,
                        " vertices each, got " + std::to_string(before.rows()) + ", " +
                        std::to_string(after.rows()) + " and " + std::to_string(reference.rows()));
   }
-  if (rings < 1 || rounds < 1) throw InvalidInput(where + ": rings and rounds must be >= 1");
+  detail::require_iterations(rings, where, "rings", 1);
+  detail::require_iterations(rounds, where, "rounds", 1);
   const Triangles& tris = topology.triangles();
   const Points ref_normals = face_normals(reference, tris);
   auto unfolded = [&](const Points& x) {

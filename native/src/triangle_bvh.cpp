@@ -141,6 +141,7 @@ TriangleBvh::TriangleBvh(const PointsRef& vertices, const TrianglesRef& triangle
     }
   }
   if (!finite) detail::require_finite(vertices_, where, "vertices");  // throws its message
+  detail::require_coordinates(vertices_, where, "vertices");
   if (!indices_valid) {
     throw InvalidInput(where + ": a triangle refers to a vertex outside [0, " +
                        std::to_string(vertices.rows()) + ")");
@@ -259,7 +260,7 @@ SurfaceHits TriangleBvh::ray_cast(const PointsRef& origins, const PointsRef& dir
     throw InvalidInput(where + ": " + std::to_string(origins.rows()) + " origins but " +
                        std::to_string(directions.rows()) + " directions");
   }
-  detail::require_finite(origins, where, "origins");
+  detail::require_coordinates(origins, where, "origins");
   detail::require_finite(directions, where, "directions");
   if (!(max_distance > 0.0)) throw InvalidInput(where + ": max_distance must be positive");
   const Eigen::Index n = origins.rows();
@@ -284,9 +285,10 @@ SurfaceHits TriangleBvh::ray_cast(const PointsRef& origins, const PointsRef& dir
       valid[l] = 0;
       if (index[l] < 0) continue;
       o[l] = origins.row(index[l]).transpose();
-      const double len = directions.row(index[l]).norm();
-      if (!(len > 0.0)) continue;
-      d[l] = directions.row(index[l]).transpose() / len;
+      // Scaled before the norm, so that no finite direction overflows to a zero one.
+      const double big = directions.row(index[l]).cwiseAbs().maxCoeff();
+      if (!(big > 0.0)) continue;
+      d[l] = (directions.row(index[l]).transpose() / big).normalized();
       valid[l] = -1;
     }
     int best[kPacket];
@@ -354,7 +356,7 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
 SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_distance,
                                         const Eigen::VectorXd& radius_hints) const {
   const std::string where = "TriangleBvh::closest_points";
-  detail::require_finite(queries, where, "queries");
+  detail::require_coordinates(queries, where, "queries");
   if (!(max_distance > 0.0)) throw InvalidInput(where + ": max_distance must be positive");
   const Eigen::Index n = queries.rows();
   if (radius_hints.size() != 0 && radius_hints.size() != n) {

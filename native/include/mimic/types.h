@@ -5,6 +5,8 @@
 /// copy at the binding.
 
 #include <Eigen/Core>
+#include <iomanip>
+#include <sstream>
 #include <string>
 
 namespace mimic {
@@ -36,6 +38,34 @@ void require_finite(const Eigen::DenseBase<Derived>& a, const std::string& where
 void require_one_per_vertex(const Mask& flags, Eigen::Index n, const std::string& where,
                             const std::string& what);
 
+/// The largest coordinate magnitude the core accepts. Embree traces in single precision and the
+/// searches square distances, so far larger finite values overflow there (Embree then aborts the
+/// process); no face scan in any unit comes near it.
+constexpr double kMaxCoordinate = 1e9;
+
+/// Throws InvalidInput unless every entry of `a` is finite and no larger in magnitude than
+/// kMaxCoordinate; the message names the row and suggests the unit.
+template <typename Derived>
+void require_coordinates(const Eigen::DenseBase<Derived>& a, const std::string& where,
+                         const std::string& what);
+
+/// Throws InvalidInput unless every index of `triangles` lies in [0, num_vertices); the message
+/// names the first triangle that does not.
+void require_triangle_indices(const Eigen::Ref<const Eigen::Matrix<int, Eigen::Dynamic, 3,
+                                                                   Eigen::RowMajor>>& triangles,
+                              Eigen::Index num_vertices, const std::string& where,
+                              const std::string& what = "triangles");
+
+/// The most iterations (or passes, rounds, rings) a cheap loop of the core runs, and the most a
+/// solver that rebuilds and factorises a system at each step runs: a count above them is a
+/// mistake, not a request, and would keep the process busy for days.
+constexpr long long kMaxIterations = 10000;
+constexpr long long kMaxSolverIterations = 1000;
+
+/// Throws InvalidInput unless at_least <= `count` <= at_most.
+void require_iterations(long long count, const std::string& where, const std::string& what,
+                        long long at_least = 0, long long at_most = kMaxIterations);
+
 }  // namespace detail
 }  // namespace mimic
 
@@ -48,6 +78,47 @@ void require_finite(const Eigen::DenseBase<Derived>& a, const std::string& where
                     const std::string& what) {
   if (!a.derived().allFinite()) {
     throw InvalidInput(where + ": " + what + " contains NaN or infinity");
+  }
+}
+
+template <typename Derived>
+void require_coordinates(const Eigen::DenseBase<Derived>& a, const std::string& where,
+                         const std::string& what) {
+  require_finite(a, where, what);
+  for (Eigen::Index i = 0; i < a.rows(); ++i) {
+    for (Eigen::Index j = 0; j < a.cols(); ++j) {
+      const double x = static_cast<double>(a.derived()(i, j));
+      if (x > kMaxCoordinate || x < -kMaxCoordinate) {
+        std::ostringstream value;
+        value << std::setprecision(3) << x;
+        throw InvalidInput(where + ": " + what + " row " + std::to_string(i) +
+                           " has a coordinate of " + value.str() +
+                           ", beyond the +-1e9 the core handles (a wrong unit, or a stray point)");
+      }
+    }
+  }
+}
+
+inline void require_triangle_indices(
+    const Eigen::Ref<const Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>>& triangles,
+    Eigen::Index num_vertices, const std::string& where, const std::string& what) {
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = triangles(f, k);
+      if (v < 0 || v >= num_vertices) {
+        throw InvalidInput(where + ": " + what + " row " + std::to_string(f) + " refers to vertex " +
+                           std::to_string(v) + ", outside [0, " + std::to_string(num_vertices) +
+                           ")");
+      }
+    }
+  }
+}
+
+inline void require_iterations(long long count, const std::string& where, const std::string& what,
+                               long long at_least, long long at_most) {
+  if (count < at_least || count > at_most) {
+    throw InvalidInput(where + ": " + what + " is " + std::to_string(count) + ", should lie in [" +
+                       std::to_string(at_least) + ", " + std::to_string(at_most) + "]");
   }
 }
 

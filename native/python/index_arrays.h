@@ -1,0 +1,107 @@
+#pragma once
+// Vertex-index arrays (triangles, faces, landmark corners) as the binding takes them.
+//
+// pybind11's own Eigen caster converts any numpy array it is given with NumPy's forced cast:
+// int64 indices beyond 2^31 wrap silently to small valid-looking ones, and floats are truncated.
+// This caster takes the place of the Eigen one for the core's index types: an int32 C-contiguous
+// array is mapped without a copy, any other integer array is copied after its values are checked
+// to fit, and a float, bool or wrongly shaped array is refused with a ValueError that says what
+// it got. Whether each index names a vertex is the core's check, which knows the vertex count.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <climits>
+#include <memory>
+#include <string>
+
+#include "mimic/types.h"
+
+namespace mimic::python::detail {
+
+namespace py = pybind11;
+
+template <int Cols>
+class IndexArrayCaster {
+ public:
+  using Matrix = Eigen::Matrix<int, Eigen::Dynamic, Cols, Eigen::RowMajor>;
+  using Ref = Eigen::Ref<const Matrix>;
+
+  bool load(py::handle src, bool convert) {
+    py::array a;
+    if (py::isinstance<py::array>(src)) {
+      a = py::reinterpret_borrow<py::array>(src);
+    } else {
+      if (!convert || src.is_none()) return false;
+      a = py::array::ensure(src);
+      if (!a) return false;
+    }
+    const char kind = a.dtype().kind();
+    if (kind != 'i' && kind != 'u') {
+      throw py::value_error("vertex indices should be integers, dtype is " +
+                            std::string(py::str(a.dtype())));
+    }
+    const int columns = Cols == Eigen::Dynamic ? -1 : Cols;
+    const bool shape_ok =
+        a.ndim() == 2 ? (columns < 0 || a.shape(1) == columns) : (a.ndim() == 1 && a.size() == 0);
+    if (!shape_ok) {
+      std::string shape = "(";
+      for (py::ssize_t d = 0; d < a.ndim(); ++d) {
+        shape += (d ? ", " : "") + std::to_string(a.shape(d));
+      }
+      throw py::value_error("vertex indices should have shape (F, " +
+                            (columns < 0 ? std::string("k") : std::to_string(columns)) +
+                            "), shape is " + shape + (a.ndim() == 1 ? ",)" : ")"));
+    }
+    if (a.size() > 0 && !(kind == 'i' && a.itemsize() <= 4) && !(kind == 'u' && a.itemsize() < 4)) {
+      const auto low = a.attr("min")().cast<long long>();
+      const auto high = a.attr("max")().cast<long long>();
+      if (low < INT_MIN || high > INT_MAX) {
+        throw py::value_error("vertex index " + std::to_string(low < INT_MIN ? low : high) +
+                              " does not fit in 32 bits");
+      }
+    }
+    const Eigen::Index rows = a.ndim() == 2 ? a.shape(0) : 0;
+    const Eigen::Index cols = a.ndim() == 2 ? a.shape(1) : (columns < 0 ? 0 : columns);
+    const bool exact = py::isinstance<py::array_t<int>>(a) &&
+                       (a.flags() & py::array::c_style) != 0 && a.ndim() == 2;
+    if (exact) {
+      keep_ = a;
+      ref_ = std::make_unique<Ref>(
+          Eigen::Map<const Matrix>(static_cast<const int*>(a.data()), rows, cols));
+      return true;
+    }
+    auto c = py::array_t<int, py::array::c_style | py::array::forcecast>::ensure(a);
+    if (!c) return false;
+    copy_ = Eigen::Map<const Matrix>(c.data(), rows, cols);
+    ref_ = std::make_unique<Ref>(copy_);
+    return true;
+  }
+
+  operator Ref*() { return ref_.get(); }
+  operator Ref&() { return *ref_; }
+  template <typename T>
+  using cast_op_type = py::detail::cast_op_type<T>;
+
+ private:
+  py::object keep_;
+  Matrix copy_;
+  std::unique_ptr<Ref> ref_;
+};
+
+}  // namespace mimic::python::detail
+
+namespace pybind11::detail {
+
+template <>
+struct type_caster<mimic::TrianglesRef> : mimic::python::detail::IndexArrayCaster<3> {
+  static constexpr auto name = const_name("numpy.ndarray[numpy.int32[m, 3]]");
+};
+
+template <>
+struct type_caster<Eigen::Ref<const mimic::Faces>>
+    : mimic::python::detail::IndexArrayCaster<Eigen::Dynamic> {
+  static constexpr auto name = const_name("numpy.ndarray[numpy.int32[m, k]]");
+};
+
+}  // namespace pybind11::detail
