@@ -1,21 +1,29 @@
 """The command line: ``./mimic <command> ...`` under python3, or inside Blender as
 ``blender -b --python mimic -- <command> ...``.
 
-Exit status: 0 on success, 2 when the input is wrong (the message says what), 1 on any other
-failure.
+Exit status (errors.py has the table): 0 done; 2 the input was wrong (nothing written, the
+message says what); 3 done but judged poor (written and flagged; 0 with --accept-poor); 4 an I/O
+or resource failure (disk full, unwritable, out of memory; nothing half-written); 5 a batch
+with failed items; 1 a bug, with its traceback.
 """
 from __future__ import annotations
 
 import argparse
+import io
+import re
 import sys
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
 
 from . import validate
 from ._native import core
-from .fit import DEFAULT_METHOD, METHODS, STAGES, FitOptions, fit
+from .errors import EXIT_BUG, EXIT_OK, EXIT_POOR, classify
+from .outputs import check_outputs, write_atomic
+from .verdict import judge
+from .fit import DEFAULT_METHOD, METHODS, STAGES, FitOptions, check_landmarks_on_scan, fit
 from .landmarks import read_landmarks
 from .expression import CLONE_METHODS, DEFAULT_CLONE, clone, motion_vectors
 from .mesh_io import Mesh, read_mesh, write_mesh
@@ -61,6 +69,12 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--neutral", type=Path, metavar="NEUTRAL_FIT",
                    help="the person's fitted neutral (any frame): fit this expression scan from "
                         "it, so that what does not move keeps its place")
+    f.add_argument("--person", help="who the scan shows (default: the file name up to its "
+                                     "first underscore)")
+    f.add_argument("--expression", help="what the scan shows, e.g. neutral (default: the file "
+                                         "name after its first underscore)")
+    f.add_argument("--accept-poor", action="store_true",
+                   help="exit 0 even when the fit's own figures judge it poor (exit 3)")
     f.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
 
     r = sub.add_parser("register", help="move a scan into template space by its landmarks")
@@ -107,13 +121,30 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    command = {"fit": _fit, "register": _register, "subdivide": _subdivide,
+               "templates": _templates, "expression": _expression, "clone": _clone}[args.command]
     try:
-        return {"fit": _fit, "register": _register, "subdivide": _subdivide,
-                "templates": _templates, "expression": _expression,
-                "clone": _clone}[args.command](args)
-    except (ValueError, FileNotFoundError) as e:
-        print(f"mimic {args.command}: error: {e}", file=sys.stderr)
-        return 2
+        return command(args)
+    except Exception as e:  # noqa: BLE001 - sorted into the exit statuses below
+        code = classify(e)
+        if code == EXIT_BUG:
+            traceback.print_exc()
+            print(f"mimic {args.command}: internal error (a bug; please report it with the "
+                  f"traceback above): {type(e).__name__}: {e}", file=sys.stderr)
+        else:
+            print(f"mimic {args.command}: error: {e}", file=sys.stderr)
+        return code
+
+
+def person_and_expression(path: Path, person: str | None, expression: str | None):
+    """Who and what a scan shows: as given, else from its name PERSON_EXPRESSION.ext (PERSON is
+    the name up to its first underscore); None where neither says."""
+    stem = path.name
+    for suffix in reversed(path.suffixes):
+        stem = stem[: -len(suffix)] if stem.endswith(suffix) else stem
+    stem = re.sub(r"_landmarks$", "", stem)
+    named_person, _, named_expression = stem.partition("_")
+    return person or named_person or None, expression or named_expression or None
 
 
 def _landmark_names(spec: str | None, template, file_names=None) -> list[str] | None:
@@ -129,6 +160,9 @@ def _landmark_names(spec: str | None, template, file_names=None) -> list[str] | 
 
 def _fit(args) -> int:
     t0 = time.perf_counter()
+    check_outputs({"--out": args.out, "--report": args.report},
+                  {"the scan": args.scan, "--landmarks": args.landmarks, "--neutral": args.neutral})
+    person, expression = person_and_expression(args.scan, args.person, args.expression)
     template = load_template(args.template)
     scan = read_mesh(args.scan)
     lm = read_landmarks(args.landmarks)
@@ -146,12 +180,21 @@ def _fit(args) -> int:
     bar = None if args.quiet else TerminalBar(f"fit {args.scan.name} ")
     result = fit(scan, lm, template, options, progress=bar)
     t1 = time.perf_counter()
-    write_mesh(args.out, result.mesh(args.frame))
+    mesh = result.mesh(args.frame)
+    mesh.meta.update({k: v for k, v in (("person", person), ("expression", expression)) if v})
+    # The verdict needs the report's figures (the quality measures), so they are computed
+    # whether or not the report is written.
+    doc = fit_report(result, frame=args.frame, scan=scan, scan_path=args.scan,
+                     landmarks_path=args.landmarks, output_path=args.out,
+                     timings_ms={"read": t_read}) if result.scan_surface is not None or args.report \
+        else None
+    verdict = judge(doc, expression=expression) if doc is not None else None
+    write_mesh(args.out, mesh)
     t_write = (time.perf_counter() - t1) * 1e3
     if args.report:
-        doc = fit_report(result, frame=args.frame, scan=scan, scan_path=args.scan,
-                         landmarks_path=args.landmarks, output_path=args.out,
-                         timings_ms={"read": t_read, "write": t_write})
+        doc["timings_ms"]["write"] = round(t_write, 3)
+        doc["head"] = {"person": person, "expression": expression, **mesh.meta}
+        doc["verdict"] = verdict.as_dict() if verdict else None
         write_report(args.report, doc)
     reg = result.registration
     outliers = result.landmark_check.inconsistent if result.landmark_check else []
@@ -160,7 +203,15 @@ def _fit(args) -> int:
           + (f"; outlying landmarks: {', '.join(outliers)}" if outliers else ""))
     for w in reg.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    return 0
+    if verdict is None:
+        return EXIT_OK
+    if verdict.ok:
+        print(verdict.summary)
+        return EXIT_OK
+    print(f"warning: {verdict.summary}", file=sys.stderr)
+    for problem in verdict.problems[1:]:
+        print(f"warning: also, {problem}", file=sys.stderr)
+    return EXIT_OK if args.accept_poor else EXIT_POOR
 
 
 def _same_template(meshes, paths, template=None):
@@ -169,16 +220,18 @@ def _same_template(meshes, paths, template=None):
 
 
 def _expression(args) -> int:
+    check_outputs({"--out": args.out}, {"--neutral": args.neutral, "--expression": args.expression})
     neutral, expression = read_mesh(args.neutral), read_mesh(args.expression)
     template = _same_template([neutral, expression], [args.neutral, args.expression],
                               load_template(args.template) if args.template else None)
     mv = motion_vectors(neutral.vertices, expression.vertices, template,
                         stabilise=not args.no_stabilise, confine=not args.whole_head)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     t = mv.stabilisation
-    np.savez_compressed(args.out, motion_vectors=mv.vectors, unstabilised=mv.unstabilised,
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, motion_vectors=mv.vectors, unstabilised=mv.unstabilised,
                         stabilisation=np.asarray(t.matrix()), template=template.name,
                         level=mv.level)
+    write_atomic(args.out, buffer.getvalue())
     d = mv.as_dict()
     print(f"{args.out}: {d['vertices']} motion vectors in the neutral's frame; length median "
           f"{d['length_median']:.2f}, p95 {d['length_p95']:.2f}; stabilisation turned the head "
@@ -189,6 +242,8 @@ def _expression(args) -> int:
 
 def _clone(args) -> int:
     paths = [args.source_neutral, args.source_expression, args.target_neutral]
+    check_outputs({"--out": args.out}, dict(zip(("--source-neutral", "--source-expression",
+                                                 "--target-neutral"), paths)))
     meshes = [read_mesh(p) for p in paths]
     template = _same_template(meshes, paths,
                               load_template(args.template) if args.template else None)
@@ -203,9 +258,13 @@ def _clone(args) -> int:
 
 
 def _register(args) -> int:
+    check_outputs({"--out": args.out, "--report": args.report},
+                  {"the scan": args.scan, "--landmarks": args.landmarks})
     template = load_template(args.template)
     scan = read_mesh(args.scan)
-    reg = register(read_landmarks(args.landmarks), template, robust=not args.plain)
+    landmarks = read_landmarks(args.landmarks)
+    reg = register(landmarks, template, robust=not args.plain)
+    check_landmarks_on_scan(scan, landmarks.subset(reg.names), reg)
     write_mesh(args.out, Mesh(reg.to_template(scan.vertices), scan.faces))
     if args.report:
         write_report(args.report, reg.as_dict())
@@ -215,6 +274,7 @@ def _register(args) -> int:
 
 
 def _subdivide(args) -> int:
+    check_outputs({"--out": args.out}, {"the mesh": args.mesh})
     mesh = read_mesh(args.mesh)
     loop = core.LoopSubdivision(mesh.num_vertices, mesh.faces, validate.integer("level", args.level, low=0, high=3))
     write_mesh(args.out, Mesh(loop.refine(mesh.vertices), loop.refined_faces))

@@ -19,6 +19,7 @@ from . import validate
 from ._native import core
 from .landmarks import Landmarks
 from .template import Template
+from .errors import InputError
 
 #: Bending stiffness, relative, of the template vertices outside the fitted region (inner lips,
 #: nostrils, the back of the head): they move as a piece with their surroundings instead of being
@@ -45,7 +46,7 @@ class DenseOptions:
     def validated(self) -> "DenseOptions":
         s = [validate.scalar("stiffness", x, nonnegative=True) for x in self.stiffness]
         if not s:
-            raise ValueError("`stiffness` needs at least one stage")
+            raise InputError("`stiffness` needs at least one stage")
         self.stiffness = tuple(s)
         validate.integer("iterations_per_stage", self.iterations_per_stage, low=1, high=100)
         validate.scalar("landmark_weight", self.landmark_weight, nonnegative=True)
@@ -67,7 +68,7 @@ class ScanSurface:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray):
         self.vertices = validate.points("scan vertices", vertices)
         if len(faces) == 0:
-            raise ValueError("the scan has no triangles: dense fitting needs a surface, not a "
+            raise InputError("the scan has no triangles: dense fitting needs a surface, not a "
                              "point cloud")
         self.faces = validate.triangles("scan faces", faces, len(self.vertices))
         self.bvh = core.TriangleBvh(self.vertices, self.faces)

@@ -6,13 +6,14 @@ import numpy as np
 
 from . import validate
 from ._native import core
+from .errors import InputError
 
 
 def error_stats(errors: np.ndarray) -> dict:
     """median, p95 and max of per-vertex errors (mm)."""
     e = np.asarray(errors, np.float64)
     if e.size == 0:
-        raise ValueError("no vertices to measure")
+        raise InputError("no vertices to measure")
     return {"median": float(np.median(e)), "p95": float(np.percentile(e, 95)),
             "max": float(e.max()), "count": int(e.size)}
 
@@ -49,7 +50,7 @@ def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: fl
     split instead (for a damaged copy of a scan, the clean scan's split), and is returned.
     """
     if result.scan_surface is None:
-        raise ValueError("fidelity needs a fit whose dense stage ran")
+        raise InputError("fidelity needs a fit whose dense stage ran")
     t = result.template
     truth = validate.points("truth", truth, rows=t.num_vertices)
     mask = t.regions[region]

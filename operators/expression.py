@@ -26,6 +26,7 @@ import numpy as np
 from . import validate
 from ._native import core
 from .template import Template, load_template
+from .errors import InputError
 
 CLONE_METHODS = ("transfer", "thesis", "offsets")
 DEFAULT_CLONE = "transfer"
@@ -52,13 +53,13 @@ def head_level(template: Template, vertices: np.ndarray, name: str = "head") -> 
         if template.subdivision(level).num_refined_vertices == n:
             return level
     counts = ", ".join(str(template.subdivision(k).num_refined_vertices) for k in range(3))
-    raise ValueError(f"`{name}` has {n} vertices, which is no subdivision of template "
+    raise InputError(f"`{name}` has {n} vertices, which is no subdivision of template "
                      f"{template.name} ({counts}, ...): was it fitted to another template?")
 
 
 def _check_pair(a: np.ndarray, b: np.ndarray, name_a: str, name_b: str) -> None:
     if a.shape != b.shape:
-        raise ValueError(f"`{name_a}` has {len(a)} vertices and `{name_b}` {len(b)}: they must "
+        raise InputError(f"`{name_a}` has {len(a)} vertices and `{name_b}` {len(b)}: they must "
                          "share one mesh (fitted to the same template at the same level)")
 
 
@@ -68,7 +69,7 @@ def _rigid_mask(template: Template, level: int, regions) -> np.ndarray:
     if not present and tuple(names) == RIGID_REGIONS:
         present = [r for r in FALLBACK_REGIONS if r in template.regions]
     if not present:
-        raise ValueError(f"template {template.name} has none of the regions {', '.join(names)} "
+        raise InputError(f"template {template.name} has none of the regions {', '.join(names)} "
                          "to stabilise expressions on")
     mask = np.zeros(template.subdivision(level).num_refined_vertices, bool)
     for r in present:
@@ -132,7 +133,7 @@ def motion_vectors(neutral, expression, template: Template | None = None, *,
     try:
         mv = core.motion_vectors(n, e, rigid, stabilise)
     except ValueError as err:
-        raise ValueError(f"motion vectors: {err}") from None
+        raise InputError(f"motion vectors: {err}") from None
     vectors = np.asarray(mv.vectors)
     if confine:
         vectors = confine_motion(template, level, vectors)

@@ -24,6 +24,7 @@ from .morphable import ModelFit, ModelOptions, fit_model
 from .registration import Registration, register
 from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
 from .template import Template, load_template
+from .errors import InputError
 
 #: What `--until` may stop after. The result is always subdivided to the requested level.
 STAGES = ("register", "sparse", "dense")
@@ -134,7 +135,7 @@ class FitOptions:
         ramp = [validate.scalar("landmark_motion_ramp", x, nonnegative=True)
                 for x in self.landmark_motion_ramp]
         if len(ramp) != 2 or ramp[1] < ramp[0]:
-            raise ValueError(f"`landmark_motion_ramp` should be (start, end) with start <= end, "
+            raise InputError(f"`landmark_motion_ramp` should be (start, end) with start <= end, "
                              f"got {self.landmark_motion_ramp!r}")
         self.landmark_motion_ramp = tuple(ramp)
         return self
@@ -160,7 +161,7 @@ class FitOptions:
 
     def resolved_method(self) -> Method:
         if self.method is None:
-            raise ValueError("no fitting method chosen yet: FitOptions.for_template(template) "
+            raise InputError("no fitting method chosen yet: FitOptions.for_template(template) "
                              "picks the template's default")
         m = METHODS[self.method]
         changes = {k: v for k, v in (("kernel", self.kernel), ("length_scale", self.length_scale),
@@ -276,6 +277,45 @@ def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
     return replace(reg, transform=transform)
 
 
+#: The landmarks' median distance to the scan (template mm) above which they are taken to be in
+#: another frame or unit than the scan. Picks lie on the surface, within a scan's spacing.
+LANDMARKS_OFF_SCAN_MM = 10.0
+
+
+def check_landmarks_on_scan(scan: Mesh, landmarks: Landmarks, reg: Registration,
+                            surface: ScanSurface | None = None) -> None:
+    """Refuses landmarks that do not lie on their scan (another frame, another unit, another
+    scan's file), with a message that says which it looks like."""
+    if scan.num_vertices == 0 or len(landmarks) == 0:
+        return
+    picks = reg.to_template(landmarks.positions)
+    if surface is not None:
+        d = surface.distances(picks, 5 * LANDMARKS_OFF_SCAN_MM)
+    else:
+        tree = core.KdTree(reg.to_template(scan.vertices))
+        d = np.asarray(tree.nearest(picks)[1])
+    off = float(np.median(np.where(np.isfinite(d), d, np.inf)))
+    if off <= LANDMARKS_OFF_SCAN_MM:
+        return
+    # Landmarks saved in another unit than the scan sit at the scan's points times a unit's
+    # ratio (the same origin, another scale): look for the ratio that puts them back on it.
+    tree = core.KdTree(scan.vertices)
+    best = None
+    for factor in (10, 0.1, 25.4, 1 / 25.4, 100, 0.01, 1000, 0.001):
+        d = np.asarray(tree.nearest(landmarks.positions * factor)[1])
+        mm = float(np.median(d)) * reg.scale / factor  # scan units to template mm
+        if mm <= LANDMARKS_OFF_SCAN_MM and (best is None or mm < best[0]):
+            best = (mm, factor)
+    where = "more than 50" if not np.isfinite(off) else f"{off:.0f}"
+    if best is not None:
+        raise InputError(
+            f"the landmarks lie {where} mm (median) from the scan's surface, but times "
+            f"{best[1]:.4g} they lie on it ({best[0]:.1f} mm): the landmark file is in another "
+            "unit than the scan; save both in one")
+    raise InputError(f"the landmarks lie {where} mm (median) from the scan's surface, so they "
+                     "are not in the scan's frame: another frame, or another scan's landmarks")
+
+
 def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         options: FitOptions | None = None, progress: ProgressCallback = None) -> FitResult:
     """Fits `template` (the default ICT skin if None) to `scan` guided by `scan_landmarks`.
@@ -289,18 +329,18 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     if options.neutral is not None:
         template = person_template(template, options.neutral)
     if not isinstance(scan, Mesh):
-        raise ValueError(f"`scan` should be a Mesh, got {type(scan).__name__}")
+        raise InputError(f"`scan` should be a Mesh, got {type(scan).__name__}")
     if not isinstance(scan_landmarks, Landmarks):
-        raise ValueError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
+        raise InputError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
     if options.landmarks_used is not None:
         absent = [n for n in options.landmarks_used if n not in scan_landmarks.names]
         if absent:
-            raise ValueError(f"landmarks to use that the landmark file does not have: "
+            raise InputError(f"landmarks to use that the landmark file does not have: "
                              f"{', '.join(absent)}")
         scan_landmarks = scan_landmarks.subset(list(options.landmarks_used))
     unknown = [n for n in scan_landmarks.names if n not in template.landmark_names]
     if unknown:
-        raise ValueError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}"
+        raise InputError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}"
                          " (choose the ones to use with landmarks_used / --landmarks-used)")
     method = options.resolved_method()
     timings: dict[str, float] = {}
@@ -308,7 +348,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     last = STAGES.index(options.until)
     wants_model = options.uses_model() and last >= STAGES.index("sparse")
     if scan.num_faces == 0 and (last >= STAGES.index("dense") or wants_model):
-        raise ValueError("the scan has no triangles: dense fitting and the morphable model need "
+        raise InputError("the scan has no triangles: dense fitting and the morphable model need "
                          "a surface, not a point cloud (for a landmark-only fit use --method nicp "
                          "--until sparse)")
 
@@ -351,6 +391,7 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     if model is not None or last >= STAGES.index("dense"):
         report(progress, "scan search structure", 0.2)
         surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
+    check_landmarks_on_scan(scan, warp_landmarks, reg, surface)
     shaped = template  #: the template in the shape the dense stage keeps
     if model is not None:
         report(progress, "morphable model", 0.25)

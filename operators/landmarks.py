@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from . import validate
+from .errors import InputError, describe_os_error
+from .outputs import write_atomic
 
 #: millimetres per unit, for the units a landmark file may declare.
 UNITS_TO_MM = {"um": 1e-3, "mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "in": 25.4,
@@ -32,7 +34,7 @@ def canonical_units(units: str | None) -> str:
     u = _UNIT_ALIASES.get(u, u)
     if u == UNKNOWN_UNITS or u in UNITS_TO_MM:
         return u
-    raise ValueError(f"unknown units {units!r}; use one of {', '.join(UNITS_TO_MM)} or "
+    raise InputError(f"unknown units {units!r}; use one of {', '.join(UNITS_TO_MM)} or "
                      f"'{UNKNOWN_UNITS}' to let registration find the scale")
 
 
@@ -64,7 +66,7 @@ class Landmarks:
         index = {n: i for i, n in enumerate(self.names)}
         missing = [n for n in names if n not in index]
         if missing:
-            raise ValueError(f"no landmarks named {', '.join(missing)}")
+            raise InputError(f"no landmarks named {', '.join(missing)}")
         rows = [index[n] for n in names]
         return Landmarks(list(names), self.positions[rows], self.units, dict(self.meta))
 
@@ -77,34 +79,41 @@ class Landmarks:
 def read_landmarks(path: str | os.PathLike) -> Landmarks:
     """Reads a landmark JSON file. ValueError names the file and the entry that is wrong."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path} is a folder, not a landmark file")
     if not path.is_file():
         raise FileNotFoundError(f"no landmark file at {path}")
     try:
-        doc = json.loads(path.read_text())
+        doc = json.loads(path.read_bytes().decode("utf-8"))
+    except OSError as e:
+        raise InputError(describe_os_error(e, f"reading {path}")) from e
+    except UnicodeDecodeError:
+        raise InputError(f"{path.name}: not a landmark file (not UTF-8 text; expected JSON like "
+                         '{"units": "mm", "landmarks": [{"name": ..., "position": [x, y, z]}]})') from None
     except json.JSONDecodeError as e:
-        raise ValueError(f"{path.name}: not valid JSON ({e})") from None
+        raise InputError(f"{path.name}: not valid JSON ({e})") from None
     try:
         return landmarks_from_dict(doc)
-    except ValueError as e:
-        raise ValueError(f"{path.name}: {e}") from None
+    except InputError as e:
+        raise InputError(f"{path.name}: {e}") from None
 
 
 def landmarks_from_dict(doc) -> Landmarks:
     if not isinstance(doc, dict) or not isinstance(doc.get("landmarks"), list):
-        raise ValueError("expected an object with a 'landmarks' list")
+        raise InputError("expected an object with a 'landmarks' list")
     names, positions = [], []
     for k, entry in enumerate(doc["landmarks"]):
         if not isinstance(entry, dict) or "name" not in entry or "position" not in entry:
-            raise ValueError(f"landmark {k} needs a 'name' and a 'position'")
+            raise InputError(f"landmark {k} needs a 'name' and a 'position'")
         p = entry["position"]
         if not isinstance(p, (list, tuple)) or len(p) != 3:
-            raise ValueError(f"landmark {entry['name']!r}: position should be [x, y, z], got {p!r}")
+            raise InputError(f"landmark {entry['name']!r}: position should be [x, y, z], got {p!r}")
         try:
             p = [float(x) for x in p]
         except (TypeError, ValueError):
-            raise ValueError(f"landmark {entry['name']!r}: position {p!r} is not numeric") from None
+            raise InputError(f"landmark {entry['name']!r}: position {p!r} is not numeric") from None
         if not np.all(np.isfinite(p)):
-            raise ValueError(f"landmark {entry['name']!r}: position contains NaN or infinity")
+            raise InputError(f"landmark {entry['name']!r}: position contains NaN or infinity")
         names.append(str(entry["name"]))
         positions.append(p)
     meta = {k: v for k, v in doc.items() if k not in ("landmarks", "units")}
@@ -121,9 +130,7 @@ def landmarks_to_dict(lm: Landmarks) -> dict:
 
 
 def write_landmarks(path: str | os.PathLike, lm: Landmarks) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(landmarks_to_dict(lm), indent=1) + "\n")
+    write_atomic(Path(path), (json.dumps(landmarks_to_dict(lm), indent=1) + "\n").encode())
 
 
 def choose_frame(landmarks: Landmarks, surface_points: np.ndarray, frames: dict) -> tuple[str, float]:
@@ -138,7 +145,7 @@ def choose_frame(landmarks: Landmarks, surface_points: np.ndarray, frames: dict)
 
     pts = validate.points("surface_points", surface_points)
     if len(landmarks) == 0:
-        raise ValueError("the landmark file has no landmarks")
+        raise InputError("the landmark file has no landmarks")
     tree = core.KdTree(pts)
     best, best_d = None, np.inf
     for name, m in frames.items():

@@ -11,12 +11,15 @@ import gzip
 import io
 import lzma
 import os
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import validate
+from .errors import InputError, describe_os_error
+from .outputs import write_atomic
 
 _COMPRESSION = {".gz": gzip.decompress, ".xz": lzma.decompress, ".bz2": bz2.decompress}
 _PLY_TYPES = {
@@ -55,36 +58,51 @@ class Mesh:
 
 
 def read_mesh(path: str | os.PathLike) -> Mesh:
-    """Reads a .ply or .obj file (or one of them compressed) into a triangle Mesh.
+    """Reads a .ply or .obj file (or one of them compressed as .gz, .xz or .bz2) into a triangle
+    Mesh.
 
-    Raises ValueError naming the file when it cannot be parsed or holds no vertices, and
-    FileNotFoundError when it does not exist.
+    Raises InputError naming the file when it cannot be read or parsed, is truncated or
+    corrupt, has no known suffix or holds no vertices, and FileNotFoundError when it does not
+    exist.
     """
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path} is a folder, not a mesh file")
     if not path.is_file():
         raise FileNotFoundError(f"no mesh file at {path}")
-    data = path.read_bytes()
     suffixes = [s.lower() for s in path.suffixes]
-    if suffixes and suffixes[-1] in _COMPRESSION:
-        data = _COMPRESSION[suffixes[-1]](data)
-        suffixes = suffixes[:-1]
-    kind = suffixes[-1] if suffixes else ""
+    compression = suffixes[-1] if suffixes and suffixes[-1] in _COMPRESSION else None
+    kind = (suffixes[:-1] if compression else suffixes)[-1:] or [""]
+    kind = kind[0]
+    if not kind:
+        raise InputError(f"{path}: the file name has no suffix to tell its format; Mimic reads "
+                         ".ply and .obj, optionally compressed as .gz, .xz or .bz2")
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise InputError(describe_os_error(e, f"reading {path}")) from e
+    if compression:
+        try:
+            data = _COMPRESSION[compression](data)
+        except (OSError, EOFError, lzma.LZMAError, zlib.error, ValueError) as e:
+            raise InputError(f"{path}: the {compression} compression is corrupt or truncated "
+                             f"({e})") from None
     meta = _read_meta(data)
     try:
         if kind == ".ply":
             vertices, polygons = _read_ply(data)
         elif kind == ".obj":
-            vertices, polygons = _read_obj(data)
+            vertices, polygons = _parsed("the OBJ file", _read_obj, data)
         else:
             vertices, polygons = _read_with_meshio(path, kind)
-    except ValueError as e:
-        raise ValueError(f"{path.name}: {e}") from None
+    except InputError as e:
+        raise InputError(f"{path.name}: {e}") from None
     if len(vertices) == 0:
-        raise ValueError(f"{path.name}: the mesh is empty (no vertices)")
+        raise InputError(f"{path.name}: the mesh is empty (no vertices)")
     try:
         return Mesh(vertices, triangulate(polygons, vertices), meta)
-    except ValueError as e:
-        raise ValueError(f"{path.name}: {e}") from None
+    except InputError as e:
+        raise InputError(f"{path.name}: {e}") from None
 
 
 _META_TAG = "mimic:"
@@ -118,7 +136,8 @@ def _meta_lines(mesh: Mesh) -> list[str]:
 
 
 def write_mesh(path: str | os.PathLike, mesh: Mesh) -> None:
-    """Writes binary little-endian PLY (float64 vertices) or OBJ, chosen by the suffix."""
+    """Writes binary little-endian PLY (float64 vertices) or OBJ, chosen by the suffix,
+    atomically (see outputs.write_atomic)."""
     path = Path(path)
     kind = path.suffix.lower()
     if kind == ".ply":
@@ -126,11 +145,8 @@ def write_mesh(path: str | os.PathLike, mesh: Mesh) -> None:
     elif kind == ".obj":
         payload = _obj_bytes(mesh)
     else:
-        raise ValueError(f"{path.name}: can write .ply or .obj, not {kind or 'a file without suffix'}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
-    tmp.write_bytes(payload)
-    os.replace(tmp, path)  # never leave a half-written mesh under the real name
+        raise InputError(f"{path.name}: can write .ply or .obj, not {kind or 'a file without suffix'}")
+    write_atomic(path, payload)
 
 
 def triangulate(polygons: list[np.ndarray] | np.ndarray, vertices: np.ndarray) -> np.ndarray:
@@ -146,7 +162,7 @@ def triangulate(polygons: list[np.ndarray] | np.ndarray, vertices: np.ndarray) -
         polygons = list(polygons)
     sizes = np.fromiter((len(p) for p in polygons), np.int64, len(polygons))
     if sizes.size and sizes.min() < 3:
-        raise ValueError(f"a face has {int(sizes.min())} corners; faces need at least 3")
+        raise InputError(f"a face has {int(sizes.min())} corners; faces need at least 3")
     if sizes.size and np.all(sizes == 3):
         return np.asarray(polygons, np.int64).reshape(-1, 3)
     quads = [p for p in polygons if len(p) == 4]
@@ -168,7 +184,7 @@ def _split_quads(q: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     if len(q) == 0:
         return np.zeros((0, 3), np.int64)
     if q.min() < 0 or q.max() >= len(v):
-        raise ValueError(f"a face refers to vertex {q.max() if q.max() >= len(v) else q.min()}, "
+        raise InputError(f"a face refers to vertex {q.max() if q.max() >= len(v) else q.min()}, "
                          f"outside [0, {len(v)})")
     d02 = np.linalg.norm(v[q[:, 0]] - v[q[:, 2]], axis=1)
     d13 = np.linalg.norm(v[q[:, 1]] - v[q[:, 3]], axis=1)
@@ -184,7 +200,7 @@ def _split_quads(q: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 def _read_ply(data: bytes):
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
-        raise ValueError("not a PLY file (no 'ply' magic or no 'end_header')")
+        raise InputError("not a PLY file (no 'ply' magic or no 'end_header')")
     body = end + len(b"end_header")
     while body < len(data) and data[body:body + 1] in (b"\r", b" "):
         body += 1
@@ -199,25 +215,38 @@ def _read_ply(data: bytes):
         if tok[0] == "format":
             fmt = tok[1]
         elif tok[0] == "element":
+            if len(tok) < 3 or not tok[2].isdigit():
+                raise InputError(f"a header line {line.strip()!r} has no element count")
             elements.append((tok[1], int(tok[2]), []))
         elif tok[0] == "property":
             if not elements:
-                raise ValueError("a property comes before any element")
+                raise InputError("a property comes before any element")
             if tok[1] == "list":
                 elements[-1][2].append((tok[4], "list", _ply_type(tok[2]), _ply_type(tok[3])))
             else:
                 elements[-1][2].append((tok[2], "scalar", _ply_type(tok[1]), None))
     if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
-        raise ValueError(f"unsupported PLY format {fmt!r}")
+        raise InputError(f"unsupported PLY format {fmt!r}")
     if fmt == "ascii":
-        return _read_ply_ascii(data[body:], elements)
+        return _parsed("the ASCII PLY body", _read_ply_ascii, data[body:], elements)
     order = "<" if fmt == "binary_little_endian" else ">"
     return _read_ply_binary(memoryview(data)[body:], elements, order)
 
 
+def _parsed(what: str, parse, *args):
+    """parse(*args), with the ValueError or IndexError that a malformed text line raises in
+    Python's number parsing turned into an InputError that says where."""
+    try:
+        return parse(*args)
+    except InputError:
+        raise
+    except (ValueError, IndexError) as e:
+        raise InputError(f"{what} has a line that cannot be read ({e})") from None
+
+
 def _ply_type(name: str) -> str:
     if name not in _PLY_TYPES:
-        raise ValueError(f"unknown PLY property type {name!r}")
+        raise InputError(f"unknown PLY property type {name!r}")
     return _PLY_TYPES[name]
 
 
@@ -225,7 +254,7 @@ def _xyz(element_props: list, fields) -> np.ndarray:
     names = [p[0] for p in element_props]
     missing = [c for c in "xyz" if c not in names]
     if missing:
-        raise ValueError(f"the vertex element has no {', '.join(missing)} property")
+        raise InputError(f"the vertex element has no {', '.join(missing)} property")
     return np.stack([np.asarray(fields(c), np.float64) for c in "xyz"], axis=1)
 
 
@@ -233,7 +262,7 @@ def _face_list_name(props: list) -> str:
     for name, kind, _, _ in props:
         if kind == "list" and name in ("vertex_indices", "vertex_index"):
             return name
-    raise ValueError("the face element has no vertex_indices list")
+    raise InputError("the face element has no vertex_indices list")
 
 
 def _read_ply_binary(buf: memoryview, elements, order: str):
@@ -244,7 +273,7 @@ def _read_ply_binary(buf: memoryview, elements, order: str):
         if all(kind == "scalar" for _, kind, _, _ in props):
             dtype = np.dtype([(p[0], order + p[2]) for p in props])
             if at + dtype.itemsize * count > len(buf):
-                raise ValueError(f"the file ends inside the {name} element")
+                raise InputError(f"the file ends inside the {name} element")
             rec = np.frombuffer(buf, dtype, count, at)
             at += dtype.itemsize * count
             if name == "vertex":
@@ -278,6 +307,8 @@ def _fixed_list_records(buf, at, count, props, order):
             if offset + np.dtype(t).itemsize > len(buf):
                 return None
             n = int(np.frombuffer(buf, order + t, 1, offset)[0])
+            if n < 0:
+                return None
             fields.append((name + "__n", order + t))
             fields.append((name, order + it, (n,)) if n > 0 else (name, order + it, (0,)))
             offset += np.dtype(t).itemsize + n * np.dtype(it).itemsize
@@ -293,20 +324,26 @@ def _fixed_list_records(buf, at, count, props, order):
 
 def _walk_records(buf, at, count, props, order):
     rows = []
+
+    def take(dtype, n):
+        nonlocal at
+        size = np.dtype(dtype).itemsize * n
+        if n < 0 or at + size > len(buf):
+            raise InputError("the file ends inside an element (truncated?)" if n >= 0 else
+                             f"a list has a negative length ({n})")
+        out = np.frombuffer(buf, dtype, n, at)
+        at += size
+        return out
+
     for _ in range(count):
         row = {}
         for name, kind, t, it in props:
             if kind == "scalar":
-                row[name] = np.frombuffer(buf, order + t, 1, at)[0]
-                at += np.dtype(t).itemsize
+                row[name] = take(order + t, 1)[0]
             else:
-                n = int(np.frombuffer(buf, order + t, 1, at)[0])
-                at += np.dtype(t).itemsize
-                row[name] = np.frombuffer(buf, order + it, n, at).astype(np.int64)
-                at += n * np.dtype(it).itemsize
+                n = int(take(order + t, 1)[0])
+                row[name] = take(order + it, n).astype(np.int64)
         rows.append(row)
-    if at > len(buf):
-        raise ValueError("the file ends inside an element")
     return rows, at
 
 
@@ -318,7 +355,7 @@ def _read_ply_ascii(body: bytes, elements):
     for name, count, props in elements:
         chunk = lines[row:row + count]
         if len(chunk) < count:
-            raise ValueError(f"the file ends inside the {name} element")
+            raise InputError(f"the file ends inside the {name} element")
         row += count
         if name == "vertex":
             names = [p[0] for p in props]
@@ -372,7 +409,7 @@ def _read_obj(data: bytes):
     try:
         vertices = np.array(verts, np.float64).reshape(-1, 3)
     except ValueError:
-        raise ValueError("a 'v' line has fewer than 3 numbers") from None
+        raise InputError("a 'v' line has fewer than 3 numbers") from None
     return vertices, polygons
 
 
@@ -390,7 +427,7 @@ def _read_with_meshio(path: Path, kind: str):
     try:
         import meshio  # optional: STL, OFF and the rest
     except ImportError:
-        raise ValueError(f"can read .ply and .obj; {kind or 'no suffix'} needs meshio, which is not "
+        raise InputError(f"can read .ply and .obj; {kind or 'no suffix'} needs meshio, which is not "
                          "installed") from None
     m = meshio.read(path)
     polys = [c.data for c in m.cells if c.type in ("triangle", "quad", "polygon")]

@@ -32,6 +32,7 @@ from . import validate
 from ._native import core
 from .dense import landmark_constraints
 from .landmarks import Landmarks
+from .errors import InputError
 
 MODEL_FORMAT = "mimic-morphable-model"
 #: A model's neutral (stored to 0.01 mm) must match its template's vertices within this (mm).
@@ -72,11 +73,11 @@ def load_model(path: str | os.PathLike, template_vertices: np.ndarray,
     model = _read_model(str(Path(path).resolve()))
     v = validate.points("template vertices", template_vertices)
     if len(v) != model.num_vertices:
-        raise ValueError(f"morphable model {model.name!r} has {model.num_vertices} vertices, the "
+        raise InputError(f"morphable model {model.name!r} has {model.num_vertices} vertices, the "
                          f"template {len(v)}")
     off = float(np.abs(model.neutral - v).max())
     if off > NEUTRAL_TOLERANCE_MM:
-        raise ValueError(f"morphable model {model.name!r} was built for another shape than "
+        raise InputError(f"morphable model {model.name!r} was built for another shape than "
                          f"template {template_name} (vertices differ by up to {off:.3g} mm)")
     return model
 
@@ -87,22 +88,22 @@ def _read_model(path: str) -> MorphableModel:
     try:
         with np.load(p) as f:
             if str(f["format"]) != MODEL_FORMAT:
-                raise ValueError(f"not a Mimic morphable model (format {str(f['format'])!r})")
+                raise InputError(f"not a Mimic morphable model (format {str(f['format'])!r})")
             q = float(f["quantum_mm"])
             offsets, names, kinds = f["offsets"], [str(s) for s in f["names"]], f["kinds"]
             name, neutral = str(f["name"]), f["neutral"] * q
     except (OSError, KeyError, ValueError) as e:
-        raise ValueError(f"{p}: cannot read the morphable model ({e})") from None
+        raise InputError(f"{p}: cannot read the morphable model ({e})") from None
     if offsets.ndim != 3 or offsets.shape[1] != 3:
-        raise ValueError(f"{p}: offsets should be (vertices, 3, components), got {offsets.shape}")
+        raise InputError(f"{p}: offsets should be (vertices, 3, components), got {offsets.shape}")
     if not len(names) == len(kinds) == offsets.shape[2]:
-        raise ValueError(f"{p}: {len(names)} names and {len(kinds)} kinds for "
+        raise InputError(f"{p}: {len(names)} names and {len(kinds)} kinds for "
                          f"{offsets.shape[2]} components")
     unknown = set(str(k) for k in kinds) - {"identity", "expression"}
     if unknown:
-        raise ValueError(f"{p}: unknown component kinds {sorted(unknown)}")
+        raise InputError(f"{p}: unknown component kinds {sorted(unknown)}")
     if neutral.shape != (offsets.shape[0], 3):
-        raise ValueError(f"{p}: its neutral has {len(neutral)} vertices, its offsets "
+        raise InputError(f"{p}: its neutral has {len(neutral)} vertices, its offsets "
                          f"{offsets.shape[0]}")
     # float32: the model's 0.01 mm steps need no more, and it halves what each step reads.
     return MorphableModel(name, offsets * np.float32(q), tuple(names), kinds == "expression",

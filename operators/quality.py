@@ -9,6 +9,7 @@ import numpy as np
 from . import validate
 from ._native import core
 from .evaluate import error_stats
+from .errors import InputError
 
 #: Distances beyond this (template mm) count as "no scan here" rather than as an error.
 SEARCH_RADIUS_MM = 20.0
@@ -47,7 +48,7 @@ def _stats(d: np.ndarray) -> dict | None:
 def measure(result, region: str = "face") -> FitQuality:
     """Quality of a FitResult whose dense stage ran (it holds the scan's surface)."""
     if result.scan_surface is None:
-        raise ValueError("the fit has no dense stage, so there is no scan surface to measure "
+        raise InputError("the fit has no dense stage, so there is no scan surface to measure "
                          "against; fit with the dense stage (the default)")
     t = result.template
     mask = t.region(region, result.level) if region in t.regions else np.ones(len(result.vertices), bool)

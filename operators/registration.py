@@ -15,6 +15,7 @@ from . import validate
 from ._native import core
 from .landmarks import UNKNOWN_UNITS, UNITS_TO_MM, Landmarks, nearest_units
 from .template import Template
+from .errors import InputError
 
 #: A landmark is an outlier when its registration residual exceeds this many robust standard
 #: deviations of all residuals and at least this many millimetres. People differ from the
@@ -93,11 +94,26 @@ def match_landmarks(scan_landmarks: Landmarks, template: Template, names=None) -
     wanted = list(scan_landmarks.names) if names is None else list(names)
     unknown = [n for n in wanted if n not in template.landmark_names]
     if unknown:
-        raise ValueError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}")
+        raise InputError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}")
     absent = [n for n in wanted if n not in scan_landmarks.names]
     if absent:
-        raise ValueError(f"landmarks missing from the scan's landmark file: {', '.join(absent)}")
+        raise InputError(f"landmarks missing from the scan's landmark file: {', '.join(absent)}")
     return wanted
+
+
+#: The fewest landmarks a registration takes (README: at least 4, not coplanar).
+MIN_LANDMARKS = 4
+#: Their spread out of their best plane, over their widest spread, at the least. A face's
+#: landmark sets lie far above it; four corners of the eyes and mouth lie on it.
+MIN_DEPTH_RATIO = 0.05
+
+
+def planarity(points: np.ndarray) -> float:
+    """The smallest singular value of the centred points over the largest: 0 for points in one
+    plane, about 0.3-0.6 for the landmarks of a face."""
+    c = points - points.mean(axis=0)
+    s = np.linalg.svd(c, compute_uv=False)
+    return float(s[-1] / s[0]) if len(s) == 3 and s[0] > 0 else 0.0
 
 
 def register(scan_landmarks: Landmarks, template: Template, *, names=None, robust: bool = True,
@@ -110,12 +126,21 @@ def register(scan_landmarks: Landmarks, template: Template, *, names=None, robus
     each used landmark a prior weight. With `robust`, Tukey-reweighted Procrustes names outliers.
     """
     if not isinstance(scan_landmarks, Landmarks):
-        raise ValueError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
+        raise InputError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
     used = match_landmarks(scan_landmarks, template, names)
-    if len(used) < 3:
-        raise ValueError(f"registration needs at least 3 landmarks, got {len(used)}"
-                         + (f" ({', '.join(used)})" if used else ""))
+    if len(used) < MIN_LANDMARKS:
+        raise InputError(f"registration needs at least {MIN_LANDMARKS} landmarks that are not all "
+                         f"in one plane, got {len(used)}" + (f" ({', '.join(used)})" if used else "")
+                         + ": three fix a pose only up to a mirror and nothing else; place more, "
+                         "spread over the face")
     source = scan_landmarks.subset(used).positions
+    depth = planarity(source)
+    if depth < MIN_DEPTH_RATIO:
+        raise InputError(f"the {len(used)} landmarks lie nearly in one plane (their spread out of "
+                         f"it is {100 * depth:.1f}% of their width, at least "
+                         f"{100 * MIN_DEPTH_RATIO:.0f}% is needed), so they do not fix the head's "
+                         "pose and shape in depth; add one off that plane, such as the nose tip "
+                         "(ibug68_30)")
     target = template.landmark_positions(used)
     w = None if weights is None else validate.vector("weights", weights, len(used), nonnegative=True)
     try:
@@ -133,9 +158,9 @@ def register(scan_landmarks: Landmarks, template: Template, *, names=None, robus
     except ValueError as e:
         msg = str(e)
         if "collinear" in msg:
-            raise ValueError(f"the {len(used)} landmarks are collinear (or coincide), so the head's "
+            raise InputError(f"the {len(used)} landmarks are collinear (or coincide), so the head's "
                              f"rotation is undetermined: {', '.join(used)}") from None
-        raise ValueError(f"registration: {msg}") from None
+        raise InputError(f"registration: {msg}") from None
     reg = Registration(r.transform, used, np.asarray(r.residuals), fitted_w, outliers,
                        scan_landmarks.units, robust, bool(r.reflected))
     if scan_landmarks.units != UNKNOWN_UNITS:

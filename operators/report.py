@@ -11,6 +11,7 @@ import numpy as np
 import time
 
 from ._native import core
+from .outputs import write_atomic
 from .fit import FitResult
 from .quality import measure
 
@@ -60,9 +61,8 @@ def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, land
 
 
 def write_report(path: str | os.PathLike, doc: dict) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=1) + "\n")
+    """Writes the report as JSON, atomically (see outputs.write_atomic)."""
+    write_atomic(Path(path), (json.dumps(doc, indent=1) + "\n").encode())
 
 
 def _plain(x):

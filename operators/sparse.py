@@ -10,6 +10,7 @@ from . import validate
 from ._native import core
 from .landmarks import Landmarks
 from .template import Template
+from .errors import InputError
 
 KERNELS = ("thesis", "thin_plate", "biharmonic", "gaussian")
 
@@ -55,11 +56,11 @@ def sparse_fit(template: Template, targets: Landmarks, *, kernel: str = "thesis"
         "vertices", vertices, rows=template.num_vertices)
     unknown = [n for n in targets.names if n not in template.landmark_names]
     if unknown:
-        raise ValueError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}")
+        raise InputError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}")
     excluded = [n for n in targets.names if n in set(exclude)]
     names = [n for n in targets.names if n not in set(exclude)]
     if len(names) < 4:
-        raise ValueError(f"the RBF warp needs at least 4 landmarks, got {len(names)}"
+        raise InputError(f"the RBF warp needs at least 4 landmarks, got {len(names)}"
                          + (f" after leaving out {', '.join(excluded)}" if excluded else ""))
     centres = template.landmark_positions(names, base)
     goal = targets.subset(names).positions
@@ -67,7 +68,7 @@ def sparse_fit(template: Template, targets: Landmarks, *, kernel: str = "thesis"
         warp = core.RbfWarp(centres, goal - centres, kernel, length_scale, regularization,
                             bool(affine))
     except ValueError as e:
-        raise ValueError(f"RBF warp over landmarks {', '.join(names)}: {e}") from None
+        raise InputError(f"RBF warp over landmarks {', '.join(names)}: {e}") from None
     warped = np.asarray(warp.apply(base))
     all_names = list(targets.names)
     before = np.linalg.norm(template.landmark_positions(all_names, base) - targets.positions, axis=1)

@@ -26,6 +26,7 @@ from . import validate
 from ._native import core
 from .landmarks import UNITS_TO_MM, canonical_units
 from .mesh_io import read_mesh
+from .errors import InputError
 
 TEMPLATES_DIR = Path(__file__).resolve().parent.parent / "templates"
 DEFAULT_TEMPLATE = "ict_skin"
@@ -64,16 +65,16 @@ class Template:
         self.landmark_corners = np.asarray(self.landmark_corners, np.int64).reshape(n, 3)
         self.landmark_weights = np.asarray(self.landmark_weights, np.float64).reshape(n, 3)
         if n and (self.landmark_corners.min() < 0 or self.landmark_corners.max() >= len(self.vertices)):
-            raise ValueError(f"template {self.name}: a landmark refers to a vertex outside the mesh")
+            raise InputError(f"template {self.name}: a landmark refers to a vertex outside the mesh")
         for region, m in self.regions.items():
             self.regions[region] = validate.mask(f"region {region!r}", m, len(self.vertices))
         if self.mirror is not None:
             m = np.asarray(self.mirror, np.int64)
             if m.shape != (len(self.vertices),) or m.min() < 0 or m.max() >= len(self.vertices):
-                raise ValueError(f"template {self.name}: the mirror map needs one vertex index per "
+                raise InputError(f"template {self.name}: the mirror map needs one vertex index per "
                                  "vertex")
             if not np.array_equal(m[m], np.arange(len(m))):
-                raise ValueError(f"template {self.name}: the mirror map is not an involution "
+                raise InputError(f"template {self.name}: the mirror map is not an involution "
                                  "(mirror[mirror[i]] != i)")
             self.mirror = m
         self._subdivisions: dict[int, object] = {}
@@ -94,13 +95,13 @@ class Template:
         index = {n: i for i, n in enumerate(self.landmark_names)}
         unknown = [n for n in names if n not in index]
         if unknown:
-            raise ValueError(f"template {self.name} has no landmarks named {', '.join(unknown)}")
+            raise InputError(f"template {self.name} has no landmarks named {', '.join(unknown)}")
         return np.array([index[n] for n in names], np.int64)
 
     def morphable_model(self):
         """The template's MorphableModel (loaded once), or a clear error if it has none."""
         if self.model_path is None:
-            raise ValueError(f"template {self.name} has no morphable model: fit it with the "
+            raise InputError(f"template {self.name} has no morphable model: fit it with the "
                              "nicp method (--method nicp), which needs none")
         from .morphable import load_model  # (morphable imports dense, which imports this)
         return self._cached("model", lambda: load_model(self.model_path, self.vertices, self.name))
@@ -177,7 +178,7 @@ class Template:
         midline. Refined vertices take the vertex nearest to their mirrored position, which on a
         symmetric template is the refined vertex of the mirrored edge."""
         if self.mirror is None:
-            raise ValueError(f"template {self.name} has no mirror map")
+            raise InputError(f"template {self.name} has no mirror map")
         if level == 0:
             return self.mirror
         def make():
@@ -206,7 +207,7 @@ class Template:
         to a region when at least half of its linear parents do (an edge's midpoint joins when
         both of its ends are in, or when one is)."""
         if name not in self.regions:
-            raise ValueError(f"template {self.name} has no region {name!r}; it has "
+            raise InputError(f"template {self.name} has no region {name!r}; it has "
                              f"{', '.join(sorted(self.regions)) or 'none'}")
         base = self.regions[name]
         if level == 0:
@@ -246,10 +247,10 @@ def template_of(recorded: dict, template: "Template | None" = None,
     recorded = {name: t for name, t in recorded.items() if t}
     kinds = set(recorded.values())
     if len(kinds) > 1:
-        raise ValueError("the heads were fitted to different templates: " +
+        raise InputError("the heads were fitted to different templates: " +
                          ", ".join(f"{n} on {t}" for n, t in recorded.items()))
     if template is not None and kinds and template.name not in kinds:
-        raise ValueError(f"{', '.join(recorded)} were fitted to {kinds.pop()}, not to "
+        raise InputError(f"{', '.join(recorded)} were fitted to {kinds.pop()}, not to "
                          f"template {template.name}")
     return template or load_template(kinds.pop() if kinds else default)
 
@@ -273,7 +274,7 @@ def _resolve(name_or_path) -> Path:
     shipped = TEMPLATES_DIR / str(name_or_path) / "template.json"
     if shipped.is_file():
         return shipped.resolve()
-    raise ValueError(f"no template {str(name_or_path)!r}: not a template file or folder, and not "
+    raise InputError(f"no template {str(name_or_path)!r}: not a template file or folder, and not "
                      f"one of the shipped templates ({', '.join(available_templates()) or 'none'})")
 
 
@@ -283,19 +284,19 @@ def _load_cached(path: str) -> Template:
     try:
         doc = json.loads(path.read_text())
     except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not valid JSON ({e})") from None
+        raise InputError(f"{path}: not valid JSON ({e})") from None
     try:
         return template_from_dict(doc, path.parent, path)
     except (ValueError, KeyError, TypeError) as e:
-        raise ValueError(f"{path}: {e}") from None
+        raise InputError(f"{path}: {e}") from None
 
 
 def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Template:
     if doc.get("format") != "mimic-template":
-        raise ValueError("not a Mimic template (\"format\" should be \"mimic-template\")")
+        raise InputError("not a Mimic template (\"format\" should be \"mimic-template\")")
     units = canonical_units(doc.get("units", "mm"))
     if units not in UNITS_TO_MM:
-        raise ValueError("a template must declare its units")
+        raise InputError("a template must declare its units")
     mesh = read_mesh(folder / doc["mesh"])
     vertices = mesh.vertices * UNITS_TO_MM[units]
     n = len(vertices)
@@ -303,24 +304,24 @@ def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Tem
     for k, entry in enumerate(doc.get("landmarks", [])):
         name = entry.get("name")
         if not name:
-            raise ValueError(f"landmark {k} has no name")
+            raise InputError(f"landmark {k} has no name")
         if "vertex" in entry:
             v = int(entry["vertex"])
             if not 0 <= v < n:
-                raise ValueError(f"landmark {name!r}: vertex {v} is outside [0, {n})")
+                raise InputError(f"landmark {name!r}: vertex {v} is outside [0, {n})")
             corners.append([v, v, v])
             weights.append([1.0, 0.0, 0.0])
         elif "triangle" in entry and "barycentric" in entry:
             t = int(entry["triangle"])
             if not 0 <= t < len(mesh.faces):
-                raise ValueError(f"landmark {name!r}: triangle {t} is outside [0, {len(mesh.faces)})")
+                raise InputError(f"landmark {name!r}: triangle {t} is outside [0, {len(mesh.faces)})")
             b = np.asarray(entry["barycentric"], np.float64)
             if b.shape != (3,) or not np.all(np.isfinite(b)) or abs(b.sum() - 1.0) > 1e-6:
-                raise ValueError(f"landmark {name!r}: barycentric should be 3 numbers summing to 1")
+                raise InputError(f"landmark {name!r}: barycentric should be 3 numbers summing to 1")
             corners.append(mesh.faces[t].tolist())
             weights.append(b.tolist())
         else:
-            raise ValueError(f"landmark {name!r} needs a 'vertex', or a 'triangle' and 'barycentric'")
+            raise InputError(f"landmark {name!r} needs a 'vertex', or a 'triangle' and 'barycentric'")
         names.append(name)
         info[name] = {k2: v2 for k2, v2 in entry.items() if k2 not in ("name",)}
     regions, region_info = {}, {}
@@ -329,21 +330,21 @@ def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Tem
         m = np.zeros(n, bool)
         for lo, hi in spec.get("ranges", []):
             if not 0 <= lo <= hi <= n:
-                raise ValueError(f"region {region!r}: range [{lo}, {hi}) is outside [0, {n}]")
+                raise InputError(f"region {region!r}: range [{lo}, {hi}) is outside [0, {n}]")
             m[lo:hi] = True
         idx = np.asarray(spec.get("vertices", []), np.int64)
         if idx.size and (idx.min() < 0 or idx.max() >= n):
-            raise ValueError(f"region {region!r}: a vertex is outside [0, {n})")
+            raise InputError(f"region {region!r}: a vertex is outside [0, {n})")
         m[idx] = True
         regions[region] = m
     sets = {k: list(v) for k, v in doc.get("landmark_sets", {}).items()}
     for set_name, members in sets.items():
         unknown = [m for m in members if m not in names]
         if unknown:
-            raise ValueError(f"landmark set {set_name!r} names unknown landmarks {', '.join(unknown)}")
+            raise InputError(f"landmark set {set_name!r} names unknown landmarks {', '.join(unknown)}")
     model = doc.get("model")
     if model is not None and not (folder / model).is_file():
-        raise ValueError(f"its morphable model {model!r} is missing from {folder}")
+        raise InputError(f"its morphable model {model!r} is missing from {folder}")
     return Template(doc.get("name", folder.name), vertices, mesh.faces, names,
                     np.asarray(corners, np.int64).reshape(-1, 3),
                     np.asarray(weights, np.float64).reshape(-1, 3), regions, sets, info, path,

@@ -10,19 +10,30 @@ import math
 from typing import Iterable, Sequence
 
 import numpy as np
+from .errors import InputError
+
+
+#: The largest coordinate the core handles (its kMaxCoordinate): far beyond any scan in any unit.
+MAX_COORDINATE = 1e9
 
 
 def points(name: str, value, *, rows: int | None = None, min_rows: int = 1) -> np.ndarray:
-    """(N,3) finite float64, C-contiguous."""
+    """(N,3) finite float64 no larger in magnitude than MAX_COORDINATE, C-contiguous."""
     a = _array(name, value, np.float64)
     if a.ndim != 2 or a.shape[1] != 3:
-        raise ValueError(f"`{name}` should have shape (N,3), shape is {a.shape}")
+        raise InputError(f"`{name}` should have shape (N,3), shape is {a.shape}")
     if rows is not None and a.shape[0] != rows:
-        raise ValueError(f"`{name}` should have {rows} rows, it has {a.shape[0]}")
+        raise InputError(f"`{name}` should have {rows} rows, it has {a.shape[0]}")
     if a.shape[0] < min_rows:
-        raise ValueError(f"`{name}` is empty" if a.shape[0] == 0 else
+        raise InputError(f"`{name}` is empty" if a.shape[0] == 0 else
                          f"`{name}` needs at least {min_rows} rows, it has {a.shape[0]}")
     _finite(name, a)
+    big = np.abs(a) > MAX_COORDINATE
+    if big.any():
+        row = int(np.argwhere(big)[0][0])
+        raise InputError(f"`{name}` has a coordinate of {a[row][big[row]][0]:.3g} at row {row}, "
+                         f"beyond the +-{MAX_COORDINATE:.0e} Mimic handles: a stray point, or "
+                         "a wrong unit")
     return a
 
 
@@ -30,16 +41,16 @@ def triangles(name: str, value, num_vertices: int) -> np.ndarray:
     """(F,3) int32 vertex indices in [0, num_vertices), C-contiguous."""
     a = np.asarray(value)
     if a.ndim != 2 or a.shape[1] != 3:
-        raise ValueError(f"`{name}` should have shape (F,3), shape is {a.shape}")
+        raise InputError(f"`{name}` should have shape (F,3), shape is {a.shape}")
     if a.shape[0] == 0:
-        raise ValueError(f"`{name}` is empty: the mesh has no triangles")
+        raise InputError(f"`{name}` is empty: the mesh has no triangles")
     if not np.issubdtype(a.dtype, np.integer):
         if not np.issubdtype(a.dtype, np.floating) or not np.all(np.mod(a, 1) == 0):
-            raise ValueError(f"`{name}` should hold integer vertex indices, dtype is {a.dtype}")
+            raise InputError(f"`{name}` should hold integer vertex indices, dtype is {a.dtype}")
     lo, hi = int(a.min()), int(a.max())
     if lo < 0 or hi >= num_vertices:
         bad = lo if lo < 0 else hi
-        raise ValueError(f"`{name}` refers to vertex {bad}, outside [0, {num_vertices})")
+        raise InputError(f"`{name}` refers to vertex {bad}, outside [0, {num_vertices})")
     return np.ascontiguousarray(a, np.int32)
 
 
@@ -47,10 +58,10 @@ def vector(name: str, value, length: int, *, nonnegative: bool = False) -> np.nd
     """(length,) finite float64."""
     a = _array(name, value, np.float64)
     if a.shape != (length,):
-        raise ValueError(f"`{name}` should have shape ({length},), shape is {a.shape}")
+        raise InputError(f"`{name}` should have shape ({length},), shape is {a.shape}")
     _finite(name, a)
     if nonnegative and np.any(a < 0):
-        raise ValueError(f"`{name}` should be non-negative, its minimum is {a.min():g}")
+        raise InputError(f"`{name}` should be non-negative, its minimum is {a.min():g}")
     return a
 
 
@@ -58,16 +69,16 @@ def mask(name: str, value, length: int) -> np.ndarray:
     """(length,) bool."""
     a = np.asarray(value)
     if a.shape != (length,):
-        raise ValueError(f"`{name}` should have shape ({length},), shape is {a.shape}")
+        raise InputError(f"`{name}` should have shape ({length},), shape is {a.shape}")
     if a.dtype != np.bool_:
-        raise ValueError(f"`{name}` should be a boolean mask, dtype is {a.dtype}")
+        raise InputError(f"`{name}` should be a boolean mask, dtype is {a.dtype}")
     return a
 
 
 def matrix4(name: str, value) -> np.ndarray:
     a = _array(name, value, np.float64)
     if a.shape != (4, 4):
-        raise ValueError(f"`{name}` should have shape (4,4), shape is {a.shape}")
+        raise InputError(f"`{name}` should have shape (4,4), shape is {a.shape}")
     _finite(name, a)
     return a
 
@@ -77,31 +88,31 @@ def scalar(name: str, value, *, positive: bool = False, nonnegative: bool = Fals
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"`{name}` should be a number, got {value!r}") from None
+        raise InputError(f"`{name}` should be a number, got {value!r}") from None
     if not math.isfinite(x):
-        raise ValueError(f"`{name}` should be finite, got {x}")
+        raise InputError(f"`{name}` should be finite, got {x}")
     if positive and not x > 0:
-        raise ValueError(f"`{name}` should be positive, got {x:g}")
+        raise InputError(f"`{name}` should be positive, got {x:g}")
     if nonnegative and x < 0:
-        raise ValueError(f"`{name}` should be non-negative, got {x:g}")
+        raise InputError(f"`{name}` should be non-negative, got {x:g}")
     if (low is not None and x < low) or (high is not None and x > high):
-        raise ValueError(f"`{name}` should lie in {_interval(low, high)}, got {x:g}")
+        raise InputError(f"`{name}` should lie in {_interval(low, high)}, got {x:g}")
     return x
 
 
 def integer(name: str, value, *, low: int | None = None, high: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"`{name}` should be an integer, got {value!r}")
+        raise InputError(f"`{name}` should be an integer, got {value!r}")
     v = int(value)
     if (low is not None and v < low) or (high is not None and v > high):
-        raise ValueError(f"`{name}` should lie in {_interval(low, high)}, got {v}")
+        raise InputError(f"`{name}` should lie in {_interval(low, high)}, got {v}")
     return v
 
 
 def choice(name: str, value, choices: Iterable[str]) -> str:
     options = list(choices)
     if value not in options:
-        raise ValueError(f"`{name}` should be one of {', '.join(options)}; got {value!r}")
+        raise InputError(f"`{name}` should be one of {', '.join(options)}; got {value!r}")
     return value
 
 
@@ -110,7 +121,7 @@ def names(name: str, value: Sequence[str]) -> list[str]:
     seen: set[str] = set()
     dup = sorted({v for v in out if v in seen or seen.add(v)})
     if dup:
-        raise ValueError(f"`{name}` repeats {', '.join(dup)}")
+        raise InputError(f"`{name}` repeats {', '.join(dup)}")
     return out
 
 
@@ -122,11 +133,11 @@ def _interval(low, high) -> str:
 
 def _array(name: str, value, dtype) -> np.ndarray:
     if value is None:
-        raise ValueError(f"`{name}` is missing (None)")
+        raise InputError(f"`{name}` is missing (None)")
     try:
         return np.ascontiguousarray(value, dtype)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"`{name}` could not be read as {np.dtype(dtype).name} numbers: {e}") from None
+        raise InputError(f"`{name}` could not be read as {np.dtype(dtype).name} numbers: {e}") from None
 
 
 def _finite(name: str, a: np.ndarray) -> None:
@@ -134,4 +145,4 @@ def _finite(name: str, a: np.ndarray) -> None:
     if bad.any():
         where = np.argwhere(bad)[0]
         at = f"row {where[0]}" if a.ndim == 2 else f"index {where[0]}"
-        raise ValueError(f"`{name}` contains NaN or infinity ({int(bad.sum())} values, first at {at})")
+        raise InputError(f"`{name}` contains NaN or infinity ({int(bad.sum())} values, first at {at})")

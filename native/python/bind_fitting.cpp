@@ -47,11 +47,11 @@ void bind_fitting(py::module_& m) {
            py::arg("triangles"), py::call_guard<py::gil_scoped_release>())
       .def(
           "fit",
-          [](const NonrigidIcp& icp, const PointsRef& initial, const Points& reference,
-             const TriangleBvh& scan, const TrianglesRef& corners, const Points& weights,
-             const Points& targets, const Mask& candidates, const NonrigidIcpOptions& options) {
+          [](const NonrigidIcp& icp, const PointsRef& initial, const PointsRef& reference,
+             const TriangleBvh& scan, const TrianglesRef& corners, const PointsRef& weights,
+             const PointsRef& targets, const Mask& candidates, const NonrigidIcpOptions& options) {
             py::gil_scoped_release release;
-            return icp.fit(initial, reference, scan, LandmarkConstraints{Eigen::MatrixXi(corners), weights, targets},
+            return icp.fit(initial, reference, scan, LandmarkConstraints{Eigen::MatrixXi(corners), Points(weights), Points(targets)},
                            candidates, options);
           },
           py::arg("initial"), py::arg("reference"), py::arg("scan"), py::arg("landmark_corners"),
@@ -89,11 +89,11 @@ void bind_fitting(py::module_& m) {
       [](const PointsRef& base, const ShapeBasisRef& basis, const Eigen::VectorXd& column_scale,
          const Eigen::VectorXd& prior, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
          const TrianglesRef& triangles, const Mask& fitted, const TriangleBvh& scan,
-         const TrianglesRef& corners, const Points& weights, const Points& targets,
+         const TrianglesRef& corners, const PointsRef& weights, const PointsRef& targets,
          const ShapeModelFitOptions& options) {
         py::gil_scoped_release release;
         return fit_shape_model(base, basis, column_scale, prior, lower, upper, triangles, fitted,
-                               scan, LandmarkConstraints{Eigen::MatrixXi(corners), weights, targets}, options);
+                               scan, LandmarkConstraints{Eigen::MatrixXi(corners), Points(weights), Points(targets)}, options);
       },
       py::arg("base"), py::arg("basis"), py::arg("column_scale"), py::arg("prior"),
       py::arg("lower"), py::arg("upper"), py::arg("triangles"), py::arg("fitted"),

@@ -1,5 +1,5 @@
 #pragma once
-// Vertex-index arrays (triangles, faces, landmark corners) as the binding takes them.
+// Vertex-index arrays (triangles, faces, landmark corners) and points as the binding takes them.
 //
 // pybind11's own Eigen caster converts any numpy array it is given with NumPy's forced cast:
 // int64 indices beyond 2^31 wrap silently to small valid-looking ones, and floats are truncated.
@@ -15,6 +15,7 @@
 #include <memory>
 #include <string>
 
+#include "mimic/errors.h"
 #include "mimic/types.h"
 
 namespace mimic::python::detail {
@@ -38,7 +39,7 @@ class IndexArrayCaster {
     }
     const char kind = a.dtype().kind();
     if (kind != 'i' && kind != 'u') {
-      throw py::value_error("vertex indices should be integers, dtype is " +
+      throw mimic::InvalidInput("vertex indices should be integers, dtype is " +
                             std::string(py::str(a.dtype())));
     }
     const int columns = Cols == Eigen::Dynamic ? -1 : Cols;
@@ -49,7 +50,7 @@ class IndexArrayCaster {
       for (py::ssize_t d = 0; d < a.ndim(); ++d) {
         shape += (d ? ", " : "") + std::to_string(a.shape(d));
       }
-      throw py::value_error("vertex indices should have shape (F, " +
+      throw mimic::InvalidInput("vertex indices should have shape (F, " +
                             (columns < 0 ? std::string("k") : std::to_string(columns)) +
                             "), shape is " + shape + (a.ndim() == 1 ? ",)" : ")"));
     }
@@ -57,7 +58,7 @@ class IndexArrayCaster {
       const auto low = a.attr("min")().cast<long long>();
       const auto high = a.attr("max")().cast<long long>();
       if (low < INT_MIN || high > INT_MAX) {
-        throw py::value_error("vertex index " + std::to_string(low < INT_MIN ? low : high) +
+        throw mimic::InvalidInput("vertex index " + std::to_string(low < INT_MIN ? low : high) +
                               " does not fit in 32 bits");
       }
     }
@@ -89,9 +90,70 @@ class IndexArrayCaster {
   std::unique_ptr<Ref> ref_;
 };
 
+/// (N,3) float64 points: mapped without a copy when the array is exactly that, else copied
+/// from any real-valued array of that shape; anything else is refused with a ValueError that
+/// says what was given (pybind11's own caster answers a TypeError listing every signature).
+class PointsCaster {
+ public:
+  using Ref = mimic::PointsRef;
+
+  bool load(py::handle src, bool convert) {
+    py::array a;
+    if (py::isinstance<py::array>(src)) {
+      a = py::reinterpret_borrow<py::array>(src);
+    } else {
+      if (!convert || src.is_none()) return false;
+      a = py::array::ensure(src);
+      if (!a) return false;
+    }
+    const char kind = a.dtype().kind();
+    if (kind != 'f' && kind != 'i' && kind != 'u') {
+      throw mimic::InvalidInput("points should be real numbers, dtype is " +
+                            std::string(py::str(a.dtype())));
+    }
+    const bool empty_vector = a.ndim() == 1 && a.size() == 0;
+    if (!(a.ndim() == 2 && a.shape(1) == 3) && !empty_vector) {
+      std::string shape = "(";
+      for (py::ssize_t d = 0; d < a.ndim(); ++d) {
+        shape += (d ? ", " : "") + std::to_string(a.shape(d));
+      }
+      throw mimic::InvalidInput("points should have shape (N, 3), shape is " + shape +
+                            (a.ndim() == 1 ? ",)" : ")"));
+    }
+    const Eigen::Index rows = empty_vector ? 0 : a.shape(0);
+    if (!empty_vector && py::isinstance<py::array_t<double>>(a) &&
+        (a.flags() & py::array::c_style) != 0) {
+      keep_ = a;
+      ref_ = std::make_unique<Ref>(
+          Eigen::Map<const mimic::Points>(static_cast<const double*>(a.data()), rows, 3));
+      return true;
+    }
+    auto c = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
+    if (!c) return false;
+    copy_ = Eigen::Map<const mimic::Points>(c.data(), rows, 3);
+    ref_ = std::make_unique<Ref>(copy_);
+    return true;
+  }
+
+  operator Ref*() { return ref_.get(); }
+  operator Ref&() { return *ref_; }
+  template <typename T>
+  using cast_op_type = py::detail::cast_op_type<T>;
+
+ private:
+  py::object keep_;
+  mimic::Points copy_;
+  std::unique_ptr<Ref> ref_;
+};
+
 }  // namespace mimic::python::detail
 
 namespace pybind11::detail {
+
+template <>
+struct type_caster<mimic::PointsRef> : mimic::python::detail::PointsCaster {
+  static constexpr auto name = const_name("numpy.ndarray[numpy.float64[m, 3]]");
+};
 
 template <>
 struct type_caster<mimic::TrianglesRef> : mimic::python::detail::IndexArrayCaster<3> {

@@ -71,6 +71,7 @@ LoopSubdivision::LoopSubdivision(Eigen::Index num_vertices, const Eigen::Ref<con
     throw InvalidInput(where + ": Loop subdivision needs triangles (#F by 3), got faces with " +
                        std::to_string(faces.cols()) + " corners; triangulate the mesh first");
   }
+  if (num_vertices > 0) detail::require_vertex_count(num_vertices, where);
   if (num_vertices <= 0 || faces.rows() == 0) {
     throw InvalidInput(where + ": the mesh is empty (" + std::to_string(num_vertices) +
                        " vertices, " + std::to_string(faces.rows()) + " faces)");

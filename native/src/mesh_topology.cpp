@@ -18,7 +18,7 @@ namespace mimic {
 MeshTopology::MeshTopology(Eigen::Index num_vertices, const TrianglesRef& triangles)
     : triangles_(triangles) {
   const std::string where = "MeshTopology";
-  if (num_vertices <= 0) throw InvalidInput(where + ": the mesh has no vertices");
+  detail::require_vertex_count(num_vertices, where);
   const Eigen::Index nf = triangles_.rows();
   for (Eigen::Index f = 0; f < nf; ++f) {
     for (int k = 0; k < 3; ++k) {

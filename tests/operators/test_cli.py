@@ -75,7 +75,12 @@ def test_the_full_fit_reports_its_quality(tmp_path):
 def test_fit_subdivided(tmp_path, method):
     r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "s.ply"), "-s", "2", "--method",
             method, "-q")
-    assert r.returncode == 0, r.stderr
+    if method == "thesis":
+        # The thesis's cylindrical projection turns triangles over where rays graze the
+        # surface; the verdict says so (exit 3, written anyway).
+        assert r.returncode == 3 and "triangles are turned over" in r.stderr, r.stderr
+    else:
+        assert r.returncode == 0, r.stderr
     assert read_mesh(tmp_path / "s.ply").num_vertices == 178726
 
 
@@ -83,7 +88,7 @@ def test_fit_subdivided(tmp_path, method):
     (lambda p: p.unlink(), "no landmark file"),
     (lambda p: p.write_text('{"units": "mm", "landmarks": [{"name": "ibug68_30", "position": [0, 0, 0]},'
                             ' {"name": "ibug68_08", "position": [0, -60, 0]}]}'),
-     "registration needs at least 3 landmarks, got 2"),
+     "registration needs at least 4 landmarks that are not all in one plane, got 2"),
     (lambda p: p.write_text('{"units": "leagues", "landmarks": []}'), "unknown units 'leagues'"),
 ])
 def test_bad_input_exits_2_with_a_message(tmp_path, mutate, message):

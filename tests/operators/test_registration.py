@@ -65,11 +65,21 @@ def test_declared_units_that_do_not_match_are_flagged(s1, template):
 
 def test_bad_landmark_sets(s1, template):
     lm = s1.landmarks
-    with pytest.raises(ValueError, match="registration needs at least 3 landmarks, got 2"):
+    with pytest.raises(ValueError, match="registration needs at least 4 landmarks that are not "
+                                         "all in one plane, got 2"):
         register(lm.subset(["ibug68_30", "ibug68_08"]), template)
+    with pytest.raises(ValueError, match="at least 4 landmarks .* got 3"):
+        register(lm.subset(["ibug68_36", "ibug68_45", "ibug68_48"]), template)
+    # The corners of the eyes and the mouth: four points in one plane.
+    corners = lm.subset(["ibug68_36", "ibug68_45", "ibug68_48", "ibug68_54"])
+    flat = Landmarks(corners.names, corners.positions * [1, 1, 0], "mm")
+    with pytest.raises(ValueError, match="4 landmarks lie nearly in one plane .* nose tip"):
+        register(flat, template)
+    # With the nose tip they are not.
+    assert register(lm.subset(corners.names + ["ibug68_30"]), template).scale > 0
     line = Landmarks(["ibug68_27", "ibug68_28", "ibug68_29", "ibug68_30"],
                      [[0, 0, 0], [0, -10, 1], [0, -20, 2], [0, -30, 3]], "mm")
-    with pytest.raises(ValueError, match="landmarks are collinear"):
+    with pytest.raises(ValueError, match="landmarks lie nearly in one plane"):
         register(line, template)
     odd = Landmarks(lm.names[:5] + ["nose_tip", "left_tragus"],
                     np.vstack([lm.positions[:5], [[0, 0, 0], [1, 1, 1]]]), "mm")

@@ -56,6 +56,13 @@ void require_triangle_indices(const Eigen::Ref<const Eigen::Matrix<int, Eigen::D
                               Eigen::Index num_vertices, const std::string& where,
                               const std::string& what = "triangles");
 
+/// The most vertices a mesh of the core may have: far beyond any scan, and a count above it is a
+/// mistake that would only fill the memory with empty rings.
+constexpr long long kMaxVertices = 1LL << 27;
+
+/// Throws InvalidInput unless 0 < `num_vertices` <= kMaxVertices.
+void require_vertex_count(long long num_vertices, const std::string& where);
+
 /// The most iterations (or passes, rounds, rings) a cheap loop of the core runs, and the most a
 /// solver that rebuilds and factorises a system at each step runs: a count above them is a
 /// mistake, not a request, and would keep the process busy for days.
@@ -111,6 +118,14 @@ inline void require_triangle_indices(
                            ")");
       }
     }
+  }
+}
+
+inline void require_vertex_count(long long num_vertices, const std::string& where) {
+  if (num_vertices <= 0) throw InvalidInput(where + ": the mesh has no vertices");
+  if (num_vertices > kMaxVertices) {
+    throw InvalidInput(where + ": num_vertices is " + std::to_string(num_vertices) +
+                       ", more than the " + std::to_string(kMaxVertices) + " the core handles");
   }
 }
 
