@@ -131,6 +131,9 @@ def main(argv: list[str] | None = None) -> int:
             traceback.print_exc()
             print(f"mimic {args.command}: internal error (a bug; please report it with the "
                   f"traceback above): {type(e).__name__}: {e}", file=sys.stderr)
+        elif isinstance(e, MemoryError):
+            print(f"mimic {args.command}: error: out of memory ({e or 'MemoryError'}); close "
+                  "other programs, or ask for less (a lower --subdivisions level)", file=sys.stderr)
         else:
             print(f"mimic {args.command}: error: {e}", file=sys.stderr)
         return code

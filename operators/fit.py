@@ -422,17 +422,29 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
             report(progress, "non-rigid ICP", 0.35)
             # The refined template's stencils and topology do not depend on the scan: build them
             # beside the ICP, which runs on the template's own vertices.
+            failed: list[BaseException] = []
+
             def prepare(level=options.subdivisions):
-                shaped.prepare(level)
-                template.rest_shape(level)  # what a fold is measured against
+                try:
+                    shaped.prepare(level)
+                    template.rest_shape(level)  # what a fold is measured against
+                except BaseException as e:  # noqa: BLE001 - raised again in this thread
+                    failed.append(e)
+
+            def ready():
+                helper.join()
+                if failed:
+                    raise failed[0]
             helper = threading.Thread(target=prepare)
             helper.start()
             try:
                 dense = nicp_fit(shaped, vertices, surface, targets, options.subdivisions,
                                  options.dense_options(), excluded, clock, progress,
-                                 before_refine=helper.join, fold_reference=template)
+                                 before_refine=ready, fold_reference=template)
             finally:
                 helper.join()
+            if failed:
+                raise failed[0]
         else:
             report(progress, "loop subdivision", 0.4)
             loop = clock("subdivide_setup", template.subdivision, options.subdivisions)
