@@ -7,6 +7,8 @@ converted to float64 once, here.
 import bpy
 import numpy as np
 
+from .operators.errors import InputError
+
 # Template space is +Y up with the face toward +Z; Blender is +Z up with the face toward -Y.
 # A Y-up file imported with Blender's axis conversion has (x, y, z) -> (x, -z, y).
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0, 0.0],
@@ -34,13 +36,13 @@ def coordinates(points) -> np.ndarray:
 def mesh_arrays(obj):
     """(vertices (N,3) float64 in the object's local frame, triangles (F,3) int32)."""
     if obj is None:
-        raise ValueError("no active object: select the scan mesh")
+        raise InputError("no active object: select the scan mesh")
     if obj.type != "MESH":
-        raise ValueError(f"{obj.name!r} is a {obj.type.lower()}, not a mesh")
+        raise InputError(f"{obj.name!r} is a {obj.type.lower()}, not a mesh")
     me = obj.data
     n = len(me.vertices)
     if n == 0:
-        raise ValueError(f"mesh {obj.name!r} is empty (no vertices)")
+        raise InputError(f"mesh {obj.name!r} is empty (no vertices)")
     me.calc_loop_triangles()
     tris = np.empty(len(me.loop_triangles) * 3, np.int32)
     me.loop_triangles.foreach_get("vertices", tris)
@@ -64,7 +66,7 @@ def new_mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, collecti
         me.polygons.foreach_set("loop_total", np.full(len(faces), 3, np.int32))
         me.update(calc_edges=True)
         if me.validate(verbose=False):
-            raise ValueError(f"the mesh for {name!r} had invalid geometry")
+            raise InputError(f"the mesh for {name!r} had invalid geometry")
         obj = bpy.data.objects.new(name, me)
         if matrix_world is not None:
             obj.matrix_world = matrix_world

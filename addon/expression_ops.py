@@ -7,12 +7,13 @@ Like the fit, each operator computes everything first and writes the keys in one
 import bpy
 import numpy as np
 
+from .operators.errors import InputError, expected_errors
 from . import shape_keys
 from .progress import WindowProgress
 from .operators.expression import CLONE_METHODS, DEFAULT_CLONE, Cloner, motion_vectors
 from .operators.template import DEFAULT_TEMPLATE, template_of
 
-_ERRORS = (ValueError, FileNotFoundError, RuntimeError)
+_ERRORS = expected_errors()
 METHOD_ITEMS = [
     ("transfer", "Deformation transfer", "Each triangle's deformation applied to the target's own "
      "triangle: follows the target's shape and orientation (Sumner & Popovic 2004)"),
@@ -156,13 +157,13 @@ class MIMIC_OT_exchange_expressions(bpy.types.Operator, _CloneSettings):
             for h in heads:
                 person = shape_keys.person_name(h)
                 if person in people:
-                    raise ValueError(f"{people[person].name} and {h.name} are both {person}: "
+                    raise InputError(f"{people[person].name} and {h.name} are both {person}: "
                                      "select one head per person")
                 people[person] = h
             sources = {p: shape_keys.own_expressions(h) for p, h in people.items()}
             jobs = [(t, p, e) for t in people for p in people if p != t for e in sources[p]]
             if not jobs:
-                raise ValueError("none of the selected heads has an expression of its own: add "
+                raise InputError("none of the selected heads has an expression of its own: add "
                                  "expressions as shape keys first")
             writer = shape_keys.KeyWriter()
             with WindowProgress(context, len(jobs)) as progress:

@@ -6,6 +6,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
+from .operators.errors import InputError
 from .operators import Landmarks
 
 PROPERTY = "mimic_landmark"
@@ -22,7 +23,7 @@ def landmarks_of(scan) -> Landmarks:
     """The scan's landmark empties as Landmarks in the scan mesh's coordinates."""
     empties = landmark_empties(scan)
     if not empties:
-        raise ValueError(f"{scan.name!r} has no landmark empties; import a landmark file or "
+        raise InputError(f"{scan.name!r} has no landmark empties; import a landmark file or "
                          "place landmarks first")
     names = [e[PROPERTY] for e in empties]
     positions = np.array([list(e.matrix_parent_inverse @ e.location) for e in empties])

@@ -8,11 +8,14 @@ import numpy as np
 from bpy_extras import view3d_utils
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
+from .operators.errors import InputError, expected_errors
 from . import blender_mesh, landmark_objects, shape_keys
 from .operators import Landmarks, Mesh, read_landmarks, read_mesh, write_landmarks
 from .operators.fit import FitOptions, fit
 from .operators.landmarks import choose_frame
 from .operators.quality import error_colours, measure
+from .operators.report import fit_report
+from .operators.verdict import judge
 from .operators.template import DEFAULT_TEMPLATE, load_template
 from .placement import PlacementSession
 from .progress import WindowProgress
@@ -21,7 +24,7 @@ from .progress import WindowProgress
 #: to the mesh (or to any axis convention of it).
 _LANDMARKS_OFF_SCAN = 0.05
 _BLEND_FILE = Path(__file__).resolve().parent / "blend_files" / "generic_head.blend"
-_ERRORS = (ValueError, FileNotFoundError, RuntimeError)
+_ERRORS = expected_errors()
 
 
 def _template(context):
@@ -36,7 +39,7 @@ def landmarks_in_mesh_frame(lm: Landmarks, vertices: np.ndarray, axes: str):
     name, dist = choose_frame(lm, vertices, frames)
     size = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
     if dist > _LANDMARKS_OFF_SCAN * size:
-        raise ValueError(f"the landmarks do not lie on this mesh (median {dist:.3g} units away, "
+        raise InputError(f"the landmarks do not lie on this mesh (median {dist:.3g} units away, "
                          f"{100 * dist / size:.0f}% of its size); is it the right file"
                          + (" and axis convention?" if axes != "AUTO" else "?"))
     return lm.transformed(frames[name]), name
@@ -50,7 +53,7 @@ def _scan_landmarks(settings, scan, vertices):
     if source == "OBJECTS":
         return landmark_objects.landmarks_of(scan), "empties"
     if not settings.landmarks_path:
-        raise ValueError("choose the scan's landmark file first (or place landmarks on it)")
+        raise InputError("choose the scan's landmark file first (or place landmarks on it)")
     lm = read_landmarks(bpy.path.abspath(settings.landmarks_path))
     return landmarks_in_mesh_frame(lm, vertices, settings.landmark_axes)
 
@@ -78,7 +81,7 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             if neutral_obj is not None and neutral_obj.name not in context.scene.objects:
                 neutral_obj = None  # deleted since it was chosen
             if neutral_obj == scan_obj:
-                raise ValueError(f"{scan_obj.name} cannot be fitted from itself: choose the "
+                raise InputError(f"{scan_obj.name} cannot be fitted from itself: choose the "
                                  "person's fitted neutral under \"From neutral\", or none")
             neutral = None if neutral_obj is None else shape_keys.world_vertices_in(
                 scan_obj, neutral_obj, shape_keys.neutral_vertices(neutral_obj))
@@ -89,6 +92,9 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
                 result = fit(Mesh(vertices, tris), lm, template, options, progress)
             fitted = result.vertices_in("scan")
             quality = measure(result) if result.scan_surface is not None else None
+            # The verdict the command line gives (exit 3), from the same report.
+            verdict = judge(fit_report(result, frame="scan", scan=Mesh(vertices, tris),
+                                       quality=quality)) if quality is not None else None
             collection = scan_obj.users_collection[0] if scan_obj.users_collection else \
                 context.scene.collection
             obj = blender_mesh.new_mesh_object(f"{scan_obj.name} fitted", fitted, result.faces,
@@ -116,6 +122,8 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
                 "from_neutral": neutral_obj.name if neutral_obj is not None else None}
         if quality is not None:
             info["quality"] = quality.as_dict()
+        if verdict is not None:
+            info["verdict"] = verdict.as_dict()
         found = {}
         if result.model_fit is not None:
             model = result.model_fit.as_dict()
@@ -134,7 +142,10 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         strong = [f"{name} {weight:.2f}" for name, weight in found.items() if weight >= 0.2][:4]
         if strong:
             msg += f"; expressions found: {', '.join(strong)}"
-        self.report({"WARNING"} if outliers or reg.warnings else {"INFO"}, msg)
+        if verdict is not None:
+            msg += f"; {verdict.summary}"
+        poor = verdict is not None and not verdict.ok
+        self.report({"WARNING"} if outliers or reg.warnings or poor else {"INFO"}, msg)
         return {"FINISHED"}
 
 
@@ -297,7 +308,7 @@ class MIMIC_OT_place_landmarks(bpy.types.Operator):
         try:
             template = _template(context)
             if settings.placement_set not in template.landmark_sets:
-                raise ValueError(f"template {template.name} has no landmark set "
+                raise InputError(f"template {template.name} has no landmark set "
                                  f"{settings.placement_set!r}")
             names = template.landmark_sets[settings.placement_set]
             anatomy = {n: template.landmark_info.get(n, {}).get("anatomy", "") for n in names}

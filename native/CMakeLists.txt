@@ -5,6 +5,7 @@ add_library(mimic_core STATIC
   src/kdtree.cpp
   src/loop_subdivision.cpp
   src/mesh_topology.cpp
+  src/motion_analysis.cpp
   src/nonrigid_icp.cpp
   src/procrustes.cpp
   src/projection.cpp

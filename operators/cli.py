@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import json
 import re
 import sys
 import time
@@ -20,7 +21,7 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .errors import EXIT_BUG, EXIT_OK, EXIT_POOR, classify
+from .errors import EXIT_BUG, EXIT_OK, EXIT_POOR, InputError, classify
 from .outputs import check_outputs, write_atomic
 from .verdict import judge
 from .fit import DEFAULT_METHOD, METHODS, STAGES, FitOptions, check_landmarks_on_scan, fit
@@ -110,6 +111,30 @@ def build_parser() -> argparse.ArgumentParser:
                    help="0.5 is about a small smile made from a big one; above 1 exaggerates")
     c.add_argument("--template", "-t", default=None, help="template (default: recorded in the files)")
 
+    a = sub.add_parser("analyse", help="analyse expressions (thesis chapter 4)",
+                       description="Motion of fitted expressions on the front (x, y) and side (z, "
+                                   "y) planes: orientation, lengths, quadrants, per region and "
+                                   "muscle; several people compared.")
+    a.add_argument("--neutral", type=Path, action="append", default=[],
+                   help="a fitted neutral head (repeat, one per --expression or --motion)")
+    a.add_argument("--expression", type=Path, action="append", default=[],
+                   help="the fitted expression head of the --neutral at the same place")
+    a.add_argument("--motion", type=Path, action="append", default=[],
+                   help="motion vectors from ./mimic expression, instead of --expression")
+    a.add_argument("--heads", type=Path, help="a folder of fitted heads PERSON_EXPRESSION.ply "
+                                             "(or PERSON/EXPRESSION.ply): every expression of "
+                                             "every person against the person's neutral")
+    a.add_argument("--out", "-o", type=Path, required=True, help="the folder to write into")
+    a.add_argument("--min-motion-mm", type=float, default=0.5,
+                   help="in-plane motion below this is still (default 0.5)")
+    a.add_argument("--length-scale-mm", type=float,
+                   help="full scale of the length maps (default: the 99th percentile of the "
+                        "lengths shown together)")
+    a.add_argument("--regions", help="comma-separated regions to analyse (default: the face and "
+                                     "every muscle)")
+    a.add_argument("--no-figures", action="store_true", help="no plots")
+    a.add_argument("--template", "-t", default=None, help="template (default: recorded in the files)")
+
     s = sub.add_parser("subdivide", help="Loop-subdivide a triangle mesh")
     s.add_argument("mesh", type=Path)
     s.add_argument("--level", type=int, required=True, choices=range(4), metavar="N")
@@ -122,7 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     command = {"fit": _fit, "register": _register, "subdivide": _subdivide,
-               "templates": _templates, "expression": _expression, "clone": _clone}[args.command]
+               "templates": _templates, "expression": _expression, "clone": _clone,
+               "analyse": _analyse}[args.command]
     try:
         return command(args)
     except Exception as e:  # noqa: BLE001 - sorted into the exit statuses below
@@ -258,6 +284,117 @@ def _clone(args) -> int:
     print(f"{args.out}: {len(out)} vertices in the target's frame ({args.method}, intensity "
           f"{args.intensity:g}); displacement median {np.median(moved):.2f}, max {moved.max():.2f}")
     return 0
+
+
+def _analysis_items(args) -> list[tuple[Path, Path, str]]:
+    """(neutral, expression or motion file, "head" or "motion") for each expression asked for."""
+    items = []
+    if args.heads:
+        if not args.heads.is_dir():
+            raise InputError(f"--heads {args.heads} is not a folder")
+        found: dict[str, dict[str, Path]] = {}
+        for p in sorted(args.heads.rglob("*")):
+            if p.is_file() and p.suffix.lower() in (".ply", ".obj") and not p.name.startswith("."):
+                rel = p.relative_to(args.heads)
+                person, expression = ((rel.parts[0], p.stem) if len(rel.parts) > 1 else
+                                      person_and_expression(p, None, None))
+                if person and expression:
+                    found.setdefault(person, {})[expression] = p
+        for person, heads in sorted(found.items()):
+            if "neutral" not in heads:
+                raise InputError(f"--heads: {person} has no neutral head among {', '.join(heads)}")
+            items += [(heads["neutral"], h, "head") for e, h in sorted(heads.items())
+                      if e != "neutral"]
+        if not items:
+            raise InputError(f"--heads {args.heads} holds no PERSON_EXPRESSION heads besides "
+                             "neutrals")
+        return items
+    given = [(p, "head") for p in args.expression] + [(p, "motion") for p in args.motion]
+    if not args.neutral or not given:
+        raise InputError("give --neutral with --expression (or --motion), or --heads FOLDER")
+    if len(args.neutral) != len(given):
+        raise InputError(f"{len(args.neutral)} --neutral for {len(given)} --expression/--motion: "
+                         "give one neutral for each")
+    return [(n, p, kind) for n, (p, kind) in zip(args.neutral, given)]
+
+
+def _analyse(args) -> int:
+    from .analysis import (analyse_heads, analyse_motion_of, compare, comparison_csv,
+                           csv_bytes, csv_rows, length_scale, write_analysis)
+    items = _analysis_items(args)
+    inputs = {f"input {k}": p for k, item in enumerate(items) for p in item[:2]}
+    if args.out.exists() and not args.out.is_dir():
+        raise InputError(f"--out {args.out} is a file; give a folder")
+    check_outputs({"--out": args.out / "analysis.json"}, inputs)
+    regions = [r.strip() for r in args.regions.split(",")] if args.regions else None
+    analyses = []
+    for neutral_path, path, kind in items:
+        neutral = read_mesh(neutral_path)
+        person, _ = person_and_expression(neutral_path, neutral.meta.get("person"), None)
+        options = dict(min_motion_mm=args.min_motion_mm, regions=regions)
+        if kind == "head":
+            expression = read_mesh(path)
+            template = _same_template([neutral, expression], [neutral_path, path],
+                                      load_template(args.template) if args.template else None)
+            a = analyse_heads(neutral.vertices, expression.vertices, template,
+                              neutral_meta=neutral.meta, **options)
+            _, name = person_and_expression(path, None, expression.meta.get("expression"))
+        else:
+            template = _same_template([neutral], [neutral_path],
+                                      load_template(args.template) if args.template else None)
+            try:
+                motion = np.load(path)["motion_vectors"]
+            except (OSError, KeyError, ValueError) as e:
+                raise InputError(f"{path}: not motion vectors from ./mimic expression ({e})") from None
+            a = analyse_motion_of(neutral.vertices, motion, template, neutral_meta=neutral.meta,
+                                  **options)
+            _, name = person_and_expression(path, None, None)
+        a.neutral, a.expression, a.person = str(neutral_path), name, person
+        analyses.append(a)
+    scale = length_scale(analyses, args.length_scale_mm)
+    single = len(analyses) == 1
+    written = []
+    for a in analyses:
+        folder = args.out if single else args.out / (a.person or "person") / (a.expression or "expression")
+        write_analysis(folder, a, scale)
+        written.append(folder)
+        for w in a.warnings:
+            print(f"warning: {a.person} {a.expression}: {w}", file=sys.stderr)
+    comparison = compare(analyses)
+    if not single:
+        write_atomic(args.out / "muscles.csv", csv_bytes([r for a in analyses for r in csv_rows(a)]))
+        write_atomic(args.out / "comparison.json",
+                     (json.dumps(_plain_json(comparison), indent=1) + "\n").encode())
+        write_atomic(args.out / "comparison.csv", comparison_csv(comparison))
+    if not args.no_figures:
+        from .analysis_plots import lengths, rose
+        figures = args.out / "figures"
+        for expression in sorted({a.expression for a in analyses}):
+            group = [a for a in analyses if a.expression == expression]
+            if any(f"{m}_L" in group[0].statistics for m in ("zygomaticus_major",)):
+                rose(group, figures / f"rose_{expression}.png")
+            if any(r != "analysis" for r in group[0].statistics):
+                lengths(comparison, figures / f"lengths_{expression}.png", expression)
+    for a, folder in zip(analyses, written):
+        face = a.statistics.get("analysis")
+        where = (f"face: front plane {', '.join(f'{q} {v:.2f}' for q, v in zip(('Q1', 'Q2', 'Q3', 'Q4', 'still'), face.front.quadrants))}; "
+                 f"mean length {face.front.absolute.mean:.2f} mm front, {face.side.absolute.mean:.2f} side"
+                 if face is not None else "")
+        print(f"{folder}: {a.person} {a.expression}: {len(a.statistics)} regions; {where}")
+    if not single:
+        print(f"{args.out / 'comparison.json'}: {len(analyses)} expressions compared; "
+              f"{len(comparison['conclusions'])} conclusions")
+    return EXIT_OK
+
+
+def _plain_json(x):
+    if isinstance(x, dict):
+        return {k: _plain_json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain_json(v) for v in x]
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x
 
 
 def _register(args) -> int:

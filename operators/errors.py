@@ -72,6 +72,12 @@ def core_errors() -> tuple[type, ...]:
     return core.InvalidInput, core.SolverError
 
 
+def expected_errors() -> tuple[type, ...]:
+    """What a front end (the add-on, the batch) catches and reports as the user's problem or the
+    machine's; anything else is a bug, to be reported with its traceback."""
+    return (MimicError, *core_errors(), OSError, MemoryError)
+
+
 def classify(e: BaseException) -> int:
     """The exit status for an exception; EXIT_BUG for anything that is not Mimic's own."""
     if isinstance(e, MimicError):

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .template import Template, load_template
+from .template import Template, as_template, load_template
 from .errors import InputError
 
 CLONE_METHODS = ("transfer", "thesis", "offsets")
@@ -124,7 +124,7 @@ def motion_vectors(neutral, expression, template: Template | None = None, *,
     frame. With `stabilise`, the expression is first aligned rigidly onto the neutral over the
     still parts of the head, so that head pose is not motion. With `confine`, motion fades out
     beyond the face (see CONFINE_REGIONS), so that what an expression does not move stays put."""
-    template = template or load_template()
+    template = as_template(template)
     n = validate.points("neutral", neutral)
     e = validate.points("expression", expression)
     _check_pair(n, e, "neutral", "expression")
@@ -161,6 +161,7 @@ class Cloner:
     motion_weight: float = 0.03
 
     def __post_init__(self):
+        self.template = as_template(self.template)
         self.target_neutral = validate.points("target_neutral", self.target_neutral)
         self.level = head_level(self.template, self.target_neutral, "target_neutral")
         self.rigid = _rigid_mask(self.template, self.level, self.rigid_regions)
@@ -236,5 +237,5 @@ def clone(source_neutral, source_expression, target_neutral, template: Template 
           *, method: str = DEFAULT_CLONE, intensity: float = 1.0) -> np.ndarray:
     """One clone: `Cloner(target_neutral).clone(...)`. Keep a Cloner to clone several
     expressions onto one target without factorising again."""
-    return Cloner(target_neutral, template or load_template()).clone(
+    return Cloner(target_neutral, as_template(template)).clone(
         source_neutral, source_expression, method=method, intensity=intensity)

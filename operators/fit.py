@@ -15,7 +15,7 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .landmarks import Landmarks
+from .landmarks import UNITS_TO_MM, Landmarks
 from .mesh_io import Mesh
 from .progress import ProgressCallback, report
 from .expression import head_level
@@ -23,7 +23,7 @@ from .dense import DenseOptions, DenseResult, ScanSurface, nicp_fit, thesis_proj
 from .morphable import ModelFit, ModelOptions, fit_model
 from .registration import Registration, register
 from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
-from .template import Template, load_template
+from .template import Template, as_template, load_template
 from .errors import InputError
 
 #: What `--until` may stop after. The result is always subdivided to the requested level.
@@ -194,8 +194,22 @@ class FitResult:
     def mesh(self, frame: str = "template") -> Mesh:
         """The fitted head as a Mesh, recording its template, level and frame (kept in the files
         Mimic writes, so that expressions can check what they are given)."""
+        rotation, mm = self.pose_in(frame)
         return Mesh(self.vertices_in(frame), self.faces,
-                    {"template": self.template.name, "level": self.level, "frame": frame})
+                    {"template": self.template.name, "level": self.level, "frame": frame,
+                     "template_rotation": ",".join(f"{x:.12g}" for x in rotation.ravel()),
+                     "mm_per_unit": f"{mm:.12g}"})
+
+    def pose_in(self, frame: str) -> tuple[np.ndarray, float]:
+        """How the head's `frame` relates to the template's: the rotation that turns its
+        directions into the template's axes, and the millimetres of one of its units (for a scan
+        in unknown units, the registration's scale, which sizes the person to the template)."""
+        validate.choice("frame", frame, ("template", "scan"))
+        if frame == "template":
+            return np.eye(3), 1.0
+        reg = self.registration
+        units = reg.declared_units if reg.declared_units in UNITS_TO_MM else reg.detected_units
+        return np.asarray(reg.transform.rotation), UNITS_TO_MM.get(units, reg.scale)
 
     def landmark_table(self) -> list[dict]:
         """Per scan landmark: its distance to the template's landmark after registration, after
@@ -323,8 +337,9 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     The scan and its landmarks are in the scan's own frame and units; the result is in template
     space, with `FitResult.vertices_in("scan")` for the scan's frame.
     """
-    template = template or load_template()
-    options = (options or FitOptions()).validated().for_template(template)
+    template = as_template(template)
+    options = validate.instance("options", FitOptions() if options is None else options,
+                                FitOptions).validated().for_template(template)
     generic = template
     if options.neutral is not None:
         template = person_template(template, options.neutral)

@@ -54,6 +54,9 @@ class Landmarks:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        if isinstance(self.names, (str, bytes)) or not hasattr(self.names, "__iter__"):
+            raise InputError(f"`names` should be a list of landmark names, got "
+                             f"{type(self.names).__name__}")
         self.names = validate.names("landmark names", self.names)
         self.positions = validate.points("landmark positions", self.positions,
                                          rows=len(self.names), min_rows=0)
@@ -78,7 +81,7 @@ class Landmarks:
 
 def read_landmarks(path: str | os.PathLike) -> Landmarks:
     """Reads a landmark JSON file. ValueError names the file and the entry that is wrong."""
-    path = Path(path)
+    path = Path(validate.path("path", path))
     if path.is_dir():
         raise InputError(f"{path} is a folder, not a landmark file")
     if not path.is_file():
@@ -130,7 +133,8 @@ def landmarks_to_dict(lm: Landmarks) -> dict:
 
 
 def write_landmarks(path: str | os.PathLike, lm: Landmarks) -> None:
-    write_atomic(Path(path), (json.dumps(landmarks_to_dict(lm), indent=1) + "\n").encode())
+    validate.instance("lm", lm, Landmarks)
+    write_atomic(Path(validate.path("path", path)), (json.dumps(landmarks_to_dict(lm), indent=1) + "\n").encode())
 
 
 def choose_frame(landmarks: Landmarks, surface_points: np.ndarray, frames: dict) -> tuple[str, float]:

@@ -65,7 +65,7 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
     corrupt, has no known suffix or holds no vertices, and FileNotFoundError when it does not
     exist.
     """
-    path = Path(path)
+    path = Path(validate.path("path", path))
     if path.is_dir():
         raise InputError(f"{path} is a folder, not a mesh file")
     if not path.is_file():
@@ -138,7 +138,8 @@ def _meta_lines(mesh: Mesh) -> list[str]:
 def write_mesh(path: str | os.PathLike, mesh: Mesh) -> None:
     """Writes binary little-endian PLY (float64 vertices) or OBJ, chosen by the suffix,
     atomically (see outputs.write_atomic)."""
-    path = Path(path)
+    path = Path(validate.path("path", path))
+    validate.instance("mesh", mesh, Mesh)
     kind = path.suffix.lower()
     if kind == ".ply":
         payload = _ply_bytes(mesh)

@@ -47,6 +47,8 @@ def _stats(d: np.ndarray) -> dict | None:
 
 def measure(result, region: str = "face") -> FitQuality:
     """Quality of a FitResult whose dense stage ran (it holds the scan's surface)."""
+    from .fit import FitResult  # late: fit imports this module's neighbours
+    validate.instance("result", result, FitResult)
     if result.scan_surface is None:
         raise InputError("the fit has no dense stage, so there is no scan surface to measure "
                          "against; fit with the dense stage (the default)")
@@ -73,8 +75,8 @@ def measure(result, region: str = "face") -> FitQuality:
 def error_colours(distances: np.ndarray, full_scale_mm: float = 2.0) -> np.ndarray:
     """(R,4) RGBA in [0, 1] for a distance map: blue at 0, through green and yellow, red at
     `full_scale_mm` and beyond, grey where there is no scan nearby."""
-    d = validate.vector("distances", np.where(np.isfinite(distances), distances, -1.0),
-                        len(distances))
+    d = validate.numbers("distances", distances, ndim=1)
+    d = np.where(np.isfinite(d), d, -1.0)
     t = np.clip(d / validate.scalar("full_scale_mm", full_scale_mm, positive=True), 0.0, 1.0)
     stops = np.array([[0.1, 0.3, 0.9], [0.1, 0.8, 0.3], [0.95, 0.85, 0.1], [0.85, 0.1, 0.1]])
     x = t * (len(stops) - 1)

@@ -127,6 +127,7 @@ def register(scan_landmarks: Landmarks, template: Template, *, names=None, robus
     """
     if not isinstance(scan_landmarks, Landmarks):
         raise InputError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
+    validate.instance("template", template, Template)
     used = match_landmarks(scan_landmarks, template, names)
     if len(used) < MIN_LANDMARKS:
         raise InputError(f"registration needs at least {MIN_LANDMARKS} landmarks that are not all "

@@ -17,16 +17,18 @@ from .quality import measure
 
 
 def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, landmarks_path=None,
-               output_path=None, timings_ms: dict | None = None) -> dict:
-    """A JSON-ready dict. `timings_ms` adds stages timed outside fit() (file reading, writing)."""
+               output_path=None, timings_ms: dict | None = None, quality=None) -> dict:
+    """A JSON-ready dict. `timings_ms` adds stages timed outside fit() (file reading, writing);
+    `quality`, the fit's quality.measure if the caller has it already."""
     reg = result.registration
     timings = dict(timings_ms or {})
     timings.update(result.timings_ms)
-    quality = None
-    if result.scan_surface is not None:
+    if quality is not None:
+        quality = quality.as_dict()
+    elif result.scan_surface is not None:
         t0 = time.perf_counter()
         quality = measure(result).as_dict()
-        timings["quality (report only)"] = (time.perf_counter() - t0) * 1e3
+        timings["quality"] = (time.perf_counter() - t0) * 1e3
     timings["total"] = sum(v for k, v in timings.items() if k != "total")
     doc = {
         "mimic_version": core.__version__,

@@ -52,6 +52,8 @@ def sparse_fit(template: Template, targets: Landmarks, *, kernel: str = "thesis"
     kernel = validate.choice("kernel", kernel, KERNELS)
     length_scale = validate.scalar("length_scale", length_scale, positive=True)
     regularization = validate.scalar("regularization", regularization, nonnegative=True)
+    validate.instance("template", template, Template)
+    validate.instance("targets", targets, Landmarks)
     base = template.vertices if vertices is None else validate.points(
         "vertices", vertices, rows=template.num_vertices)
     unknown = [n for n in targets.names if n not in template.landmark_names]

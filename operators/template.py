@@ -258,7 +258,21 @@ def template_of(recorded: dict, template: "Template | None" = None,
 def load_template(name_or_path: str | os.PathLike = DEFAULT_TEMPLATE) -> Template:
     """Loads a shipped template by name (``"ict_skin"``) or any template by the path of its JSON
     file or folder. Loaded templates are cached: their subdivision stencils are reused."""
+    validate.path("name_or_path", name_or_path)
     return _load_cached(str(_resolve(name_or_path)))
+
+
+def as_template(value, name: str = "template") -> Template:
+    """A Template from what a caller passed: a Template, a template's name or path, or None for
+    the default one."""
+    if value is None:
+        return load_template()
+    if isinstance(value, Template):
+        return value
+    if isinstance(value, (str, os.PathLike)):
+        return load_template(value)
+    raise InputError(f"`{name}` should be a Template, a template's name or path, or None; got "
+                     f"{type(value).__name__}")
 
 
 def available_templates() -> list[str]:

@@ -125,6 +125,31 @@ def names(name: str, value: Sequence[str]) -> list[str]:
     return out
 
 
+def numbers(name: str, value, *, ndim: int) -> np.ndarray:
+    """A float64 array of `ndim` dimensions, NaN and infinities allowed (they mean something to
+    the caller, such as "no scan here")."""
+    a = _array(name, value, np.float64)
+    if a.ndim != ndim:
+        raise InputError(f"`{name}` should have {ndim} dimension(s), shape is {a.shape}")
+    return a
+
+
+def instance(name: str, value, cls, what: str | None = None):
+    """`value` itself if it is a `cls`; else InputError naming the argument and what it got."""
+    if not isinstance(value, cls):
+        raise InputError(f"`{name}` should be {what or ('a ' + cls.__name__)}, got "
+                         f"{type(value).__name__}")
+    return value
+
+
+def path(name: str, value):
+    """A path-like `value` (str or os.PathLike); else InputError naming the argument."""
+    import os
+    if isinstance(value, (str, os.PathLike)) and str(value):
+        return value
+    raise InputError(f"`{name}` should be a file path, got {value!r}")
+
+
 def _interval(low, high) -> str:
     lo = "-inf" if low is None else f"{low:g}"
     hi = "inf" if high is None else f"{high:g}"

@@ -9,6 +9,7 @@ pybind11_add_module(_core MODULE
   bind_surface.cpp
   bind_fitting.cpp
   bind_expression.cpp
+  bind_motion_analysis.cpp
 )
 target_link_libraries(_core PRIVATE mimic_core)
 target_compile_options(_core PRIVATE -Wall -Wextra)

@@ -25,4 +25,5 @@ PYBIND11_MODULE(_core, m) {
   mimic::python::bind_surface(m);
   mimic::python::bind_fitting(m);
   mimic::python::bind_expression(m);
+  mimic::python::bind_motion_analysis(m);
 }

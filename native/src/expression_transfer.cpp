@@ -81,8 +81,12 @@ MotionVectors motion_vectors(const PointsRef& neutral, const PointsRef& expressi
     const auto [a, b] = rows_in(expression, neutral, region);
     RobustProcrustesOptions o;
     o.fit = {false, false};
-    // Below this scale (the head's units) a difference counts as noise, not motion.
-    o.min_scale = 1e-3 * (b.colwise().maxCoeff() - b.colwise().minCoeff()).norm();
+    // Below this scale (the head's units) a difference counts as noise, not motion. It is taken
+    // from the region's spread about its centroid, which does not change when the head turns
+    // (an axis-aligned box would, and with it the weights and the motion).
+    const double spread =
+        std::sqrt((b.rowwise() - b.colwise().mean()).rowwise().squaredNorm().mean());
+    o.min_scale = 3e-3 * spread;
     mv.stabilisation = robust_procrustes(a, b, Eigen::VectorXd(), o).transform;
   }
   mv.vectors = mv.stabilisation.apply(expression) - neutral;

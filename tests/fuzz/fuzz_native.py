@@ -360,9 +360,9 @@ def entries(core):
         v, t = grid(rng)
         k = int(rng.integers(0, 4))
         basis = rng.standard_normal((3 * len(v), k)).astype(np.float32)
-        if rng.random() < P:
-            basis = rng.choice([basis[:-1], basis.astype(np.float64), np.full_like(basis, np.nan),
-                                basis[:, :0]], p=[0.25, 0.25, 0.25, 0.25]) if k else basis
+        if rng.random() < P and k:
+            basis = [basis[:-1], basis.astype(np.float64), np.full_like(basis, np.nan),
+                     basis[:, :0]][int(rng.integers(4))]
         vec = lambda x: maybe(rng, P, lambda r, a: a[: int(r.integers(0, len(a) + 2))] * r.choice([1, np.nan]), x)  # noqa: E731
         o = core.ShapeModelFitOptions()
         o.iterations = maybe(rng, P, spoil_count, 2)
@@ -401,6 +401,23 @@ def entries(core):
                               ev, topo, intensity, 0.5)
             dt = core.DeformationTransfer(nv, tris, region, w, 0.0)
             dt.transfer(v, ev, intensity)
+        return call
+
+    def e_analysis(rng):
+        v, t = grid(rng)
+        motion = maybe(rng, P, spoil_points, rng.standard_normal(v.shape) * 2)
+        opts = (maybe(rng, P, spoil_scalar, 0.5), maybe(rng, P, spoil_scalar, 3.0))
+        region = maybe(rng, P, spoil_mask, v[:, 0] > 0)
+        mirror = np.arange(len(v))[::-1].copy()
+        if rng.random() < P:
+            mirror = maybe(rng, 1.0, spoil_indices, mirror[:, None].repeat(3, 1), len(v))[:, 0] \
+                if rng.random() < 0.5 else mirror[: int(rng.integers(0, len(v)))]
+
+        def call():
+            o = core.MotionAnalysisOptions(*opts)
+            a = core.analyse_motion(motion, o)
+            core.region_statistics(a, region)
+            core.motion_symmetry(motion, np.asarray(mirror), region)
         return call
 
     return {name[2:]: fn for name, fn in locals().items() if name.startswith("e_")}

@@ -5,6 +5,7 @@ add_executable(mimic_native_tests
   test_kdtree.cpp
   test_loop_subdivision.cpp
   test_mesh_topology.cpp
+  test_motion_analysis.cpp
   test_nonrigid_icp.cpp
   test_procrustes.cpp
   test_projection.cpp
