@@ -23,7 +23,7 @@ from .dense import DenseOptions, DenseResult, ScanSurface, nicp_fit, thesis_proj
 from .morphable import ModelFit, ModelOptions, fit_model
 from .registration import Registration, register
 from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
-from .template import Template, as_template, load_template
+from .template import Template, as_template
 from .errors import InputError
 
 #: What `--until` may stop after. The result is always subdivided to the requested level.

@@ -1,6 +1,8 @@
 #include "mimic/motion_analysis.h"
 
 #include <algorithm>
+#include <array>
+#include <utility>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -34,9 +36,12 @@ PlaneMotion project(const PointsRef& motion, int horizontal_axis, const MotionAn
   p.orientation_deg.resize(n);
   p.quadrant.resize(n);
   p.quadrant_bits.resize(n);
+  // Each vertex on its own: the same bits on any number of threads.
+#pragma omp parallel for schedule(static)
   for (Eigen::Index i = 0; i < n; ++i) {
     const double h = p.horizontal[i], v = p.vertical[i];
-    const double length = std::hypot(h, v);
+    // Coordinates are bounded by kMaxCoordinate, so the squares cannot overflow.
+    const double length = std::sqrt(h * h + v * v);
     p.length_absolute[i] = length;
     if (!(length >= o.min_motion_mm) || length == 0.0) {
       p.orientation_deg[i] = std::numeric_limits<double>::quiet_NaN();
@@ -87,7 +92,7 @@ LengthStatistics statistics_of(const Eigen::VectorXd& values, const std::vector<
   return s;
 }
 
-PlaneStatistics plane_statistics(const PlaneMotion& p, const std::vector<Eigen::Index>& rows) {
+PlaneStatistics plane_counts(const PlaneMotion& p, const std::vector<Eigen::Index>& rows) {
   PlaneStatistics s;
   const double n = static_cast<double>(rows.size());
   Eigen::Index moving = 0;
@@ -110,9 +115,6 @@ PlaneStatistics plane_statistics(const PlaneMotion& p, const std::vector<Eigen::
   if (moving > 0) {
     for (double& f : s.orientation_histogram) f /= static_cast<double>(moving);
   }
-  s.absolute = statistics_of(p.length_absolute, rows);
-  s.vertical = statistics_of(p.length_vertical, rows);
-  s.horizontal = statistics_of(p.length_horizontal, rows);
   return s;
 }
 
@@ -151,9 +153,22 @@ RegionStatistics region_statistics(const MotionAnalysis& analysis, const Mask& r
   }
   RegionStatistics s;
   s.vertices = static_cast<Eigen::Index>(rows.size());
-  s.front = plane_statistics(analysis.front, rows);
-  s.side = plane_statistics(analysis.side, rows);
-  s.motion_3d = statistics_of(analysis.length_3d, rows);
+  s.front = plane_counts(analysis.front, rows);
+  s.side = plane_counts(analysis.side, rows);
+  // The seven length statistics are independent: one job each.
+  const std::array<std::pair<const Eigen::VectorXd*, LengthStatistics*>, 7> jobs{{
+      {&analysis.front.length_absolute, &s.front.absolute},
+      {&analysis.front.length_vertical, &s.front.vertical},
+      {&analysis.front.length_horizontal, &s.front.horizontal},
+      {&analysis.side.length_absolute, &s.side.absolute},
+      {&analysis.side.length_vertical, &s.side.vertical},
+      {&analysis.side.length_horizontal, &s.side.horizontal},
+      {&analysis.length_3d, &s.motion_3d},
+  }};
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int k = 0; k < static_cast<int>(jobs.size()); ++k) {
+    *jobs[static_cast<size_t>(k)].second = statistics_of(*jobs[static_cast<size_t>(k)].first, rows);
+  }
   return s;
 }
 

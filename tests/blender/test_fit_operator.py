@@ -35,6 +35,9 @@ def test_fit_creates_the_head_over_the_scan(mimic_addon):
     info = json.loads(fitted["mimic_fit"])
     assert info["landmark_axes"] == "AS_IS" and info["outliers"] == []
     assert info["quality"]["flipped_triangles"] == 0
+    # The command line's verdict, from the same report.
+    assert info["verdict"]["ok"] and info["verdict"]["summary"].startswith("fitted well")
+    assert info["verdict"]["figures"]["landmark_median_mm"] < 1.5
     # The model method, with what it found: a neutral face, so no expression near full (the
     # strongest is eyeWide at 0.27).
     assert info["method"] == "model" and info["model"]["name"] == "ICT-FaceKit light"

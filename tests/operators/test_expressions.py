@@ -181,7 +181,12 @@ def _run(*args):
 
 def test_the_expression_and_clone_commands(tmp_path, fitted, template):
     p = _write_heads(tmp_path, fitted, "S1", "big_smile")
-    assert read_mesh(p["n"]).meta == {"template": "ict_skin", "level": 0, "frame": "scan"}
+    meta = read_mesh(p["n"]).meta
+    assert {k: meta[k] for k in ("template", "level", "frame")} == \
+        {"template": "ict_skin", "level": 0, "frame": "scan"}
+    # The head's pose: a rotation (template from scan) and the scan's unit in mm.
+    rotation = np.array([float(x) for x in meta["template_rotation"].split(",")]).reshape(3, 3)
+    assert np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-9) and meta["mm_per_unit"] == 1
     r = _run("expression", "--neutral", p["n"], "--expression", p["e"], "--out", tmp_path / "mv.npz")
     assert r.returncode == 0, r.stderr
     saved = np.load(tmp_path / "mv.npz")

@@ -393,6 +393,20 @@ def test_the_result_does_not_depend_on_the_number_of_threads(tmp_path):
     assert heads[0] == heads[1] == heads[2]
 
 
+def test_fits_at_once_write_the_same_bytes_as_one_alone(tmp_path):
+    """Two fits started together split the cores between them (one holds them, the other runs
+    on one thread); each writes what a fit alone writes."""
+    alone = tmp_path / "alone.ply"
+    assert run("fit", SCAN, "-l", LANDMARKS, "-o", alone, "-q").returncode == 0
+    env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}
+    procs = [subprocess.Popen([sys.executable, MIMIC, "fit", str(SCAN), "-l", str(LANDMARKS), "-o",
+                               str(tmp_path / f"together{k}.ply"), "-q"], env=env)
+             for k in range(2)]
+    assert [p.wait() for p in procs] == [0, 0]
+    for k in range(2):
+        assert (tmp_path / f"together{k}.ply").read_bytes() == alone.read_bytes()
+
+
 def test_processes_at_once_share_the_cores(tmp_path):
     """Each process claims the cores no other holds; together they never ask for more threads
     than there are cores, plus one each for those that found none free."""

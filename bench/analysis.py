@@ -1,0 +1,83 @@
+"""The analysis of chapter 4: how the statistics of fitted smiles agree with those of the true
+motion of the shipped people, and how fast the core analyses one expression at level 0 and at
+level 2 (178,726 vertices), beside the same per-vertex quantities written with NumPy. Prints JSON
+for bench/run."""
+import json
+import sys
+
+import numpy as np
+
+from common import ROOT, median_ms
+from mimic import _core
+from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
+from mimic.operators.analysis import analyse_expression, analyse_heads
+
+SCANS = ROOT / "data" / "scans"
+TRUTH = np.load(SCANS / "expression_truth.npz")
+SHARE_MARK, LENGTH_MARK, LENGTH_FLOOR, MOVING_MM = 0.10, 0.15, 0.3, 1.0
+
+
+def numpy_quantities(motion):
+    out = []
+    for h_axis in (0, 2):
+        h, v = motion[:, h_axis], motion[:, 1]
+        length = np.hypot(h, v)
+        angle = np.mod(np.degrees(np.arctan2(v, h)), 360.0)
+        exact = np.where(v >= 0, np.where(h >= 0, 1, 2), np.where(h < 0, 3, 4))
+        out.append((length, np.abs(h), np.abs(v), np.where(length >= 0.5, angle, np.nan), exact))
+    return out
+
+
+def agreement(template):
+    rows = []
+    for person in ("S1", "S2", "S3"):
+        fit_n = fit(read_mesh(SCANS / f"{person}_neutral.ply.xz"),
+                    read_landmarks(SCANS / f"{person}_neutral_landmarks.json"), template)
+        n = fit_n.vertices_in("scan")
+        pose = np.load(SCANS / f"{person}_neutral_truth.npz")["scan_from_model"][:3, :3]
+        for expression in ("small_smile", "big_smile"):
+            e = fit(read_mesh(SCANS / f"{person}_{expression}.ply.xz"),
+                    read_landmarks(SCANS / f"{person}_{expression}_landmarks.json"), template,
+                    FitOptions(neutral=n)).vertices_in("scan")
+            got = analyse_heads(n, e, template, neutral_meta=fit_n.mesh("scan").meta)
+            want = analyse_expression(TRUTH[f"{person}_{expression}_mv"].astype(float) @ pose,
+                                      template)
+            for region, w in want.statistics.items():
+                for plane in ("front", "side"):
+                    wp, gp = getattr(w, plane), getattr(got.statistics[region], plane)
+                    if wp.absolute.median < MOVING_MM:
+                        continue
+                    share = float(np.abs(np.subtract(gp.quadrants, wp.quadrants)).max())
+                    allowed = max(LENGTH_MARK * wp.absolute.mean, LENGTH_FLOOR)
+                    rows.append({"smile": f"{person} {expression}", "region": region,
+                                 "plane": plane, "share_diff": share,
+                                 "length_true": wp.absolute.mean, "length_fitted": gp.absolute.mean,
+                                 "ok": share <= SHARE_MARK and
+                                 abs(gp.absolute.mean - wp.absolute.mean) <= allowed})
+    return rows
+
+
+def speed(template):
+    out = {}
+    motion0 = TRUTH["S1_big_smile_mv"].astype(float)
+    loop = template.subdivision(2)
+    motion2 = np.asarray(loop.refine(motion0))
+    for level, motion in ((0, motion0), (2, motion2)):
+        ours = median_ms(lambda: _core.analyse_motion(motion), runs=15)[0]
+        region = template.region("analysis", level)
+        a = _core.analyse_motion(motion)
+        stats = median_ms(lambda: _core.region_statistics(a, region), runs=15)[0]
+        peer = median_ms(lambda: numpy_quantities(motion), runs=15)[0]
+        whole = median_ms(lambda: analyse_expression(motion, template), runs=5, warmup=1)[0]
+        out[level] = {"vertices": len(motion), "core_ms": ours, "face_statistics_ms": stats,
+                      "numpy_ms": peer, "every_region_ms": whole}
+    return out
+
+
+def main():
+    template = load_template()
+    json.dump({"agreement": agreement(template), "speed": speed(template)}, sys.stdout)
+
+
+if __name__ == "__main__":
+    main()
