@@ -74,9 +74,39 @@ def speed(template):
     return out
 
 
+def sheet_seconds(heads):
+    """One figure sheet (3 people x 2 expressions x 3 views), the whole tool as a user runs it."""
+    import subprocess
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        out = subprocess.run([sys.executable, str(ROOT / "tools/figure_analysis.py"), "--heads",
+                              str(heads), "--out", tmp, "--only", "face_quadrants_xy"],
+                             capture_output=True, text=True, check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])["seconds"]
+
+
+def write_heads(template, folder):
+    from mimic.operators import write_mesh
+    for person in ("S1", "S2", "S3"):
+        n = fit(read_mesh(SCANS / f"{person}_neutral.ply.xz"),
+                read_landmarks(SCANS / f"{person}_neutral_landmarks.json"), template)
+        write_mesh(folder / f"{person}_neutral.ply", n.mesh("scan"))
+        for e in ("small_smile", "big_smile"):
+            head = fit(read_mesh(SCANS / f"{person}_{e}.ply.xz"),
+                       read_landmarks(SCANS / f"{person}_{e}_landmarks.json"), template,
+                       FitOptions(neutral=n.vertices_in("scan")))
+            write_mesh(folder / f"{person}_{e}.ply", head.mesh("scan"))
+
+
 def main():
+    import tempfile
+    from pathlib import Path
     template = load_template()
-    json.dump({"agreement": agreement(template), "speed": speed(template)}, sys.stdout)
+    with tempfile.TemporaryDirectory() as tmp:
+        write_heads(template, Path(tmp))
+        sheet = sheet_seconds(Path(tmp))
+    json.dump({"agreement": agreement(template), "speed": speed(template), "sheet": sheet},
+              sys.stdout)
 
 
 if __name__ == "__main__":

@@ -366,7 +366,10 @@ def _analyse(args) -> int:
         write_atomic(args.out / "comparison.json",
                      (json.dumps(_plain_json(comparison), indent=1) + "\n").encode())
         write_atomic(args.out / "comparison.csv", comparison_csv(comparison))
-    if not args.no_figures:
+    if not args.no_figures and not _have_matplotlib():
+        print("warning: no plots: matplotlib is not installed for this Python (Debian: "
+              "python3-matplotlib); the figures' data are in the files", file=sys.stderr)
+    elif not args.no_figures:
         from .analysis_plots import lengths, rose
         figures = args.out / "figures"
         for expression in sorted({a.expression for a in analyses}):
@@ -385,6 +388,11 @@ def _analyse(args) -> int:
         print(f"{args.out / 'comparison.json'}: {len(analyses)} expressions compared; "
               f"{len(comparison['conclusions'])} conclusions")
     return EXIT_OK
+
+
+def _have_matplotlib() -> bool:
+    import importlib.util
+    return importlib.util.find_spec("matplotlib") is not None
 
 
 def _plain_json(x):

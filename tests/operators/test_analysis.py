@@ -2,6 +2,7 @@
 the statistics of fitted smiles against those of the true motion of the shipped people, exact
 properties (pose, mirror symmetry, no motion), bad input, and the command line."""
 import csv
+import importlib.util
 import json
 import subprocess
 import sys
@@ -246,6 +247,9 @@ def test_analyse_a_folder_of_people_compares_them(heads, tmp_path):
     assert 0.8 < zyg["cosine_similarity"]["S1~S2"] <= 1.0
     assert any("most motion vectors lie in" in c for c in comparison["conclusions"])
     assert (out / "S2" / "big_smile" / "analysis.json").is_file()
+    if importlib.util.find_spec("matplotlib") is None:  # the NumPy 2 tier's interpreter
+        assert "no plots: matplotlib is not installed" in r.stderr
+        return
     assert (out / "figures" / "rose_big_smile.png").stat().st_size > 10_000
     assert (out / "figures" / "lengths_big_smile.png").stat().st_size > 10_000
 
