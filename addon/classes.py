@@ -1,7 +1,7 @@
 """Registers the add-on's classes and its scene settings."""
 import bpy
 
-from . import expression_ops, ops, properties, ui
+from . import analysis_ops, expression_ops, ops, properties, ui
 
 classes = (
     properties.MimicSettings,
@@ -14,9 +14,12 @@ classes = (
     expression_ops.MIMIC_OT_add_expression_key,
     expression_ops.MIMIC_OT_clone_expression,
     expression_ops.MIMIC_OT_exchange_expressions,
+    analysis_ops.MIMIC_OT_analyse_expression,
+    analysis_ops.MIMIC_OT_motion_arrows,
     ui.VIEW3D_PT_mimic_fit,
     ui.VIEW3D_PT_mimic_landmarks,
     ui.VIEW3D_PT_mimic_expressions,
+    ui.VIEW3D_PT_mimic_analysis,
 )
 
 

@@ -116,6 +116,7 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         reg = result.registration
         outliers = result.landmark_check.inconsistent if result.landmark_check else []
         info = {"scan": scan_obj.name, "method": result.method.name, "subdivisions": result.level,
+                "mm_per_unit": result.pose_in("scan")[1],
                 "template": result.template.name, "landmark_axes": axes,
                 "landmarks_used": list(result.scan_landmarks.names),
                 "scale_mm_per_unit": reg.scale, "outliers": outliers,
@@ -176,17 +177,20 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
                 mesh = read_mesh(path)
                 v = blender_mesh.y_up_to_z_up(mesh.vertices) if self.axes == "Y_UP" else mesh.vertices
                 name = path.name.split(".")[0]
-                heads.append((name, v, mesh.faces, mesh.meta.get("template")))
+                heads.append((name, v, mesh.faces, mesh.meta.get("template"),
+                              mesh.meta.get("mm_per_unit")))
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         made = []
         try:
-            for name, v, faces, template in heads:
+            for name, v, faces, template, mm_per_unit in heads:
                 obj = blender_mesh.new_mesh_object(name, v, faces, collection)
                 made.append(obj)
                 if template:
                     obj[shape_keys.TEMPLATE_PROPERTY] = template
+                if mm_per_unit:
+                    obj["mimic_mm_per_unit"] = float(mm_per_unit)
         except _ERRORS as e:
             for obj in made:
                 blender_mesh.remove_object(obj)

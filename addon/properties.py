@@ -1,6 +1,7 @@
 """Settings of the add-on, kept on the scene (bpy.types.Scene.mimic)."""
 import bpy
 
+from .analysis_ops import MAP_ITEMS, PLANE_ITEMS, REGION_ITEMS
 from .expression_ops import intensity_property, method_property
 from .operators.fit import DEFAULT_METHOD, METHODS
 from .operators.template import DEFAULT_TEMPLATE, load_template
@@ -59,3 +60,9 @@ class MimicSettings(bpy.types.PropertyGroup):
                     "that what does not move keeps its place (empty: fit the generic head)")
     clone_method: method_property()
     clone_intensity: intensity_property()
+    analysis_show: bpy.props.EnumProperty(name="Show", items=MAP_ITEMS, default="quadrants",
+                                          description="The analysis map the viewport shows")
+    analysis_plane: bpy.props.EnumProperty(name="Plane", items=PLANE_ITEMS, default="xy",
+                                           description="The plane the shown map is taken on")
+    analysis_region: bpy.props.EnumProperty(name="Region", items=REGION_ITEMS, default="analysis",
+                                            description="Show and count this region only")

@@ -77,3 +77,46 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
         if len(heads) == 2 and shape_keys.active_key_name(heads[1]) is None:
             layout.label(text="Clone takes the selected head's active shape key", icon="INFO")
 
+
+
+class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
+    bl_label = "Analysis"
+
+    def draw(self, context):
+        import json
+        from .analysis_ops import ANALYSIS_PROPERTY
+        layout = self.layout
+        settings = context.scene.mimic
+        col = layout.column()
+        col.prop(settings, "analysis_show")
+        col.prop(settings, "analysis_plane", expand=True)
+        col.prop(settings, "analysis_region")
+        op = layout.operator("mimic.analyse_expression", icon="ORIENTATION_VIEW")
+        op.show, op.plane, op.region = (settings.analysis_show, settings.analysis_plane,
+                                        settings.analysis_region)
+        arrows = layout.operator("mimic.motion_arrows", icon="FORWARD")
+        arrows.region = settings.analysis_region
+        layout.label(text="Active: the neutral; selected: the expression", icon="INFO")
+        obj = context.active_object
+        try:
+            record = json.loads(obj.get(ANALYSIS_PROPERTY, "")) if obj is not None else None
+        except (TypeError, ValueError):
+            record = None
+        if not record:
+            return
+        box = layout.box()
+        box.label(text=f"{record['expression']}, {record['region'].replace('_', ' ')}")
+        shown = record["shown"]
+        if "quadrants" in shown:
+            box.label(text="Q1 blue, Q2 red, Q3 green, Q4 black")
+            box.label(text=f"grey: still (< {record['min_motion_mm']:g} mm)")
+        elif "orientation" in shown:
+            box.label(text="red: sideways, yellow: up/down")
+        else:
+            box.label(text=f"yellow 0 mm to red {record['length_scale_mm']:.1f} mm")
+        for plane, figures in record["planes"].items():
+            q = figures["quadrants"]
+            box.label(text=f"{plane}: Q1 {q[0]:.2f} Q2 {q[1]:.2f} Q3 {q[2]:.2f} Q4 {q[3]:.2f}")
+            box.label(text=f"    still {q[4]:.2f}, mean {figures['mean_mm']:.2f} mm")
+        if record.get("symmetry") is not None:
+            box.label(text=f"symmetry {record['symmetry']:.2f}")
