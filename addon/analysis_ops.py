@@ -82,6 +82,16 @@ def _head_record(obj) -> dict:
     return {}
 
 
+def _analyse(context, neutral_obj, key: str, min_motion_mm: float):
+    """The neutral's vertices, the expression's name and its analysis."""
+    neutral = shape_keys.neutral_vertices(neutral_obj)
+    expression, name = _expression_vertices(context, neutral_obj, key)
+    template = shape_keys_template(context, neutral_obj)
+    return neutral, name, analyse_heads(neutral, expression, template,
+                                        neutral_meta=_head_record(neutral_obj),
+                                        min_motion_mm=min_motion_mm)
+
+
 class MIMIC_OT_analyse_expression(bpy.types.Operator):
     """Analyse a fitted expression against its neutral (thesis chapter 4): colour the neutral by
     the motion's quadrants, orientation and lengths on the front and side planes"""
@@ -115,11 +125,7 @@ class MIMIC_OT_analyse_expression(bpy.types.Operator):
     def execute(self, context):
         neutral_obj = context.active_object
         try:
-            neutral = shape_keys.neutral_vertices(neutral_obj)
-            expression, name = _expression_vertices(context, neutral_obj, self.key)
-            template = shape_keys_template(context, neutral_obj)
-            a = analyse_heads(neutral, expression, template, neutral_meta=_head_record(neutral_obj),
-                              min_motion_mm=self.min_motion_mm)
+            _, name, a = _analyse(context, neutral_obj, self.key, self.min_motion_mm)
             scale = length_scale([a])
             colours = maps(a, scale)
             mask = a.regions[self.region]
@@ -197,11 +203,7 @@ class MIMIC_OT_motion_arrows(bpy.types.Operator):
     def execute(self, context):
         neutral_obj = context.active_object
         try:
-            neutral = shape_keys.neutral_vertices(neutral_obj)
-            expression, name = _expression_vertices(context, neutral_obj, self.key)
-            template = shape_keys_template(context, neutral_obj)
-            a = analyse_heads(neutral, expression, template, neutral_meta=_head_record(neutral_obj),
-                              min_motion_mm=self.min_motion_mm)
+            neutral, name, a = _analyse(context, neutral_obj, self.key, self.min_motion_mm)
             # The arrows in the neutral's own frame: the template-axes motion turned back.
             mv = a.motion / a.pose.mm_per_unit @ a.pose.rotation
             moving = a.regions[self.region] & (np.asarray(a.per_vertex.length_3d) >= self.min_motion_mm)

@@ -17,6 +17,9 @@ import sys
 import bpy
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from blender_scene import mesh_object  # noqa: E402
+
 #: The camera looks along +Y at the image plane (x, z); a view turns the head about its up axis
 #: so that the camera sees the person's front, left or right side.
 YAW = {"front": 0.0, "left": -90.0, "right": 90.0}
@@ -29,23 +32,6 @@ def to_blender(p, yaw_deg):
     a = math.radians(yaw_deg)
     r = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
     return v @ r.T
-
-
-def mesh_object(name, v, f):
-    me = bpy.data.meshes.new(name)
-    me.vertices.add(len(v))
-    me.vertices.foreach_set("co", v.astype(np.float32).ravel())
-    me.loops.add(f.size)
-    me.loops.foreach_set("vertex_index", f.ravel().astype(np.int32))
-    me.polygons.add(len(f))
-    me.polygons.foreach_set("loop_start", np.arange(0, f.size, 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(len(f), 3, np.int32))
-    me.update(calc_edges=True)
-    attr = me.color_attributes.new("c", "FLOAT_COLOR", "POINT")
-    me.color_attributes.active_color = attr
-    ob = bpy.data.objects.new(name, me)
-    bpy.context.scene.collection.objects.link(ob)
-    return ob
 
 
 def set_colours(ob, rgb):

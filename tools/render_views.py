@@ -20,6 +20,8 @@ from mathutils import Matrix, Vector
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
+sys.path.insert(0, HERE)
+from blender_scene import mesh_object  # noqa: E402
 from mimic.operators import read_mesh  # noqa: E402
 
 YAW = {"front": 0.0, "three_quarter": -35.0, "side": -90.0}
@@ -28,24 +30,6 @@ YAW = {"front": 0.0, "three_quarter": -35.0, "side": -90.0}
 def to_blender(p):
     p = np.asarray(p, np.float64).reshape(-1, 3)
     return np.stack([p[:, 0], -p[:, 2], p[:, 1]], axis=1)
-
-
-def mesh_object(name, v, f, rgba):
-    me = bpy.data.meshes.new(name)
-    me.vertices.add(len(v))
-    me.vertices.foreach_set("co", v.astype(np.float32).ravel())
-    me.loops.add(f.size)
-    me.loops.foreach_set("vertex_index", f.ravel().astype(np.int32))
-    me.polygons.add(len(f))
-    me.polygons.foreach_set("loop_start", np.arange(0, f.size, 3, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(len(f), 3, np.int32))
-    me.update(calc_edges=True)
-    attr = me.color_attributes.new("c", "FLOAT_COLOR", "POINT")
-    attr.data.foreach_set("color", np.asarray(rgba, np.float32).ravel())
-    me.color_attributes.active_color = attr
-    ob = bpy.data.objects.new(name, me)
-    bpy.context.scene.collection.objects.link(ob)
-    return ob
 
 
 def text_object(body, size, location, colour=(0.1, 0.1, 0.1, 1.0), align="CENTER"):

@@ -22,6 +22,20 @@ namespace mimic::python::detail {
 
 namespace py = pybind11;
 
+/// The array `src` is, or (when converting) can be made into; a null handle otherwise.
+inline py::array as_array(py::handle src, bool convert) {
+  if (py::isinstance<py::array>(src)) return py::reinterpret_borrow<py::array>(src);
+  if (!convert || src.is_none()) return py::array();
+  return py::array::ensure(src);
+}
+
+/// An array's shape as Python prints it: "(4, 2)", "(0,)".
+inline std::string shape_text(const py::array& a) {
+  std::string shape = "(";
+  for (py::ssize_t d = 0; d < a.ndim(); ++d) shape += (d ? ", " : "") + std::to_string(a.shape(d));
+  return shape + (a.ndim() == 1 ? ",)" : ")");
+}
+
 template <int Cols>
 class IndexArrayCaster {
  public:
@@ -29,14 +43,8 @@ class IndexArrayCaster {
   using Ref = Eigen::Ref<const Matrix>;
 
   bool load(py::handle src, bool convert) {
-    py::array a;
-    if (py::isinstance<py::array>(src)) {
-      a = py::reinterpret_borrow<py::array>(src);
-    } else {
-      if (!convert || src.is_none()) return false;
-      a = py::array::ensure(src);
-      if (!a) return false;
-    }
+    py::array a = as_array(src, convert);
+    if (!a) return false;
     const char kind = a.dtype().kind();
     if (kind != 'i' && kind != 'u') {
       throw mimic::InvalidInput("vertex indices should be integers, dtype is " +
@@ -46,13 +54,9 @@ class IndexArrayCaster {
     const bool shape_ok =
         a.ndim() == 2 ? (columns < 0 || a.shape(1) == columns) : (a.ndim() == 1 && a.size() == 0);
     if (!shape_ok) {
-      std::string shape = "(";
-      for (py::ssize_t d = 0; d < a.ndim(); ++d) {
-        shape += (d ? ", " : "") + std::to_string(a.shape(d));
-      }
       throw mimic::InvalidInput("vertex indices should have shape (F, " +
-                            (columns < 0 ? std::string("k") : std::to_string(columns)) +
-                            "), shape is " + shape + (a.ndim() == 1 ? ",)" : ")"));
+                                (columns < 0 ? std::string("k") : std::to_string(columns)) +
+                                "), shape is " + shape_text(a));
     }
     if (a.size() > 0 && !(kind == 'i' && a.itemsize() <= 4) && !(kind == 'u' && a.itemsize() < 4)) {
       const auto low = a.attr("min")().cast<long long>();
@@ -98,14 +102,8 @@ class PointsCaster {
   using Ref = mimic::PointsRef;
 
   bool load(py::handle src, bool convert) {
-    py::array a;
-    if (py::isinstance<py::array>(src)) {
-      a = py::reinterpret_borrow<py::array>(src);
-    } else {
-      if (!convert || src.is_none()) return false;
-      a = py::array::ensure(src);
-      if (!a) return false;
-    }
+    py::array a = as_array(src, convert);
+    if (!a) return false;
     const char kind = a.dtype().kind();
     if (kind != 'f' && kind != 'i' && kind != 'u') {
       throw mimic::InvalidInput("points should be real numbers, dtype is " +
@@ -113,12 +111,7 @@ class PointsCaster {
     }
     const bool empty_vector = a.ndim() == 1 && a.size() == 0;
     if (!(a.ndim() == 2 && a.shape(1) == 3) && !empty_vector) {
-      std::string shape = "(";
-      for (py::ssize_t d = 0; d < a.ndim(); ++d) {
-        shape += (d ? ", " : "") + std::to_string(a.shape(d));
-      }
-      throw mimic::InvalidInput("points should have shape (N, 3), shape is " + shape +
-                            (a.ndim() == 1 ? ",)" : ")"));
+      throw mimic::InvalidInput("points should have shape (N, 3), shape is " + shape_text(a));
     }
     const Eigen::Index rows = empty_vector ? 0 : a.shape(0);
     if (!empty_vector && py::isinstance<py::array_t<double>>(a) &&

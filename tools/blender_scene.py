@@ -1,0 +1,24 @@
+"""What the render scripts share inside Blender: a triangle mesh object with a vertex colour."""
+import bpy
+import numpy as np
+
+
+def mesh_object(name, v, f, rgba=None):
+    """A mesh object of vertices `v` (#V by 3, Blender's axes) and triangles `f`, linked to the
+    scene, with a point colour attribute "c" (filled from `rgba`, #V by 4, when given) active."""
+    me = bpy.data.meshes.new(name)
+    me.vertices.add(len(v))
+    me.vertices.foreach_set("co", np.asarray(v, np.float32).ravel())
+    me.loops.add(f.size)
+    me.loops.foreach_set("vertex_index", f.ravel().astype(np.int32))
+    me.polygons.add(len(f))
+    me.polygons.foreach_set("loop_start", np.arange(0, f.size, 3, dtype=np.int32))
+    me.polygons.foreach_set("loop_total", np.full(len(f), 3, np.int32))
+    me.update(calc_edges=True)
+    attr = me.color_attributes.new("c", "FLOAT_COLOR", "POINT")
+    if rgba is not None:
+        attr.data.foreach_set("color", np.asarray(rgba, np.float32).ravel())
+    me.color_attributes.active_color = attr
+    ob = bpy.data.objects.new(name, me)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
