@@ -268,3 +268,21 @@ def test_analyse_refuses_bad_input(heads, tmp_path, template):
             heads / "S1_big_smile.ply", "-o", "/proc/mimic")
     assert r.returncode == 2 and "not writable" in r.stderr
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
+
+
+def test_analyse_motion_vectors_from_the_expression_command(heads, tmp_path):
+    """`./mimic expression`'s motion vectors analyse as the two heads do."""
+    mv = tmp_path / "S1_big_smile.npz"
+    assert run("expression", "--neutral", heads / "S1_neutral.ply", "--expression",
+               heads / "S1_big_smile.ply", "-o", mv).returncode == 0
+    for name, args in (("heads", ["--expression", heads / "S1_big_smile.ply"]),
+                       ("motion", ["--motion", mv])):
+        r = run("analyse", "--neutral", heads / "S1_neutral.ply", *args, "-o", tmp_path / name,
+                "--no-figures")
+        assert r.returncode == 0, r.stderr
+    a = json.loads((tmp_path / "heads" / "analysis.json").read_text())["regions"]
+    b = json.loads((tmp_path / "motion" / "analysis.json").read_text())["regions"]
+    for region in ("analysis", "orbicularis_oris_L"):
+        assert a[region]["xy"]["quadrants"] == pytest.approx(b[region]["xy"]["quadrants"], abs=1e-9)
+        assert a[region]["yz"]["length_mm"]["absolute"]["mean"] == pytest.approx(
+            b[region]["yz"]["length_mm"]["absolute"]["mean"], rel=1e-9)
