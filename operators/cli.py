@@ -379,15 +379,20 @@ def _analyse(args) -> int:
             if any(r != "analysis" for r in group[0].statistics):
                 lengths(comparison, figures / f"lengths_{expression}.png", expression)
     for a, folder in zip(analyses, written):
-        face = a.statistics.get("analysis")
-        where = (f"face: front plane {', '.join(f'{q} {v:.2f}' for q, v in zip(('Q1', 'Q2', 'Q3', 'Q4', 'still'), face.front.quadrants))}; "
-                 f"mean length {face.front.absolute.mean:.2f} mm front, {face.side.absolute.mean:.2f} side"
-                 if face is not None else "")
-        print(f"{folder}: {a.person} {a.expression}: {len(a.statistics)} regions; {where}")
+        print(f"{folder}: {a.person} {a.expression}: {len(a.statistics)} regions"
+              + (f"; {_face_summary(a.statistics['analysis'])}" if "analysis" in a.statistics else ""))
     if not single:
         print(f"{args.out / 'comparison.json'}: {len(analyses)} expressions compared; "
               f"{len(comparison['conclusions'])} conclusions")
     return EXIT_OK
+
+
+def _face_summary(face) -> str:
+    """One line of a face's front-plane quadrants and its mean lengths."""
+    shares = ", ".join(f"{q} {v:.2f}" for q, v in zip(("Q1", "Q2", "Q3", "Q4", "still"),
+                                                      face.front.quadrants))
+    return (f"face, front plane: {shares}; mean length {face.front.absolute.mean:.2f} mm on the "
+            f"front plane, {face.side.absolute.mean:.2f} on the side")
 
 
 def _have_matplotlib() -> bool:
