@@ -29,6 +29,13 @@ inline py::array as_array(py::handle src, bool convert) {
   return py::array::ensure(src);
 }
 
+/// An array's dtype kind ('i', 'u', 'f', ...) and item size, read through Python: Debian's
+/// pybind11 reads them from NumPy 1's descriptor layout, and NumPy 2 moved the item size.
+inline char dtype_kind(const py::array& a) {
+  return py::str(a.dtype().attr("kind")).cast<std::string>()[0];
+}
+inline int dtype_itemsize(const py::array& a) { return a.dtype().attr("itemsize").cast<int>(); }
+
 /// An array's shape as Python prints it: "(4, 2)", "(0,)".
 inline std::string shape_text(const py::array& a) {
   std::string shape = "(";
@@ -45,7 +52,7 @@ class IndexArrayCaster {
   bool load(py::handle src, bool convert) {
     py::array a = as_array(src, convert);
     if (!a) return false;
-    const char kind = a.dtype().kind();
+    const char kind = dtype_kind(a);
     if (kind != 'i' && kind != 'u') {
       throw mimic::InvalidInput("vertex indices should be integers, dtype is " +
                             std::string(py::str(a.dtype())));
@@ -58,7 +65,8 @@ class IndexArrayCaster {
                                 (columns < 0 ? std::string("k") : std::to_string(columns)) +
                                 "), shape is " + shape_text(a));
     }
-    if (a.size() > 0 && !(kind == 'i' && a.itemsize() <= 4) && !(kind == 'u' && a.itemsize() < 4)) {
+    const int itemsize = dtype_itemsize(a);
+    if (a.size() > 0 && !(kind == 'i' && itemsize <= 4) && !(kind == 'u' && itemsize < 4)) {
       const auto low = a.attr("min")().cast<long long>();
       const auto high = a.attr("max")().cast<long long>();
       if (low < INT_MIN || high > INT_MAX) {
@@ -104,7 +112,7 @@ class PointsCaster {
   bool load(py::handle src, bool convert) {
     py::array a = as_array(src, convert);
     if (!a) return false;
-    const char kind = a.dtype().kind();
+    const char kind = dtype_kind(a);
     if (kind != 'f' && kind != 'i' && kind != 'u') {
       throw mimic::InvalidInput("points should be real numbers, dtype is " +
                             std::string(py::str(a.dtype())));

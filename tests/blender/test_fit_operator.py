@@ -103,7 +103,7 @@ def test_failures_leave_the_scene_as_it_was(tmp_path):
     doc["landmarks"] = doc["landmarks"][30:32]
     (tmp_path / "two.json").write_text(json.dumps(doc))
     bpy.context.scene.mimic.landmarks_path = str(tmp_path / "two.json")
-    _expect_failure("registration needs at least 3 landmarks, got 2")
+    _expect_failure("registration needs at least 4 landmarks that are not all in one plane, got 2")
     assert "S1_big_smile fitted" not in bpy.data.objects
 
 
