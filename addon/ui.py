@@ -96,7 +96,9 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
                                         settings.analysis_region)
         arrows = layout.operator("mimic.motion_arrows", icon="FORWARD")
         arrows.region = settings.analysis_region
-        layout.label(text="Active: the neutral; selected: the expression", icon="INFO")
+        col = layout.column(align=True)
+        col.label(text="Active: the neutral", icon="INFO")
+        col.label(text="Selected: its expression")
         obj = context.active_object
         try:
             record = json.loads(obj.get(ANALYSIS_PROPERTY, "")) if obj is not None else None
@@ -104,19 +106,26 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
             record = None
         if not record:
             return
-        box = layout.box()
-        box.label(text=f"{record['expression']}, {record['region'].replace('_', ' ')}")
+        box = layout.box().column(align=True)
+        box.label(text=record["expression"].replace("_", " "))
+        box.label(text=record["region"].replace("_", " "))
         shown = record["shown"]
         if "quadrants" in shown:
-            box.label(text="Q1 blue, Q2 red, Q3 green, Q4 black")
+            box.label(text="Q1 blue, Q2 red")
+            box.label(text="Q3 green, Q4 black")
             box.label(text=f"grey: still (< {record['min_motion_mm']:g} mm)")
         elif "orientation" in shown:
-            box.label(text="red: sideways, yellow: up/down")
+            box.label(text="red: sideways")
+            box.label(text="yellow: up or down")
         else:
-            box.label(text=f"yellow 0 mm to red {record['length_scale_mm']:.1f} mm")
+            box.label(text="yellow: 0 mm")
+            box.label(text=f"red: {record['length_scale_mm']:.1f} mm")
         for plane, figures in record["planes"].items():
             q = figures["quadrants"]
-            box.label(text=f"{plane}: Q1 {q[0]:.2f} Q2 {q[1]:.2f} Q3 {q[2]:.2f} Q4 {q[3]:.2f}")
-            box.label(text=f"    still {q[4]:.2f}, mean {figures['mean_mm']:.2f} mm")
+            box.separator()
+            box.label(text=f"{'front' if plane == 'xy' else 'side'}: Q1 {q[0]:.2f}, Q2 {q[1]:.2f}")
+            box.label(text=f"Q3 {q[2]:.2f}, Q4 {q[3]:.2f}")
+            box.label(text=f"still {q[4]:.2f}, {figures['mean_mm']:.1f} mm")
         if record.get("symmetry") is not None:
+            box.separator()
             box.label(text=f"symmetry {record['symmetry']:.2f}")
