@@ -101,12 +101,10 @@ def agreement(template, fitted, person, expression):
 
 def test_fitted_smiles_give_the_statistics_of_the_true_motion(template, fitted):
     """Every smile of the shipped people, every region and plane that moves: fitted against
-    true. Measured here: 174 of the 179 checks hold; the five that do not are the masseter in
-    the small smiles (about 1 mm of motion, where the fitted motion is 0.2-0.3 mm short and the
-    0.5 mm floor of `still` decides a sixth of the vertices) and the side plane of S3's big smile
-    over the whole face (a 0.2-0.4 mm forward bias of the fitted motion on the still parts, from
-    the fit, not the analysis). The test asks for 95% to hold and none off by more than twice
-    its mark; docs/analysis.md has the table."""
+    true. Not every check holds yet: where a muscle moves about a millimetre the fitted motion is
+    short, and the still parts of one fitted smile drift, both from the fit rather than the
+    analysis (docs/analysis.md has the table from bench/run analysis). The test asks for 95% of
+    the checks to hold and none to be off by more than twice its mark."""
     checks = [c for p, e in SMILES for c in agreement(template, fitted, p, e)]
     assert len(checks) > 150
     failed = [c for c in checks if c[2] > SHARE_MARK or c[3] > 1.0]
