@@ -22,3 +22,19 @@ def mesh_object(name, v, f, rgba=None):
     ob = bpy.data.objects.new(name, me)
     bpy.context.scene.collection.objects.link(ob)
     return ob
+
+
+def workbench_scene(background):
+    """An empty scene that renders vertex colours as given (Workbench, studio light, no
+    specular, the Standard view transform rather than Filmic) on a plain `background` colour."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.engine = "BLENDER_WORKBENCH"
+    shading = scene.display.shading
+    shading.light = "STUDIO"
+    shading.color_type = "VERTEX"
+    shading.show_specular_highlight = False
+    scene.view_settings.view_transform = "Standard"
+    scene.world = bpy.data.worlds.new("background")
+    scene.world.color = background
+    return scene

@@ -18,7 +18,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from blender_scene import mesh_object  # noqa: E402
+from blender_scene import mesh_object, workbench_scene  # noqa: E402
 
 #: The camera looks along +Y at the image plane (x, z); a view turns the head about its up axis
 #: so that the camera sees the person's front, left or right side.
@@ -42,16 +42,7 @@ def set_colours(ob, rgb):
 
 def main():
     spec = json.load(open(sys.argv[sys.argv.index("--") + 1]))
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.engine = "BLENDER_WORKBENCH"
-    shading = scene.display.shading
-    shading.light = "STUDIO"
-    shading.color_type = "VERTEX"
-    shading.show_specular_highlight = False
-    scene.view_settings.view_transform = "Standard"  # colours as given, not Filmic's
-    scene.world = bpy.data.worlds.new("background")
-    scene.world.color = (1.0, 1.0, 1.0)
+    scene = workbench_scene((1.0, 1.0, 1.0))
     meshes = [(np.load(m["vertices"]), np.load(m["faces"])) for m in spec["meshes"]]
     panels = spec["panels"]
     rows = 1 + max(p["row"] for p in panels)

@@ -21,7 +21,7 @@ from mathutils import Matrix, Vector
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
 sys.path.insert(0, HERE)
-from blender_scene import mesh_object  # noqa: E402
+from blender_scene import mesh_object, workbench_scene  # noqa: E402
 from mimic.operators import read_mesh  # noqa: E402
 
 YAW = {"front": 0.0, "three_quarter": -35.0, "side": -90.0}
@@ -48,16 +48,8 @@ def text_object(body, size, location, colour=(0.1, 0.1, 0.1, 1.0), align="CENTER
 def main():
     out, spec_path = sys.argv[sys.argv.index("--") + 1:][:2]
     spec = json.load(open(spec_path))
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.engine = "BLENDER_WORKBENCH"
+    scene = workbench_scene((0.82, 0.83, 0.85))
     shading = scene.display.shading
-    shading.light = "STUDIO"
-    shading.color_type = "VERTEX"
-    shading.show_specular_highlight = False
-    scene.view_settings.view_transform = "Standard"  # colours as given, not Filmic's
-    scene.world = bpy.data.worlds.new("background")
-    scene.world.color = (0.82, 0.83, 0.85)
     scene.render.resolution_x = spec.get("width", 1600)
     scene.render.resolution_y = spec.get("height", 900)
     panels = spec["panels"]
