@@ -1,4 +1,7 @@
-"""What the render scripts share inside Blender: a triangle mesh object with a vertex colour."""
+"""What the render scripts share inside Blender: a Workbench scene, a triangle mesh object with
+a vertex colour, and an orthographic camera facing the image plane."""
+import math
+
 import bpy
 import numpy as np
 
@@ -38,3 +41,19 @@ def workbench_scene(background):
     scene.world = bpy.data.worlds.new("background")
     scene.world.color = background
     return scene
+
+
+def front_camera(scene, ortho_scale, depth):
+    """An orthographic camera looking along +Y at the image plane (x, z), far enough in front of
+    a subject `depth` deep that nothing is clipped; made the scene's camera."""
+    data = bpy.data.cameras.new("cam")
+    data.type = "ORTHO"
+    data.ortho_scale = ortho_scale
+    data.clip_start = 0.01 * depth
+    data.clip_end = 100.0 * depth
+    cam = bpy.data.objects.new("cam", data)
+    cam.location = (0, -20 * depth, 0)
+    cam.rotation_euler = (math.radians(90), 0, 0)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    return cam

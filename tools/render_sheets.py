@@ -18,7 +18,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from blender_scene import mesh_object, workbench_scene  # noqa: E402
+from blender_scene import front_camera, mesh_object, workbench_scene  # noqa: E402
 
 #: The camera looks along +Y at the image plane (x, z); a view turns the head about its up axis
 #: so that the camera sees the person's front, left or right side.
@@ -58,8 +58,6 @@ def main():
         at = np.array([(p["col"] - (cols - 1) / 2) * cell_w, 0.0,
                        -(p["row"] - (rows - 1) / 2) * cell_h])
         objects.append(mesh_object(f"panel{k}", w + at, f))
-    cam_data = bpy.data.cameras.new("cam")
-    cam_data.type = "ORTHO"
     need_w, need_h = cols * cell_w, rows * cell_h
     # The image has the grid's own proportions, so that cell (row, col) is exactly the image's
     # (row, col) tile and labels can be placed around it.
@@ -67,14 +65,7 @@ def main():
     scene.render.resolution_x = int(width_px * cols)
     scene.render.resolution_y = int(round(width_px * cols * need_h / need_w))
     # The orthographic scale spans the longer side of the image.
-    cam_data.ortho_scale = max(need_w, need_h)
-    cam_data.clip_start = 0.01 * max(size)
-    cam_data.clip_end = 100.0 * max(size)
-    cam = bpy.data.objects.new("cam", cam_data)
-    cam.location = (0, -20 * max(size), 0)
-    cam.rotation_euler = (math.radians(90), 0, 0)
-    scene.collection.objects.link(cam)
-    scene.camera = cam
+    front_camera(scene, max(need_w, need_h), max(size))
     scene.render.image_settings.color_mode = "RGB"
     for sheet in spec["sheets"]:
         for ob, path in zip(objects, sheet["colours"]):

@@ -21,7 +21,7 @@ from mathutils import Matrix, Vector
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
 sys.path.insert(0, HERE)
-from blender_scene import mesh_object, workbench_scene  # noqa: E402
+from blender_scene import front_camera, mesh_object, workbench_scene  # noqa: E402
 from mimic.operators import read_mesh  # noqa: E402
 
 YAW = {"front": 0.0, "three_quarter": -35.0, "side": -90.0}
@@ -92,22 +92,14 @@ def main():
         for ob in scene.objects:
             if ob.type == "MESH" and ob.data.color_attributes:
                 ob.color = (0.8, 0.76, 0.72, 1.0)  # ... so meshes with points show plain
-    cam_data = bpy.data.cameras.new("cam")
-    cam_data.type = "ORTHO"
     aspect = scene.render.resolution_x / scene.render.resolution_y
     # The orthographic scale spans the longer side of the image.
     need_w, need_h = ncols * cell_w, len(rows) * cell_h + (0.08 * size[2] if spec.get("caption") else 0)
-    cam_data.ortho_scale = max(need_w, need_h * aspect) if aspect >= 1 else max(need_w / aspect, need_h)
+    cam = front_camera(scene, max(need_w, need_h * aspect) if aspect >= 1 else
+                       max(need_w / aspect, need_h), max(size))
     if spec.get("crop_to_face"):
-        cam_data.ortho_scale *= 0.62  # the face, not the neck and crown
-        cam_data.shift_y = 0.08
-    cam_data.clip_start = 0.01 * max(size)
-    cam_data.clip_end = 100.0 * max(size)
-    cam = bpy.data.objects.new("cam", cam_data)
-    cam.location = (0, -20 * max(size), 0)
-    cam.rotation_euler = (math.radians(90), 0, 0)
-    scene.collection.objects.link(cam)
-    scene.camera = cam
+        cam.data.ortho_scale *= 0.62  # the face, not the neck and crown
+        cam.data.shift_y = 0.08
     scene.render.filepath = os.path.abspath(out)
     scene.render.image_settings.color_mode = "RGB"
     scene.render.image_settings.compression = 100

@@ -43,12 +43,45 @@ inline std::string shape_text(const py::array& a) {
   return shape + (a.ndim() == 1 ? ",)" : ")");
 }
 
-template <int Cols>
-class IndexArrayCaster {
+/// What a caster hands the core: a Ref over the caller's own array when it is already of the
+/// core's scalar type, two-dimensional and C-contiguous (no copy), else over a converted copy.
+template <typename Matrix>
+class HeldArray {
  public:
-  using Matrix = Eigen::Matrix<int, Eigen::Dynamic, Cols, Eigen::RowMajor>;
   using Ref = Eigen::Ref<const Matrix>;
+  using Scalar = typename Matrix::Scalar;
 
+  /// Holds `a` as a rows by cols matrix; false when NumPy cannot convert it.
+  bool hold(const py::array& a, Eigen::Index rows, Eigen::Index cols) {
+    if (a.ndim() == 2 && py::isinstance<py::array_t<Scalar>>(a) &&
+        (a.flags() & py::array::c_style) != 0) {
+      keep_ = a;
+      ref_ = std::make_unique<Ref>(
+          Eigen::Map<const Matrix>(static_cast<const Scalar*>(a.data()), rows, cols));
+      return true;
+    }
+    auto c = py::array_t<Scalar, py::array::c_style | py::array::forcecast>::ensure(a);
+    if (!c) return false;
+    copy_ = Eigen::Map<const Matrix>(c.data(), rows, cols);
+    ref_ = std::make_unique<Ref>(copy_);
+    return true;
+  }
+
+  operator Ref*() { return ref_.get(); }
+  operator Ref&() { return *ref_; }
+  template <typename T>
+  using cast_op_type = py::detail::cast_op_type<T>;
+
+ private:
+  py::object keep_;
+  Matrix copy_;
+  std::unique_ptr<Ref> ref_;
+};
+
+template <int Cols>
+class IndexArrayCaster
+    : public HeldArray<Eigen::Matrix<int, Eigen::Dynamic, Cols, Eigen::RowMajor>> {
+ public:
   bool load(py::handle src, bool convert) {
     py::array a = as_array(src, convert);
     if (!a) return false;
@@ -76,39 +109,15 @@ class IndexArrayCaster {
     }
     const Eigen::Index rows = a.ndim() == 2 ? a.shape(0) : 0;
     const Eigen::Index cols = a.ndim() == 2 ? a.shape(1) : (columns < 0 ? 0 : columns);
-    const bool exact = py::isinstance<py::array_t<int>>(a) &&
-                       (a.flags() & py::array::c_style) != 0 && a.ndim() == 2;
-    if (exact) {
-      keep_ = a;
-      ref_ = std::make_unique<Ref>(
-          Eigen::Map<const Matrix>(static_cast<const int*>(a.data()), rows, cols));
-      return true;
-    }
-    auto c = py::array_t<int, py::array::c_style | py::array::forcecast>::ensure(a);
-    if (!c) return false;
-    copy_ = Eigen::Map<const Matrix>(c.data(), rows, cols);
-    ref_ = std::make_unique<Ref>(copy_);
-    return true;
+    return this->hold(a, rows, cols);
   }
-
-  operator Ref*() { return ref_.get(); }
-  operator Ref&() { return *ref_; }
-  template <typename T>
-  using cast_op_type = py::detail::cast_op_type<T>;
-
- private:
-  py::object keep_;
-  Matrix copy_;
-  std::unique_ptr<Ref> ref_;
 };
 
 /// (N,3) float64 points: mapped without a copy when the array is exactly that, else copied
 /// from any real-valued array of that shape; anything else is refused with a ValueError that
 /// says what was given (pybind11's own caster answers a TypeError listing every signature).
-class PointsCaster {
+class PointsCaster : public HeldArray<mimic::Points> {
  public:
-  using Ref = mimic::PointsRef;
-
   bool load(py::handle src, bool convert) {
     py::array a = as_array(src, convert);
     if (!a) return false;
@@ -121,30 +130,8 @@ class PointsCaster {
     if (!(a.ndim() == 2 && a.shape(1) == 3) && !empty_vector) {
       throw mimic::InvalidInput("points should have shape (N, 3), shape is " + shape_text(a));
     }
-    const Eigen::Index rows = empty_vector ? 0 : a.shape(0);
-    if (!empty_vector && py::isinstance<py::array_t<double>>(a) &&
-        (a.flags() & py::array::c_style) != 0) {
-      keep_ = a;
-      ref_ = std::make_unique<Ref>(
-          Eigen::Map<const mimic::Points>(static_cast<const double*>(a.data()), rows, 3));
-      return true;
-    }
-    auto c = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
-    if (!c) return false;
-    copy_ = Eigen::Map<const mimic::Points>(c.data(), rows, 3);
-    ref_ = std::make_unique<Ref>(copy_);
-    return true;
+    return hold(a, empty_vector ? 0 : a.shape(0), 3);
   }
-
-  operator Ref*() { return ref_.get(); }
-  operator Ref&() { return *ref_; }
-  template <typename T>
-  using cast_op_type = py::detail::cast_op_type<T>;
-
- private:
-  py::object keep_;
-  mimic::Points copy_;
-  std::unique_ptr<Ref> ref_;
 };
 
 }  // namespace mimic::python::detail

@@ -22,7 +22,7 @@ Points rows(std::initializer_list<std::array<double, 3>> r) {
 constexpr int Q1 = 1, Q2 = 2, Q3 = 4, Q4 = 8;  // quadrant bits
 
 TEST(MotionAnalysis, AxesCountInBothQuadrantsBesideThem) {
-  // Front plane: right, up, left, down, and 2 mm each.
+  // Front plane: right, up, left and down, all of one length.
   const MotionAnalysis a = analyse_motion(rows({{2, 0, 0}, {0, 2, 0}, {-2, 0, 0}, {0, -2, 0}}));
   const PlaneMotion& f = a.front;
   EXPECT_DOUBLE_EQ(f.orientation_deg[0], 0.0);
@@ -68,7 +68,8 @@ TEST(MotionAnalysis, TheOverlapIsThreeDegreesEachSide) {
 }
 
 TEST(MotionAnalysis, ShortInPlaneMotionIsStillOnThatPlaneOnly) {
-  // 0.4 mm across the face, 3 mm toward the viewer: still on the front plane, not on the side.
+  // Across the face below the still threshold, well above it toward the viewer: still on the
+  // front plane, moving on the side plane.
   const MotionAnalysis a = analyse_motion(rows({{0.4, 0, 3.0}}));
   EXPECT_EQ(a.front.quadrant[0], 0);
   EXPECT_EQ(a.front.quadrant_bits[0], 0);
@@ -100,7 +101,8 @@ TEST(MotionAnalysis, ARotationOfTheMouthMovesEachPointAlongItsTangent) {
 }
 
 TEST(MotionAnalysis, RegionStatisticsCountStillVerticesAndTakeNumPysPercentiles) {
-  // A pure vertical pull of 1, 2, 3 and 4 mm, and one still vertex outside the region.
+  // A pure vertical pull of four lengths and one vertex below the still threshold in the region,
+  // and a moving vertex outside it.
   const Points motion = rows({{0, 1, 0}, {0, 2, 0}, {0, 3, 0}, {0, 4, 0}, {0, 0.1, 0}, {5, 5, 5}});
   const MotionAnalysis a = analyse_motion(motion);
   Mask region(6);

@@ -422,6 +422,6 @@ def test_processes_at_once_share_the_cores(tmp_path):
         p.wait()
         p.stdout.close()
     cores = len(os.sched_getaffinity(0))
-    assert sum(held for _, held in got) == min(cores, sum(held for _, held in got))
+    assert sum(held for _, held in got) >= 1  # the cores were free: someone claimed them
     assert sum(held for _, held in got) <= cores
     assert all(threads == max(1, held) for threads, held in got)
