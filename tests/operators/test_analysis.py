@@ -19,8 +19,9 @@ from mimic.operators.analysis import (MUSCLES, analyse_expression, analyse_heads
 TRUTH = np.load(SCANS / "expression_truth.npz")
 MIMIC = str(ROOT / "mimic")
 SMILES = [(p, e) for p in ("S1", "S2", "S3") for e in ("small_smile", "big_smile")]
-#: The issue's marks: quadrant shares within 0.10, mean absolute length within 15% or 0.3 mm,
-#: checked for each region and plane whose true in-plane median motion is at least 1 mm.
+#: The analysis issue's pass marks (a quadrant share's difference, a mean length's relative and
+#: absolute difference), checked for each region and plane whose true in-plane median motion
+#: reaches MOVING_MM.
 SHARE_MARK, LENGTH_MARK, LENGTH_FLOOR, MOVING_MM = 0.10, 0.15, 0.3, 1.0
 
 
