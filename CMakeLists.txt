@@ -29,6 +29,7 @@ if(MIMIC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests/native)
+  add_subdirectory(bench/native)
 endif()
 
 if(MIMIC_BUILD_PYTHON)

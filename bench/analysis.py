@@ -60,11 +60,11 @@ def agreement(template):
 def speed(template):
     out = {}
     motion0 = TRUTH["S1_big_smile_mv"].astype(float)
-    loop = template.subdivision(2)
+    loop = template.at(2).subdivision
     motion2 = np.asarray(loop.refine(motion0))
     for level, motion in ((0, motion0), (2, motion2)):
         ours = median_ms(lambda: _core.analyse_motion(motion), runs=15)[0]
-        region = template.region("analysis", level)
+        region = template.at(level).region("analysis")
         a = _core.analyse_motion(motion)
         stats = median_ms(lambda: _core.region_statistics(a, region), runs=15)[0]
         peer = median_ms(lambda: numpy_quantities(motion), runs=15)[0]

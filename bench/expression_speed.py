@@ -48,7 +48,7 @@ def main():
         out[f"{method}_from_motion_ms"] = median_ms(
             lambda: cloner.clone_motion(s1, mv, method=method), 9, 1)[0]
     with tempfile.TemporaryDirectory() as tmp:
-        faces = np.asarray(t.subdivision(LEVEL).refined_faces)
+        faces = np.asarray(t.at(LEVEL).subdivision.refined_faces)
         paths = {}
         for name, v in (("target", s2), ("clone", cloner.clone(s1, s1_smile)),
                         ("source", s1), ("source_smile", s1_smile)):

@@ -52,14 +52,13 @@ def main():
         # refined head as it comes to that stage (fitted at level 0, subdivided, not yet snapped).
         scan = read_mesh(SCAN)
         t = load_template()
-        options = FitOptions(subdivisions=2).for_template(t)
-        options.dense_options().snap = False  # (the template's default method's dense settings)
+        options = FitOptions(subdivisions=2, snap=False)
         unsnapped = fit(scan, read_landmarks(LANDMARKS), t, options)
         head = unsnapped.vertices_in("scan")
-        faces = np.asarray(t.subdivision(2).refined_faces)
-        topo = t.topology(2)
+        faces = np.asarray(t.at(2).subdivision.refined_faces)
+        topo = t.at(2).topology
         normals = np.asarray(_core.vertex_normals(head, faces))
-        rejection = _core.RejectionOptions(10.0, 60.0, True)
+        rejection = _core.NonrigidIcpOptions().rejection  # what a fit's snap refuses
 
         everyone = np.ones(len(head), bool)
 

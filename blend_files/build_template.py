@@ -91,7 +91,7 @@ def main():
     ids = json.loads((SOURCE / "vertex_indices.json").read_text())["idx_to_landmark_verts"]
     tris = triangulate(kept, skin)
     anatomy = Anatomy(skin, np.asarray(tris, np.int32), ids, N_FACE)
-    mirror = anatomy.mirror_map()
+    mirror = anatomy.at(0).mirror
     assert np.array_equal(mirror[mirror], np.arange(N_SKIN)), "the mirror map is an involution"
     extra = anatomy.feature_points()
     landmarks = [{"name": "ibug68_%02d" % k, "vertex": int(v), "anatomy": IBUG68_ANATOMY[k]}

@@ -1,17 +1,26 @@
 # The core: plain C++17, no Python. One algorithm per header in include/mimic.
 add_library(mimic_core STATIC
+  src/clone_thesis.cpp
   src/closest_point_bvh.cpp
-  src/expression_transfer.cpp
+  src/deformation_transfer.cpp
+  src/fold_repair.cpp
+  src/harmonic_extension.cpp
   src/kdtree.cpp
   src/loop_subdivision.cpp
+  src/match_rejection.cpp
+  src/mesh_boundary.cpp
   src/mesh_topology.cpp
   src/motion_analysis.cpp
+  src/motion_vectors.cpp
   src/nonrigid_icp.cpp
+  src/normals.cpp
   src/procrustes.cpp
   src/projection.cpp
   src/rbf_warp.cpp
+  src/region_distance.cpp
   src/shape_model_fit.cpp
   src/smoothing.cpp
+  src/snap_to_surface.cpp
   src/triangle_bvh.cpp
 )
 target_include_directories(mimic_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

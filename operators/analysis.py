@@ -117,11 +117,11 @@ def analysed_regions(template: Template, level: int) -> dict:
     with both sides together under its own name."""
     regions = {}
     if FACE_REGION in template.regions:
-        regions[FACE_REGION] = template.region(FACE_REGION, level)
+        regions[FACE_REGION] = template.at(level).region(FACE_REGION)
     for muscle in MUSCLES:
         sides = [f"{muscle}_{s}" for s in "LR"]
         if all(s in template.regions for s in sides):
-            left, right = (template.region(s, level) for s in sides)
+            left, right = (template.at(level).region(s) for s in sides)
             regions[sides[0]], regions[sides[1]] = left, right
             regions[muscle] = left | right
     if not regions:
@@ -150,7 +150,7 @@ def analyse_expression(motion: np.ndarray, template: Template | str | None = Non
         masks = {r: masks[r] for r in regions}
     stats = {name: core.region_statistics(per_vertex, m) for name, m in masks.items()}
     symmetry = {}
-    mirror = template.mirror_map(level) if template.mirror is not None else None
+    mirror = template.at(level).mirror if template.mirror is not None else None
     for muscle in MUSCLES:
         if muscle in masks and mirror is not None:
             symmetry[muscle] = core.motion_symmetry(motion, np.asarray(mirror, np.int32),

@@ -24,7 +24,7 @@ from ._native import core
 from .errors import EXIT_BUG, EXIT_OK, EXIT_POOR, InputError, classify
 from .outputs import check_outputs, write_atomic
 from .verdict import judge
-from .fit import DEFAULT_METHOD, METHODS, STAGES, FitOptions, check_landmarks_on_scan, fit
+from .fit import DEFAULT_METHOD, METHODS, UNTIL, FitOptions, check_landmarks_on_scan, fit
 from .landmarks import read_landmarks
 from .expression import CLONE_METHODS, DEFAULT_CLONE, clone, motion_vectors
 from .mesh_io import Mesh, read_mesh, write_mesh
@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--kernel", choices=KERNELS, help="override the method's RBF kernel")
     f.add_argument("--length-scale", type=float, help="RBF length scale, mm")
     f.add_argument("--regularization", type=float, help="RBF smoothing (0 interpolates)")
-    f.add_argument("--until", choices=STAGES, default=STAGES[-1], help="stop after this stage")
+    f.add_argument("--until", choices=UNTIL, default=UNTIL[-1], help="stop after this stage")
     f.add_argument("--neutral", type=Path, metavar="NEUTRAL_FIT",
                    help="the person's fitted neutral (any frame): fit this expression scan from "
                         "it, so that what does not move keeps its place")

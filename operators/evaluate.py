@@ -63,7 +63,7 @@ def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: fl
     fitted = result.vertices_in("scan")[: t.num_vertices]
     e = np.linalg.norm(fitted - truth, axis=1)
     surface = result.scan_surface.distances(result.vertices[: t.num_vertices], 20.0) * to_scan_units
-    flipped = int(core.count_flipped_triangles(t.rest_shape(result.level), result.vertices,
+    flipped = int(core.count_flipped_triangles(t.at(result.level).rest, result.vertices,
                                                result.faces))
     return {"scanned": {"count": int(scanned.sum()),
                         "correspondence": error_stats(e[scanned]),

@@ -50,9 +50,9 @@ def head_level(template: Template, vertices: np.ndarray, name: str = "head") -> 
     """The subdivision level of `template` that has as many vertices as `vertices`."""
     n = len(vertices)
     for level in range(4):
-        if template.subdivision(level).num_refined_vertices == n:
+        if template.at(level).subdivision.num_refined_vertices == n:
             return level
-    counts = ", ".join(str(template.subdivision(k).num_refined_vertices) for k in range(3))
+    counts = ", ".join(str(template.at(k).subdivision.num_refined_vertices) for k in range(3))
     raise InputError(f"`{name}` has {n} vertices, which is no subdivision of template "
                      f"{template.name} ({counts}, ...): was it fitted to another template?")
 
@@ -71,11 +71,11 @@ def _rigid_mask(template: Template, level: int, regions) -> np.ndarray:
     if not present:
         raise InputError(f"template {template.name} has none of the regions {', '.join(names)} "
                          "to stabilise expressions on")
-    mask = np.zeros(template.subdivision(level).num_refined_vertices, bool)
+    mask = np.zeros(template.at(level).subdivision.num_refined_vertices, bool)
     for r in present:
-        mask |= template.region(r, level)
+        mask |= template.at(level).region(r)
     if "fitted" in template.regions:
-        mask &= template.region("fitted", level)
+        mask &= template.at(level).region("fitted")
     # A refined head's first vertices are the template's own, spread over the same parts: they
     # set the pose as well as all of them would, sixteen times faster at level 2.
     mask[template.num_vertices:] = False
@@ -111,7 +111,7 @@ def confine_motion(template: Template, level: int, motion: np.ndarray) -> np.nda
     present = [r for r in CONFINE_REGIONS if r in template.regions]
     if not present:
         return motion
-    extension, far = template.region_extension(present, CONFINE_FALLOFF, level)
+    extension, far = template.at(level).extension(present, CONFINE_FALLOFF)
     m = np.array(motion, np.float64)
     m[far] = 0.0
     return np.asarray(extension.apply(m))
@@ -172,7 +172,7 @@ class Cloner:
 
     def _solver(self):
         if self._transfer is None:
-            faces = np.asarray(self.template.subdivision(self.level).refined_faces)
+            faces = np.asarray(self.template.at(self.level).subdivision.refined_faces)
             self._transfer = core.DeformationTransfer(self.target_neutral, faces, self.anchors,
                                                       1.0, self.motion_weight)
         return self._transfer
@@ -180,7 +180,7 @@ class Cloner:
     def _head_axes(self) -> np.ndarray:
         """The rotation that turns the target into the template's orientation."""
         if self._to_head is None:
-            rest = self.template.rest_shape(self.level)
+            rest = self.template.at(self.level).rest
             t = core.align_on_region(self.target_neutral, rest, self.rigid, False)
             self._to_head = np.asarray(t.rotation)
         return self._to_head
@@ -225,7 +225,7 @@ class Cloner:
             # the result does not depend on the frame the heads come in.
             to_head = self._head_axes()
             source = (sn + mv) @ rotation.T
-            topo = self.template.topology(self.level)
+            topo = self.template.at(self.level).topology
             out = core.clone_thesis(self.target_neutral @ to_head.T, moved @ to_head.T,
                                     source @ to_head.T, topo, intensity, 0.5)
             return np.asarray(out) @ to_head

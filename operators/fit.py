@@ -1,9 +1,11 @@
 """The fitting pipeline: a generic head fitted to one scan, so that every head shares one mesh.
 
-Stages (thesis 3.1): registration (Procrustes), sparse adaptation (RBF warp), dense adaptation
-onto the scan with Loop subdivision, and smoothing. Each stage is a function of its own elsewhere
-in this package; this module chains them, times them, reports progress and keeps every
-intermediate result for the report.
+A fit is a plan (plan.py: the method's stages and their settings, resolved once) carried out
+stage by stage on a small state (FitState): register, check the landmarks, sparse (the RBF warp
+or the morphable model), dense (the non-rigid ICP or the thesis's projection), refine (Loop
+subdivision), snap, repair (folds), as thesis 3.1 and beyond. Each stage is a function here of
+(state, plan, context); the work itself lives in the stage's own module. The context times the
+stages and reports progress. The result keeps every intermediate for the report.
 """
 from __future__ import annotations
 
@@ -19,65 +21,23 @@ from .landmarks import UNITS_TO_MM, Landmarks
 from .mesh_io import Mesh
 from .progress import ProgressCallback, report
 from .expression import head_level
-from .dense import DenseOptions, DenseResult, ScanSurface, nicp_fit, thesis_projection
-from .morphable import ModelFit, ModelOptions, fit_model
+from .dense import (DenseResult, ScanSurface, icp_fit, matches_on_scan, snap_onto_scan,
+                    thesis_projection)
+from .morphable import ModelFit, fit_model
+from .plan import DEFAULT_METHOD, METHODS, UNTIL, FitPlan, Method, resolve_plan
 from .registration import Registration, register
+from .repair import repair_after_snap, repair_folds
 from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
 from .template import Template, as_template
 from .errors import InputError
 
-#: What `--until` may stop after. The result is always subdivided to the requested level.
-STAGES = ("register", "sparse", "dense")
-
-
-@dataclass(frozen=True)
-class Method:
-    """The settings that make up a fitting method."""
-
-    name: str
-    description: str
-    robust_registration: bool
-    check_landmarks: bool
-    kernel: str
-    length_scale: float
-    regularization: float
-    affine: bool
-    dense: str  #: "nicp" or "cylindrical"
-    #: "model": the template's morphable model is fitted first, in place of the RBF warp, and
-    #: the ICP keeps its shape; "none": the RBF-warped generic head is the ICP's start and rest.
-    prior: str = "none"
-
-
-METHODS = {
-    "thesis": Method(
-        "thesis", "The thesis as written: plain Procrustes, an RBF warp with the "
-        "sqrt(log10(r^2+1)) kernel on millimetres and an affine part, Loop subdivision, "
-        "cylindrical projection, border smoothing (two averaging passes) and one Laplacian "
-        "smoothing (factor 0.5).", robust_registration=False, check_landmarks=False,
-        kernel="thesis", length_scale=1.0, regularization=0.0, affine=True, dense="cylindrical"),
-    "nicp": Method(
-        "nicp", "Robust registration that names mis-picked landmarks, a biharmonic RBF warp "
-        "without linear extrapolation, non-rigid ICP with a stiffness schedule and rejection of "
-        "bad matches, Loop subdivision, a snap along the scan's normals with smooth fill of "
-        "holes, and fold removal.", robust_registration=True, check_landmarks=True,
-        kernel="biharmonic", length_scale=1.0, regularization=0.0, affine=False, dense="nicp"),
-    "model": Method(
-        "model", "As nicp, but the template's morphable model (identity modes and expression "
-        "shapes) is fitted to the landmarks and the scan's surface first, in place of the RBF "
-        "warp, and the non-rigid ICP keeps that shape rather than the generic head's: the model "
-        "knows where skin slides in a smile, which the surface cannot show. Fitting an "
-        "expression from the person's fitted neutral, only the model's expressions are fitted, "
-        "on the neutral's shape.",
-        robust_registration=True, check_landmarks=True, kernel="biharmonic", length_scale=1.0,
-        regularization=0.0, affine=False, dense="nicp", prior="model"),
-}
-DEFAULT_METHOD = "model"
-#: Below this many landmarks the consistency check is skipped.
-MIN_LANDMARKS_TO_CHECK = 20
+__all__ = ["DEFAULT_METHOD", "METHODS", "UNTIL", "FitOptions", "FitResult", "Method", "fit"]
 
 
 @dataclass
 class FitOptions:
+    """What the user chooses for a fit. Everything else is the method's (see plan.py)."""
+
     #: None: the best the template allows, DEFAULT_METHOD ("model") if it has a morphable model,
     #: else "nicp".
     method: str | None = None
@@ -93,17 +53,13 @@ class FitOptions:
     regularization: float | None = None
     allow_reflection: bool = False
     #: Stop after this stage.
-    until: str = STAGES[-1]
-    dense: DenseOptions = field(default_factory=DenseOptions)
-    #: The morphable-model fit (method "model").
-    model: ModelOptions = field(default_factory=ModelOptions)
-    #: The dense stage after the model fit: the model's shape is close in shape and in
-    #: correspondence, so the ICP starts less stiff and the landmarks (1 mm of picking error,
-    #: which the model already averaged out) barely pull. On the 9 shared scans, against the
-    #: nicp schedule (stiffness 100 down to 1, landmark weight 1): scanned median 0.16-0.22 mm,
-    #: was 0.39-0.44 with one fold left, and the ICP takes about 400 ms, was 740.
-    dense_after_model: DenseOptions = field(default_factory=lambda: DenseOptions(
-        stiffness=(10.0, 3.0, 1.0), landmark_weight=0.1))
+    until: str = UNTIL[-1]
+    #: Overrides of the method's native settings: a core.NonrigidIcpOptions for the ICP, a
+    #: core.ShapeModelFitOptions for the morphable model; None keeps the method's own.
+    icp: object = None
+    model: object = None
+    #: Snap the refined head onto the scan after the ICP (nicp and model).
+    snap: bool = True
     #: The person's own fitted neutral (template vertices, any frame and units): fit an
     #: expression scan from it instead of from the generic head, so that what does not move
     #: keeps its place and only the motion is solved for.
@@ -113,25 +69,12 @@ class FitOptions:
     #: dropped, those longer than the second kept whole, and those between scaled linearly, so
     #: that still landmarks hold still and moving ones pull.
     landmark_motion_ramp: tuple = (1.5, 3.0)
-    #: The dense stage when fitting from the neutral with nicp (the model method uses
-    #: `dense_after_model` either way). The person's own shape is already close,
-    #: so the ICP runs longer (12 iterations a stage, down to stiffness 0.3) and the landmarks
-    #: that moved hold harder. Measured on the shared smiles against 4 iterations and
-    #: stiffness 1: motion-vector error median 0.59-0.77 mm (was 0.62-0.87) and 1.12-1.41 mm
-    #: where the face moves more than 3 mm (was 1.15-1.57).
-    dense_from_neutral: DenseOptions = field(default_factory=lambda: DenseOptions(
-        stiffness=(100.0, 30.0, 10.0, 3.0, 1.0, 0.3), iterations_per_stage=12,
-        landmark_weight=3.0))
 
     def validated(self) -> "FitOptions":
         if self.method is not None:
             validate.choice("method", self.method, METHODS)
         validate.integer("subdivisions", self.subdivisions, low=0, high=3)
-        validate.choice("until", self.until, STAGES)
-        self.dense.validated()
-        self.dense_from_neutral.validated()
-        self.dense_after_model.validated()
-        self.model.validated()
+        validate.choice("until", self.until, UNTIL)
         ramp = [validate.scalar("landmark_motion_ramp", x, nonnegative=True)
                 for x in self.landmark_motion_ramp]
         if len(ramp) != 2 or ramp[1] < ramp[0]:
@@ -140,33 +83,16 @@ class FitOptions:
         self.landmark_motion_ramp = tuple(ramp)
         return self
 
-    def for_template(self, template: Template) -> "FitOptions":
-        """These options with the method decided: the one chosen, else DEFAULT_METHOD for a
-        template with a morphable model and "nicp" for one without."""
-        if self.method is not None:
-            return self
-        return replace(self, method=DEFAULT_METHOD if template.model_path else "nicp")
-
-    def uses_model(self) -> bool:
-        """Whether the fit starts from the template's morphable model (from a neutral: its
-        expressions on the person's neutral)."""
-        return self.resolved_method().prior == "model"
-
-    def dense_options(self) -> DenseOptions:
-        """The dense stage's settings: `dense_after_model` after a model fit, else
-        `dense_from_neutral` with a neutral, else `dense`."""
-        if self.uses_model():
-            return self.dense_after_model
-        return self.dense if self.neutral is None else self.dense_from_neutral
-
-    def resolved_method(self) -> Method:
-        if self.method is None:
-            raise InputError("no fitting method chosen yet: FitOptions.for_template(template) "
-                             "picks the template's default")
-        m = METHODS[self.method]
-        changes = {k: v for k, v in (("kernel", self.kernel), ("length_scale", self.length_scale),
-                                     ("regularization", self.regularization)) if v is not None}
-        return replace(m, **changes)
+    def plan(self, template: Template, num_landmarks: int = 0) -> FitPlan:
+        """The fit these options make on `template` with `num_landmarks` landmarks."""
+        return resolve_plan(template, method=self.method, level=self.subdivisions,
+                            until=self.until, from_neutral=self.neutral is not None,
+                            num_landmarks=num_landmarks,
+                            registration_landmarks=self.registration_landmarks,
+                            allow_reflection=self.allow_reflection, kernel=self.kernel,
+                            length_scale=self.length_scale, regularization=self.regularization,
+                            icp=self.icp, model=self.model, snap=self.snap,
+                            landmark_motion_ramp=self.landmark_motion_ramp)
 
 
 @dataclass
@@ -175,7 +101,7 @@ class FitResult:
     faces: np.ndarray               #: (RF,3) its triangles
     template: Template
     level: int                      #: subdivision level of `vertices`
-    method: Method
+    plan: FitPlan
     registration: Registration
     landmark_check: LandmarkCheck | None
     sparse: SparseFit | None
@@ -185,6 +111,10 @@ class FitResult:
     dense: DenseResult | None = None
     scan_surface: ScanSurface | None = None  #: the scan in template space, when dense ran
     model_fit: ModelFit | None = None  #: the morphable model's fit (method "model")
+
+    @property
+    def method(self) -> Method:
+        return self.plan.method
 
     def vertices_in(self, frame: str) -> np.ndarray:
         """The fitted vertices in the "template" frame (mm) or the "scan" frame (scan units)."""
@@ -271,7 +201,7 @@ def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
     present = [r for r in regions if r in template.regions]
     if not present or scan.num_faces == 0:
         return reg
-    mask = np.any([template.regions[r] for r in present], axis=0) & template.fitted_region()
+    mask = np.any([template.regions[r] for r in present], axis=0) & template.at(0).fitted
     if mask.sum() < 10:
         return reg
     points = template.vertices[mask]
@@ -330,6 +260,214 @@ def check_landmarks_on_scan(scan: Mesh, landmarks: Landmarks, reg: Registration,
                      "are not in the scan's frame: another frame, or another scan's landmarks")
 
 
+class FitContext:
+    """What every stage shares beside the state: the clock, which adds each timed call to
+    `timings` under its name, and the progress callback."""
+
+    def __init__(self, progress: ProgressCallback = None):
+        self.timings: dict[str, float] = {}
+        self.progress = progress
+
+    def clock(self, name, fn, *args, **kwargs):
+        t0 = time.perf_counter()
+        out = fn(*args, **kwargs)
+        self.timings[name] = self.timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
+        return out
+
+    def report(self, stage: str, fraction: float) -> None:
+        report(self.progress, stage, fraction)
+
+
+@dataclass
+class FitState:
+    """What the stages read and write: the inputs, then each stage's result."""
+
+    scan: Mesh
+    scan_landmarks: Landmarks
+    generic: Template          #: the template as given
+    template: Template         #: it, or the person's neutral when fitting from one
+    model: object = None       #: the morphable model (sparse == "model")
+    registration: Registration | None = None
+    check: LandmarkCheck | None = None
+    targets: Landmarks | None = None   #: the landmarks in template space, as the fit uses them
+    surface: ScanSurface | None = None
+    shaped: Template | None = None     #: the template in the shape the ICP keeps
+    vertices: np.ndarray | None = None #: the head as it stands, at `level`
+    level: int = 0
+    sparse: SparseFit | None = None
+    model_fit: ModelFit | None = None
+    orientation: float = 1.0
+    icp_iterations: list = field(default_factory=list)
+    unsnapped: np.ndarray | None = None
+    matched: np.ndarray | None = None
+    rejected: dict | None = None
+    dense: DenseResult | None = None
+    done: list = field(default_factory=list)
+    #: the refined template's stencils, built by a helper thread while the ICP runs
+    helper: threading.Thread | None = None
+    helper_failed: list = field(default_factory=list)
+
+    @property
+    def excluded(self) -> tuple:
+        return tuple(self.check.inconsistent) if self.check else ()
+
+
+def stage_register(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """Registration (Procrustes) of the scan's landmarks onto the template's; from a neutral,
+    refined on the rigid regions."""
+    ctx.report("registration", 0.0)
+    r = plan.registration
+    state.registration = ctx.clock("register", register, state.scan_landmarks, state.template,
+                                   names=r["landmarks"], robust=r["robust"],
+                                   allow_reflection=r["allow_reflection"])
+
+
+def stage_check_landmarks(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """The landmarks judged: a mis-picked one is named and left out of the registration and the
+    fit (when the method checks and there are enough to check); then they must lie on the scan.
+    The scan's search structure is built here when a later stage needs the surface."""
+    r = plan.registration
+    reg = state.registration
+    if r["check_landmarks"]:
+        state.check = ctx.clock("check_landmarks", find_inconsistent_landmarks, state.template,
+                                state.scan_landmarks.transformed(reg.matrix, "mm"))
+        if state.check.inconsistent:
+            keep = [n for n in reg.names if n not in state.check.inconsistent]
+            reg = ctx.clock("register", register, state.scan_landmarks, state.template,
+                            names=keep, robust=r["robust"],
+                            allow_reflection=r["allow_reflection"])
+    if plan.from_neutral:
+        reg = ctx.clock("register_rigid_regions", refine_on_rigid_region, reg, state.scan,
+                        state.template)
+    state.registration = reg
+    targets = state.scan_landmarks.transformed(reg.matrix, "mm")
+    if plan.from_neutral:
+        targets = shrink_landmark_motion(state.template, targets, plan.landmark_motion_ramp)
+    state.targets = targets
+    if state.model is not None or plan.runs("dense"):
+        ctx.report("scan search structure", 0.2)
+        state.surface = ctx.clock("scan_bvh", ScanSurface, reg.to_template(state.scan.vertices),
+                                  state.scan.faces)
+    check_landmarks_on_scan(state.scan, state.scan_landmarks, reg, state.surface)
+
+
+def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """Sparse adaptation: the RBF warp of the generic head onto the landmarks, or the morphable
+    model fitted to landmarks and surface (its folds repaired before the ICP keeps its shape)."""
+    t = state.template
+    if plan.method.sparse == "model":
+        ctx.report("morphable model", 0.25)
+        # From a neutral, the person is known: only the model's expressions are fitted, on the
+        # neutral's shape (the model's offsets add to any identity). The model's own scale
+        # undoes the registration's, which sized the person to the template (or, from a
+        # neutral, took the landmarks' scale, which moves with the expression).
+        reg = state.registration
+        mf = ctx.clock("model", fit_model, state.model, t, state.surface, state.targets,
+                       plan.model, state.excluded, expressions_only=plan.from_neutral,
+                       expression_scale=reg.size_ratio if plan.from_neutral else 1.0)
+        repaired = repair_folds(mf.vertices, t.at(0))
+        state.model_fit = replace(mf, vertices=repaired.vertices, folds_removed=repaired.removed)
+        state.vertices = repaired.vertices
+        state.shaped = t.with_shape(repaired.vertices)
+    else:
+        ctx.report("rbf warp", 0.25)
+        m = plan.method
+        state.sparse = ctx.clock("rbf", sparse_fit, t, state.targets, kernel=m.kernel,
+                                 length_scale=m.length_scale, regularization=m.regularization,
+                                 affine=m.affine, exclude=state.excluded)
+        state.vertices = state.sparse.vertices
+
+
+def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """Dense adaptation onto the scan: the non-rigid ICP at level 0 (then refined, snapped and
+    repaired by the stages after it), or the thesis's cylindrical projection of the refined
+    head."""
+    if plan.method.dense == "cylindrical":
+        ctx.report("cylindrical projection", 0.6)
+        state.dense = thesis_projection(state.template.at(plan.level), state.vertices,
+                                        state.surface, plan.method.cylinder_max_distance,
+                                        ctx.clock)
+        state.vertices = state.dense.vertices
+        return
+    ctx.report("non-rigid ICP", 0.35)
+    shaped = state.shaped or state.template
+    # The refined template's stencils and topology do not depend on the scan: build them beside
+    # the ICP, which runs on the template's own vertices.
+    level = plan.level
+
+    def prepare():
+        try:
+            shaped.at(level).prepare()
+            state.template.at(level).rest  # what a fold is measured against
+        except BaseException as e:  # noqa: BLE001 - raised again in the fit's thread
+            state.helper_failed.append(e)
+    state.helper = threading.Thread(target=prepare)
+    state.helper.start()
+    try:
+        icp = icp_fit(shaped, state.vertices, state.surface, state.targets, plan.icp,
+                      state.excluded, ctx.clock)
+    except BaseException:
+        state.helper.join()
+        raise
+    state.orientation, state.icp_iterations = icp.orientation, icp.iterations
+    state.vertices = icp.vertices
+    if level > 0:
+        # Refinement carries a fold of the coarse head (the ICP can fold a big smile's mouth
+        # corner) into many small ones, more than the repair after the snap takes out: repair
+        # it here, where it is one.
+        state.vertices = ctx.clock("unfold_coarse", repair_folds, state.vertices,
+                                   state.template.at(0)).vertices
+
+
+def wait_for_helper(state: FitState, ctx: FitContext) -> None:
+    if state.helper is not None:
+        ctx.clock("wait_for_template", state.helper.join)
+        state.helper = None
+        if state.helper_failed:
+            raise state.helper_failed[0]
+
+
+def stage_refine(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """Loop subdivision to the plan's level, with the stencils kept on the template."""
+    ctx.report("subdivision", 0.7 if plan.runs("dense") else 0.4)
+    wait_for_helper(state, ctx)
+    shaped = state.shaped if plan.method.dense == "nicp" and state.shaped else state.template
+    loop = ctx.clock("subdivide_setup", lambda: shaped.at(plan.level).subdivision)
+    state.vertices = np.asarray(ctx.clock("subdivide", loop.refine, state.vertices))
+    state.level = plan.level
+
+
+def stage_snap(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """The refined head's fitted region moved onto the scan along its normals."""
+    ctx.report("snap onto the scan", 0.85)
+    level = (state.shaped or state.template).at(plan.level)
+    state.unsnapped = state.vertices
+    state.vertices, state.matched, state.rejected = snap_onto_scan(
+        state.vertices, level, state.surface, state.orientation, plan.rejection, ctx.clock)
+
+
+def stage_repair(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """Folds against the template taken out; the dense stage's result assembled."""
+    level = (state.shaped or state.template).at(plan.level)
+    reference = state.template.at(plan.level)
+    if state.unsnapped is not None:
+        r = repair_after_snap(state.unsnapped, state.vertices, reference, ctx.clock)
+    else:
+        state.matched, state.rejected = matches_on_scan(state.vertices, level, state.surface,
+                                                        state.orientation, plan.rejection)
+        r = ctx.clock("unfold", repair_folds, state.vertices, reference)
+    state.vertices = r.vertices
+    state.dense = DenseResult(r.vertices, level.faces, plan.level, state.matched, level.fitted,
+                              state.rejected, folds_removed=r.removed, folds_left=r.folded_after,
+                              unfolded_vertices=r.moved, orientation=state.orientation,
+                              iterations=state.icp_iterations)
+
+
+STAGE_FUNCTIONS = {"register": stage_register, "check_landmarks": stage_check_landmarks,
+                   "sparse": stage_sparse, "dense": stage_dense, "refine": stage_refine,
+                   "snap": stage_snap, "repair": stage_repair}
+
+
 def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
         options: FitOptions | None = None, progress: ProgressCallback = None) -> FitResult:
     """Fits `template` (the default ICT skin if None) to `scan` guided by `scan_landmarks`.
@@ -337,12 +475,9 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
     The scan and its landmarks are in the scan's own frame and units; the result is in template
     space, with `FitResult.vertices_in("scan")` for the scan's frame.
     """
-    template = as_template(template)
+    generic = as_template(template)
     options = validate.instance("options", FitOptions() if options is None else options,
-                                FitOptions).validated().for_template(template)
-    generic = template
-    if options.neutral is not None:
-        template = person_template(template, options.neutral)
+                                FitOptions).validated()
     if not isinstance(scan, Mesh):
         raise InputError(f"`scan` should be a Mesh, got {type(scan).__name__}")
     if not isinstance(scan_landmarks, Landmarks):
@@ -353,129 +488,31 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
             raise InputError(f"landmarks to use that the landmark file does not have: "
                              f"{', '.join(absent)}")
         scan_landmarks = scan_landmarks.subset(list(options.landmarks_used))
-    unknown = [n for n in scan_landmarks.names if n not in template.landmark_names]
+    unknown = [n for n in scan_landmarks.names if n not in generic.landmark_names]
     if unknown:
-        raise InputError(f"landmarks not defined on template {template.name}: {', '.join(unknown)}"
+        raise InputError(f"landmarks not defined on template {generic.name}: {', '.join(unknown)}"
                          " (choose the ones to use with landmarks_used / --landmarks-used)")
-    method = options.resolved_method()
-    timings: dict[str, float] = {}
-    stages: list[str] = []
-    last = STAGES.index(options.until)
-    wants_model = options.uses_model() and last >= STAGES.index("sparse")
-    if scan.num_faces == 0 and (last >= STAGES.index("dense") or wants_model):
+    plan = options.plan(generic, len(scan_landmarks))
+    uses_surface = plan.runs("dense") or (plan.runs("sparse") and plan.method.sparse == "model")
+    if scan.num_faces == 0 and uses_surface:
         raise InputError("the scan has no triangles: dense fitting and the morphable model need "
                          "a surface, not a point cloud (for a landmark-only fit use --method nicp "
                          "--until sparse)")
-
-    def clock(name, fn, *args, **kwargs):
-        t0 = time.perf_counter()
-        out = fn(*args, **kwargs)
-        timings[name] = timings.get(name, 0.0) + (time.perf_counter() - t0) * 1e3
-        return out
-
-    # Read once per template and process (64-98 ms in `./mimic fit` on S1dense), before anything
-    # else can fail late.
-    model = clock("load_model", generic.morphable_model) if wants_model else None
-
-    # 1. Registration, then the landmarks' consistency; a mis-picked point is left out of both.
-    report(progress, "registration", 0.0)
-    reg = clock("register", register, scan_landmarks, template, names=options.registration_landmarks,
-                robust=method.robust_registration, allow_reflection=options.allow_reflection)
-    check = None
-    warp_landmarks = scan_landmarks
-    # Leave-one-out needs neighbours to predict from: with few landmarks each one is alone.
-    if method.check_landmarks and len(warp_landmarks) >= MIN_LANDMARKS_TO_CHECK:
-        check = clock("check_landmarks", find_inconsistent_landmarks, template,
-                      warp_landmarks.transformed(reg.matrix, "mm"))
-        if check.inconsistent:
-            keep = [n for n in reg.names if n not in check.inconsistent]
-            reg = clock("register", register, scan_landmarks, template, names=keep,
-                        robust=method.robust_registration, allow_reflection=options.allow_reflection)
-    stages.append("register")
-    vertices, faces, level, sp = template.vertices, template.faces, 0, None
-
-    if options.neutral is not None:
-        reg = clock("register_rigid_regions", refine_on_rigid_region, reg, scan, template)
-
-    # 2. Sparse adaptation: the RBF warp, or the morphable model fitted to landmarks and surface.
-    targets = warp_landmarks.transformed(reg.matrix, "mm")
-    if options.neutral is not None:
-        targets = shrink_landmark_motion(template, targets, options.landmark_motion_ramp)
-    excluded = check.inconsistent if check else ()
-    dense = surface = model_fit = None
-    if model is not None or last >= STAGES.index("dense"):
-        report(progress, "scan search structure", 0.2)
-        surface = clock("scan_bvh", ScanSurface, reg.to_template(scan.vertices), scan.faces)
-    check_landmarks_on_scan(scan, warp_landmarks, reg, surface)
-    shaped = template  #: the template in the shape the dense stage keeps
-    if model is not None:
-        report(progress, "morphable model", 0.25)
-        # From a neutral, the person is known: only the model's expressions are fitted, on the
-        # neutral's shape (the model's offsets add to any identity). The model's own scale
-        # undoes the registration's, which sized the person to the template (or, from a
-        # neutral, took the landmarks' scale, which moves with the expression: by 1.3% on S3's
-        # big smile, about 1 mm across the face).
-        from_neutral = options.neutral is not None
-        model_fit = clock("model", fit_model, model, template, surface, targets,
-                          options.dense_after_model.rejection(), options.model, excluded,
-                          expressions_only=from_neutral,
-                          expression_scale=reg.size_ratio if from_neutral else 1.0)
-        vertices = model_fit.vertices
-        shaped = template.with_shape(vertices)
-        stages.append("sparse")
-    elif last >= STAGES.index("sparse"):
-        report(progress, "rbf warp", 0.25)
-        sp = clock("rbf", sparse_fit, template, targets, kernel=method.kernel,
-                   length_scale=method.length_scale, regularization=method.regularization,
-                   affine=method.affine, exclude=excluded)
-        vertices = sp.vertices
-        stages.append("sparse")
-
-    # 3. Dense adaptation, and Loop subdivision with stencils cached on the template.
-    if last >= STAGES.index("dense"):
-        if method.dense == "nicp":
-            report(progress, "non-rigid ICP", 0.35)
-            # The refined template's stencils and topology do not depend on the scan: build them
-            # beside the ICP, which runs on the template's own vertices.
-            failed: list[BaseException] = []
-
-            def prepare(level=options.subdivisions):
-                try:
-                    shaped.prepare(level)
-                    template.rest_shape(level)  # what a fold is measured against
-                except BaseException as e:  # noqa: BLE001 - raised again in this thread
-                    failed.append(e)
-
-            def ready():
-                helper.join()
-                if failed:
-                    raise failed[0]
-            helper = threading.Thread(target=prepare)
-            helper.start()
-            try:
-                dense = nicp_fit(shaped, vertices, surface, targets, options.subdivisions,
-                                 options.dense_options(), excluded, clock, progress,
-                                 before_refine=ready, fold_reference=template)
-            finally:
-                helper.join()
-            if failed:
-                raise failed[0]
-        else:
-            report(progress, "loop subdivision", 0.4)
-            loop = clock("subdivide_setup", template.subdivision, options.subdivisions)
-            refined = clock("subdivide", loop.refine, vertices)
-            report(progress, "cylindrical projection", 0.6)
-            dense = thesis_projection(template, refined, options.subdivisions, surface,
-                                      options.dense_options(), clock)
-        vertices, faces, level = dense.vertices, dense.faces, dense.level
-        stages.append("dense")
-    else:
-        report(progress, "loop subdivision", 0.4)
-        loop = clock("subdivide_setup", template.subdivision, options.subdivisions)
-        vertices = clock("subdivide", loop.refine, vertices)
-        faces, level = np.asarray(loop.refined_faces), options.subdivisions
-    stages.append("subdivide")
-
-    report(progress, "done", 1.0)
-    return FitResult(np.asarray(vertices), np.asarray(faces), template, level, method, reg, check,
-                     sp, scan_landmarks, stages, timings, dense, surface, model_fit)
+    template = generic if options.neutral is None else person_template(generic, options.neutral)
+    ctx = FitContext(progress)
+    state = FitState(scan, scan_landmarks, generic, template, vertices=template.vertices)
+    if plan.runs("sparse") and plan.method.sparse == "model":
+        # Read once per template and process, before anything else can fail late.
+        state.model = ctx.clock("load_model", generic.morphable_model)
+    try:
+        for stage in plan.stages:
+            STAGE_FUNCTIONS[stage](state, plan, ctx)
+            state.done.append(stage)
+    finally:
+        if state.helper is not None:
+            state.helper.join()
+    ctx.report("done", 1.0)
+    faces = state.dense.faces if state.dense is not None else template.at(plan.level).faces
+    return FitResult(np.asarray(state.vertices), np.asarray(faces), template, plan.level, plan,
+                     state.registration, state.check, state.sparse, scan_landmarks,
+                     list(state.done), ctx.timings, state.dense, state.surface, state.model_fit)

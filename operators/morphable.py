@@ -30,7 +30,6 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .dense import landmark_constraints
 from .landmarks import Landmarks
 from .errors import InputError
 
@@ -110,32 +109,9 @@ def _read_model(path: str) -> MorphableModel:
                           neutral)
 
 
-@dataclass
-class ModelOptions:
-    """Settings of the model fit. Weights are relative to one point-to-plane match (mm^2)."""
-
-    iterations: int = 8
-    #: per landmark coordinate, against one match. The landmarks place the head before the
-    #: surface can, but carry picking error (about 1 mm on the shared scans), which the
-    #: thousands of matches should outvote. On the 9 shared scans, scanned median 0.16-0.22 mm
-    #: at 1, 0.21-0.31 at 3 and 0.30-0.44 at 10 (0.16-0.20 at 0.3: the landmarks are kept
-    #: worth more than that for real scans, which the model fits less well).
-    landmark_weight: float = 1.0
-    identity_prior: float = 1.0
-    expression_prior: float = 1.0
-    #: stop when no vertex of the fitted region moved more than this in a step (mm)
-    tolerance_mm: float = 0.01
-    #: matches whose plane distance is more than this many robust deviations (1.4826 MAD) from
-    #: the median, and over 0.5 mm, are left out of each step (outliers of the scan); 0 keeps
-    #: all. On the shared scans 0, 3 and 5 fit alike (scanned median 0.16-0.22 mm).
-    trim_deviations: float = 5.0
-
-    def validated(self) -> "ModelOptions":
-        validate.integer("model iterations", self.iterations, low=1, high=100)
-        for name in ("landmark_weight", "identity_prior", "expression_prior", "tolerance_mm",
-                     "trim_deviations"):
-            validate.scalar(name, getattr(self, name), nonnegative=True)
-        return self
+#: The prior's weight on each identity mode and on each expression, relative to one
+#: point-to-plane match: with thousands of matches, the data decide wherever they reach.
+PRIOR_WEIGHTS = {"identity": 1.0, "expression": 1.0}
 
 
 @dataclass
@@ -167,19 +143,19 @@ class ModelFit:
                 "iterations": list(self.iterations)}
 
 
-def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejection,
-              options: ModelOptions | None = None, exclude=(),
-              expressions_only: bool = False, expression_scale: float = 1.0) -> ModelFit:
+def fit_model(model: MorphableModel, template, scan, targets: Landmarks, settings,
+              exclude=(), expressions_only: bool = False,
+              expression_scale: float = 1.0) -> ModelFit:
     """Fits `model` (offsets from `template`'s vertices) to `scan` (a ScanSurface in template
-    space) and the landmark `targets` (template space), by the core's fit_shape_model.
-    `rejection` is core.RejectionOptions. (That the model is of this template was checked when
-    it was loaded: see load_model.) With `expressions_only`, `template` is a person's neutral
-    (the model's template in another shape, see Template.with_shape): the identity stays at zero
-    and only the expressions (and the pose) are fitted, as offsets from that shape.
+    space) and the landmark `targets` (template space), by the core's fit_shape_model with
+    `settings` (a core.ShapeModelFitOptions). (That the model is of this template was checked
+    when it was loaded: see load_model.) With `expressions_only`, `template` is a person's
+    neutral (the model's template in another shape, see Template.with_shape): the identity stays
+    at zero and only the expressions (and the pose) are fitted, as offsets from that shape.
     `expression_scale`: template-space units per real millimetre, which the expressions' offsets
     (real millimetres of motion) are scaled by: template space holds a person scaled to the
-    template's size."""
-    o = (options or ModelOptions()).validated()
+    template's size. The shape may fold (expression shapes combined can fold the inner lips, as
+    the model's own people do): the caller repairs it (see repair.py)."""
     base = template.vertices
     e = model.is_expression
     lower = np.where(e, 0.0, -np.inf)
@@ -188,25 +164,15 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, rejecti
         # One person: the neutral's identity stays. (Its size is measured again: the neutral may
         # come in another frame's units, and the landmarks' scale moves with the expression.)
         lower[~e] = upper[~e] = 0.0
-    settings = core.ShapeModelFitOptions()
-    settings.iterations = o.iterations
-    settings.landmark_weight = o.landmark_weight
-    settings.tolerance = o.tolerance_mm
-    settings.trim_deviations = o.trim_deviations
-    settings.rejection = rejection
-    corners, weights, positions = landmark_constraints(template, targets, exclude)
+    prior = np.where(e, PRIOR_WEIGHTS["expression"], PRIOR_WEIGHTS["identity"])
+    corners, weights, positions = template.landmark_constraints(targets, exclude)
     r = core.fit_shape_model(base, model.basis.reshape(model.num_vertices * 3, -1),
-                             np.where(e, float(expression_scale), 1.0),
-                             np.where(e, o.expression_prior, o.identity_prior), lower, upper,
-                             template.faces, template.fitted_region(), scan.bvh, corners, weights,
+                             np.where(e, float(expression_scale), 1.0), prior, lower, upper,
+                             template.faces, template.at(0).fitted, scan.bvh, corners, weights,
                              positions, settings)
     log = [{"matched": int(it.matched), "rms_plane_mm": float(it.rms_plane),
             "landmark_rms_mm": float(it.landmark_rms), "step_mm": float(it.step)}
            for it in r.iterations]
-    # Expression shapes, combined, can fold the inner lips (the ICT model's own people do):
-    # repair that before the ICP takes this shape as its rest shape.
-    uf = core.unfold(np.asarray(r.vertices), template.rest_shape(0), template.topology(0))
-    return ModelFit(np.asarray(uf.vertices), np.asarray(r.coefficients), model,
+    return ModelFit(np.asarray(r.vertices), np.asarray(r.coefficients), model,
                     np.asarray(r.rotation), np.asarray(r.translation), float(r.scale),
-                    np.asarray(r.centre), float(r.orientation),
-                    int(uf.folded_before - uf.folded_after), log)
+                    np.asarray(r.centre), float(r.orientation), 0, log)

@@ -53,7 +53,7 @@ def measure(result, region: str = "face") -> FitQuality:
         raise InputError("the fit has no dense stage, so there is no scan surface to measure "
                          "against; fit with the dense stage (the default)")
     t = result.template
-    mask = t.region(region, result.level) if region in t.regions else np.ones(len(result.vertices), bool)
+    mask = t.at(result.level).region(region) if region in t.regions else np.ones(len(result.vertices), bool)
     fit_to_scan = result.scan_surface.distances(result.vertices, SEARCH_RADIUS_MM)
     # Scan to fit: every scan vertex whose closest point on the fit lies on a triangle of the
     # region (all three corners in it), and not on the fit's edge (where the scan goes on beyond
@@ -67,7 +67,7 @@ def measure(result, region: str = "face") -> FitQuality:
     in_region = np.zeros(len(tri), bool)
     in_region[ok] = mask[result.faces[tri[ok]]].all(axis=1)
     scan_to_fit = np.asarray(hits.distance)[in_region]
-    flipped = core.count_flipped_triangles(t.rest_shape(result.level), result.vertices, result.faces)
+    flipped = core.count_flipped_triangles(t.at(result.level).rest, result.vertices, result.faces)
     return FitQuality(fit_to_scan, mask, scan_to_fit, int(flipped),
                       None if result.dense is None else result.dense.as_dict())
 

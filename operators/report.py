@@ -34,6 +34,7 @@ def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, land
         "mimic_version": core.__version__,
         "python": platform.python_version(),
         "method": {"name": result.method.name, "description": result.method.description},
+        "plan": result.plan.as_dict(),
         "stages": list(result.stages),
         "frame": frame,
         "output_units": "mm" if frame == "template" else (

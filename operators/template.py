@@ -26,6 +26,7 @@ from . import validate
 from ._native import core
 from .landmarks import UNITS_TO_MM, canonical_units
 from .mesh_io import read_mesh
+from .morphable import load_model
 from .errors import InputError
 
 TEMPLATES_DIR = Path(__file__).resolve().parent.parent / "templates"
@@ -77,8 +78,11 @@ class Template:
                 raise InputError(f"template {self.name}: the mirror map is not an involution "
                                  "(mirror[mirror[i]] != i)")
             self.mirror = m
-        self._subdivisions: dict[int, object] = {}
-        self._cache: dict = {}
+        self._levels: dict[int, TemplateLevel] = {}
+        #: per level, what the copies of Template.with_shape share (see TemplateLevel)
+        self._shared_levels: dict[int, dict] = {}
+        self._model = None
+        self._icp = [None]  # a list, so that with_shape's copies share one
 
     @property
     def num_vertices(self) -> int:
@@ -98,122 +102,174 @@ class Template:
             raise InputError(f"template {self.name} has no landmarks named {', '.join(unknown)}")
         return np.array([index[n] for n in names], np.int64)
 
+    def landmark_constraints(self, targets, exclude=()):
+        """(corners, weights, positions) of this template's landmarks named in `targets`
+        (Landmarks in template space), less those in `exclude`: the core's soft landmark terms."""
+        names = [n for n in targets.names if n not in set(exclude)]
+        rows = self.landmark_rows(names)
+        return (np.ascontiguousarray(self.landmark_corners[rows], np.int32),
+                np.ascontiguousarray(self.landmark_weights[rows]),
+                targets.subset(names).positions)
+
     def morphable_model(self):
         """The template's MorphableModel (loaded once), or a clear error if it has none."""
         if self.model_path is None:
             raise InputError(f"template {self.name} has no morphable model: fit it with the "
                              "nicp method (--method nicp), which needs none")
-        from .morphable import load_model  # (morphable imports dense, which imports this)
-        return self._cached("model", lambda: load_model(self.model_path, self.vertices, self.name))
+        if self._model is None:
+            self._model = load_model(self.model_path, self.vertices, self.name)
+        return self._model
 
-    def subdivision(self, level: int):
-        """The cached native LoopSubdivision of this topology at `level` (0-3)."""
-        level = validate.integer("subdivisions", level, low=0, high=3)
-        if level not in self._subdivisions:
-            self._subdivisions[level] = core.LoopSubdivision(self.num_vertices, self.faces, level)
-        return self._subdivisions[level]
+    def at(self, level: int) -> "TemplateLevel":
+        """The template refined `level` (0-3) times, made once: see TemplateLevel."""
+        level = validate.integer("subdivisions", level, low=0, high=MAX_LEVEL)
+        if level not in self._levels:
+            shared = self._shared_levels.setdefault(level, {})
+            self._levels[level] = TemplateLevel(self, level, shared)
+        return self._levels[level]
 
     def with_shape(self, vertices: np.ndarray, name: str | None = None) -> "Template":
         """The same template (topology, landmarks, regions, mirror map) in another shape, such as
-        a person's fitted neutral, to fit that person's expressions from. Operators that depend
-        on the topology alone are shared with this template."""
+        a person's fitted neutral, to fit that person's expressions from. What depends on the
+        topology alone (stencils, connectivity, regions, the fitted region, the mirror map) is
+        shared with this template; the rest shapes are the new shape's own."""
         v = validate.points("vertices", vertices, rows=self.num_vertices)
         other = Template(name or self.name, v, self.faces, list(self.landmark_names),
                          self.landmark_corners, self.landmark_weights, dict(self.regions),
                          dict(self.landmark_sets), dict(self.landmark_info), self.path,
                          self.mirror, dict(self.region_info))
-        other._subdivisions = self._subdivisions  # (model_path stays None: a model is of one shape)
-        # The fitted region comes from the generic head, not the person's shape.
+        # (model_path stays None: a model is of one shape.) The fitted region comes from the
+        # generic head, not the person's shape.
         if "fitted" not in self.regions:
-            other.regions["fitted"] = self.fitted_region()
-        # Everything cached but what the shape decides (the rest shapes, what a scanner sees);
-        # region bands stay measured on the generic head, like the regions themselves.
-        for key, value in self._cache.items():
-            if key not in ("visible", "model") and not (isinstance(key, tuple) and key[0] == "rest"):
-                other._cache[key] = value
+            other.regions["fitted"] = self.at(0).fitted
+        other._shared_levels = self._shared_levels
+        other._icp = self._icp
         return other
-
-    def prepare(self, level: int) -> None:
-        """Builds everything a fit at `level` needs from the template alone (stencils, topology,
-        rest shape, fitted region). The native parts release the GIL, so a thread can do this
-        while the fit runs."""
-        self.subdivision(level)
-        self.topology(level)
-        self.rest_shape(level)
-        self.fitted_region(level)
-
-    def _cached(self, key, make):
-        if key not in self._cache:
-            self._cache[key] = make()
-        return self._cache[key]
-
-    def topology(self, level: int = 0):
-        """The native MeshTopology of the template refined `level` times (cached)."""
-        return self._cached(("topology", level), lambda: core.MeshTopology(
-            self.subdivision(level).num_refined_vertices, self.subdivision(level).refined_faces))
-
-    def rest_shape(self, level: int = 0) -> np.ndarray:
-        """The template's own vertices refined `level` times: the reference for folds."""
-        return self._cached(("rest", level), lambda: np.asarray(
-            self.subdivision(level).refine(self.vertices)))
 
     def nonrigid_icp(self):
         """The native NonrigidIcp of this topology (its smoothness operators built once)."""
-        return self._cached("nicp", lambda: core.NonrigidIcp(self.num_vertices, self.faces))
+        if self._icp[0] is None:
+            self._icp[0] = core.NonrigidIcp(self.num_vertices, self.faces)
+        return self._icp[0]
 
-    def fitted_region(self, level: int = 0) -> np.ndarray:
+
+#: The finest subdivision level a template is refined to.
+MAX_LEVEL = 3
+
+
+class TemplateLevel:
+    """A template refined `level` times, with everything a fit, a clone or an analysis at that
+    level needs, each built on first use and kept: the Loop stencils and refined faces, the
+    connectivity, the rest shape (the template's own vertices refined, what a fold is measured
+    against), the regions and the fitted region, the mirror map and harmonic extensions.
+
+    Level 0 is the template itself. What depends on the topology alone is shared by the copies
+    that Template.with_shape makes; the rest shape is each shape's own. Building is not locked:
+    one thread prepares a level (prepare()) while another waits for it before using it."""
+
+    def __init__(self, template: Template, level: int, shared: dict):
+        self.template = template
+        self.level = level
+        self._shared = shared
+        self._rest = None
+
+    def _once(self, key, make):
+        if key not in self._shared:
+            self._shared[key] = make()
+        return self._shared[key]
+
+    @property
+    def subdivision(self):
+        """The native LoopSubdivision from level 0 to this level."""
+        t = self.template
+        return self._once("subdivision", lambda: core.LoopSubdivision(t.num_vertices, t.faces,
+                                                                      self.level))
+
+    @property
+    def faces(self) -> np.ndarray:
+        return self._once("faces", lambda: np.asarray(self.subdivision.refined_faces))
+
+    @property
+    def num_vertices(self) -> int:
+        return int(self.subdivision.num_refined_vertices)
+
+    @property
+    def topology(self):
+        """The native MeshTopology at this level."""
+        return self._once("topology", lambda: core.MeshTopology(self.num_vertices, self.faces))
+
+    @property
+    def rest(self) -> np.ndarray:
+        """The template's own vertices refined to this level: the reference for folds."""
+        if self._rest is None:
+            self._rest = np.asarray(self.subdivision.refine(self.template.vertices))
+        return self._rest
+
+    @property
+    def fitted(self) -> np.ndarray:
         """The vertices that may take data from a scan: the template's "fitted" region, or, when
         the template has none, the vertices a cylindrical scanner would see on the template
         itself (see scanner_visible)."""
-        if "fitted" in self.regions:
-            return self.region("fitted", level)
-        base = self._cached("visible", lambda: scanner_visible(self.vertices, self.faces))
-        if level == 0:
-            return base
-        refined = self.subdivision(level).refine_linear(base.astype(np.float64)[:, None])[:, 0]
+        t = self.template
+        if "fitted" in t.regions:
+            return self.region("fitted")
+        if self.level == 0:
+            return self._once("visible", lambda: scanner_visible(t.vertices, t.faces))
+        return self._once("visible", lambda: self._refine_mask(t.at(0).fitted))
+
+    def region(self, name: str) -> np.ndarray:
+        """Boolean mask of a region at this level. A refined vertex belongs to a region when at
+        least half of its linear parents do (an edge's midpoint joins when both of its ends are
+        in, or when one is)."""
+        t = self.template
+        if name not in t.regions:
+            raise InputError(f"template {t.name} has no region {name!r}; it has "
+                             f"{', '.join(sorted(t.regions)) or 'none'}")
+        if self.level == 0:
+            return t.regions[name]
+        return self._once(("region", name), lambda: self._refine_mask(t.regions[name]))
+
+    def _refine_mask(self, mask: np.ndarray) -> np.ndarray:
+        refined = self.subdivision.refine_linear(mask.astype(np.float64)[:, None])[:, 0]
         return refined >= 0.5 - 1e-12
 
-    def mirror_map(self, level: int = 0) -> np.ndarray:
-        """For each vertex of the template refined `level` times, its partner across the
-        midline. Refined vertices take the vertex nearest to their mirrored position, which on a
-        symmetric template is the refined vertex of the mirrored edge."""
-        if self.mirror is None:
-            raise InputError(f"template {self.name} has no mirror map")
-        if level == 0:
-            return self.mirror
+    @property
+    def mirror(self) -> np.ndarray:
+        """For each vertex, its partner across the midline. Refined vertices take the vertex
+        nearest to their mirrored position, which on a symmetric template is the refined vertex
+        of the mirrored edge."""
+        t = self.template
+        if t.mirror is None:
+            raise InputError(f"template {t.name} has no mirror map")
+        if self.level == 0:
+            return t.mirror
+
         def make():
-            rest = self.rest_shape(level)
+            rest = self.rest
             idx, _ = core.KdTree(rest).nearest(rest * np.array([-1.0, 1.0, 1.0]))
             return np.asarray(idx, np.int64)
-        return self._cached(("mirror", level), make)
+        return self._once("mirror", make)
 
-    def region_extension(self, names, distance: float, level: int = 0):
-        """(core.HarmonicExtension, far mask), cached: the band of vertices within `distance` mm
-        of the region(s) `names` (along the surface of the template's own shape), to be
-        interpolated harmonically between the region and the vertices beyond it (`far`)."""
+    def extension(self, names, distance: float):
+        """(core.HarmonicExtension, far mask): the band of vertices within `distance` mm of the
+        region(s) `names` (along the surface of the template's own shape), to be interpolated
+        harmonically between the region and the vertices beyond it (`far`)."""
         names = (names,) if isinstance(names, str) else tuple(names)
         distance = validate.scalar("distance", distance, positive=True)
 
         def make():
-            region = np.any([self.region(n, level) for n in names], axis=0)
-            d = np.asarray(core.distance_from_region(self.topology(level), self.rest_shape(level),
-                                                     region, distance))
+            region = np.any([self.region(n) for n in names], axis=0)
+            d = np.asarray(core.distance_from_region(self.topology, self.rest, region, distance))
             band = ~region & np.isfinite(d)
-            return core.HarmonicExtension(self.topology(level), band), ~region & ~band
-        return self._cached(("extension", names, distance, level), make)
+            return core.HarmonicExtension(self.topology, band), ~region & ~band
+        return self._once(("extension", names, distance), make)
 
-    def region(self, name: str, level: int = 0) -> np.ndarray:
-        """Boolean mask of a region on the template refined `level` times. A refined vertex belongs
-        to a region when at least half of its linear parents do (an edge's midpoint joins when
-        both of its ends are in, or when one is)."""
-        if name not in self.regions:
-            raise InputError(f"template {self.name} has no region {name!r}; it has "
-                             f"{', '.join(sorted(self.regions)) or 'none'}")
-        base = self.regions[name]
-        if level == 0:
-            return base
-        refined = self.subdivision(level).refine_linear(base.astype(np.float64)[:, None])[:, 0]
-        return refined >= 0.5 - 1e-12
+    def prepare(self) -> None:
+        """Builds everything a fit at this level needs (stencils, topology, rest shape, fitted
+        region). The native parts release the GIL, so a thread can do this while a fit runs."""
+        self.topology
+        self.rest
+        self.fitted
 
 
 def scanner_visible(vertices: np.ndarray, faces: np.ndarray, *, max_angle_deg: float = 120.0,

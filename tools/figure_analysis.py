@@ -121,8 +121,8 @@ def main():
                                                     template, neutral_meta=n.meta)
     scale = length_scale(list(analyses.values()), args.length_scale_mm)
     level = next(iter(analyses.values())).level
-    face = template.region("analysis", level)
-    faces = np.asarray(template.subdivision(level).refined_faces)
+    face = template.at(level).region("analysis")
+    faces = np.asarray(template.at(level).subdivision.refined_faces)
     faces = faces[face[faces].all(axis=1)]
     args.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:

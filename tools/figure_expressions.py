@@ -54,7 +54,7 @@ def main():
         smile[p] = fit(*scan(args.expression), t, FitOptions(subdivisions=args.subdivisions,
                                                              neutral=neutral[p])).vertices
         bar(f"fitted {p}", (k + 1) / len(PEOPLE))
-    faces = np.asarray(t.subdivision(args.subdivisions).refined_faces)
+    faces = np.asarray(t.at(args.subdivisions).subdivision.refined_faces)
     first = PEOPLE[0]
     cloner = Cloner(neutral[first], t)
     label = args.expression.replace("_", " ")

@@ -45,7 +45,7 @@ def main():
     s, t = initial_similarity(scan.vertices, template)
     v = scan.vertices * s + t  # the scan in template space (mm)
     surface = ScanSurface(v, scan.faces)
-    face = template.regions["face"] & template.fitted_region()
+    face = template.regions["face"] & template.at(0).fitted
     x = template.vertices.copy()
     for _ in range(30):  # similarity ICP of the template's face onto the scan
         hits = surface.bvh.closest_points(x[face], 15.0)
@@ -55,10 +55,10 @@ def main():
     opts = _core.NonrigidIcpOptions()
     opts.stiffness = [300.0, 100.0, 30.0, 10.0]
     opts.iterations_per_stage = 4
-    opts.bending_weights = np.where(template.fitted_region(), 1.0, 1000.0)
+    opts.bending_weights = np.where(template.at(0).fitted, 1.0, 1000.0)
     empty = np.zeros((0, 3))
     fit = template.nonrigid_icp().fit(x, x, surface.bvh, np.zeros((0, 3), np.int32), empty, empty,
-                                      template.fitted_region(), opts)
+                                      template.at(0).fitted, opts)
     on_fit = template.landmark_positions(vertices=np.asarray(fit.vertices))
     snapped = np.asarray(surface.bvh.closest_points(on_fit).points)
     positions = (snapped - t) / s  # back to the scan's own frame and units

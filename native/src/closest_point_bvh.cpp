@@ -12,7 +12,7 @@
 #include <emmintrin.h>
 #endif
 
-#include "mimic/triangle_bvh.h"
+#include "mimic/distance_point_triangle.h"
 #include "radix_sort.h"
 
 namespace mimic::detail {
@@ -27,7 +27,7 @@ constexpr int kTaskSize = 1 << 14;
 }  // namespace
 
 ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triangles)
-    : wide_(closest_point_lanes() == 8) {
+    : wide_(lanes() == 8) {
   const Eigen::Index nf = triangles.rows();
   // Morton codes of the centroids, 10 bits per axis, over the bounding cube of the vertices:
   // it holds the centroids, and takes a pass over the vertices instead of one more over the
@@ -447,15 +447,11 @@ double ClosestPointBvh::closest(const Eigen::Vector3d& q, double max_d2, int& tr
   return closest_narrow(q, max_d2, triangle, weights);
 }
 
-}  // namespace mimic::detail
-
-namespace mimic {
-
-int closest_point_lanes() {
+int ClosestPointBvh::lanes() {
 #if defined(MIMIC_WIDE_SEARCH)
   if (__builtin_cpu_supports("avx2") && std::getenv("MIMIC_NO_AVX2") == nullptr) return 8;
 #endif
   return 4;
 }
 
-}  // namespace mimic
+}  // namespace mimic::detail

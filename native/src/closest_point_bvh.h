@@ -35,6 +35,10 @@ class ClosestPointBvh {
   /// @pre vertices finite; triangles index into vertices; at least one triangle
   ClosestPointBvh(const Points& vertices, const Triangles& triangles);
 
+  /// Triangles measured at once: 8 where the processor has AVX2 (and MIMIC_NO_AVX2 is not set),
+  /// else 4.
+  static int lanes();
+
   /// The closest point of the surface to q within sqrt(max_d2): its triangle (or -1) and the
   /// barycentric weights of its corners. Returns the squared distance (max_d2 when none).
   double closest(const Eigen::Vector3d& q, double max_d2, int& triangle,

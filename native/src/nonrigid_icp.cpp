@@ -8,6 +8,9 @@
 #include <string>
 
 #include "mimic/errors.h"
+#include "mimic/fold_repair.h"
+#include "mimic/normals.h"
+#include "mimic/projection.h"
 
 namespace mimic {
 

@@ -12,6 +12,8 @@
 #include "median.h"
 #include "mimic/errors.h"
 #include "mimic/mesh_topology.h"
+#include "mimic/normals.h"
+#include "mimic/projection.h"
 
 namespace mimic {
 

@@ -13,6 +13,8 @@
 
 #include "closest_point_bvh.h"
 #include "mimic/errors.h"
+#include "mimic/mesh_boundary.h"
+#include "mimic/normals.h"
 #include "radix_sort.h"
 
 namespace mimic {
@@ -410,5 +412,7 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
   }
   return hits;
 }
+
+int closest_point_lanes() { return detail::ClosestPointBvh::lanes(); }
 
 }  // namespace mimic

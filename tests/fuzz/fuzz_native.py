@@ -286,8 +286,9 @@ def entries(core):
         hits = bvh.closest_points(maybe(rng, P, spoil_points, q) if rng.random() < 0.2 else q)
         normals = maybe(rng, P, spoil_points, bvh.vertex_normals)
         md = maybe(rng, P, spoil_scalar, 2.0)
-        opts = core.RejectionOptions(maybe(rng, P, spoil_scalar, 5.0), maybe(rng, P, spoil_scalar, 60.0),
-                                     bool(rng.random() < 0.5))
+        opts = core.RejectionOptions(max_distance=maybe(rng, P, spoil_scalar, 5.0),
+                                     max_normal_angle_deg=maybe(rng, P, spoil_scalar, 60.0),
+                                     reject_boundary=bool(rng.random() < 0.5))
         cand = maybe(rng, P, spoil_mask, np.ones(len(v), bool))
         topo_tris = maybe(rng, 0.2, spoil_indices, t, len(v))
         passes = maybe(rng, P, spoil_count, 30)

@@ -1,5 +1,8 @@
 #pragma once
 // Tiny exact meshes and point sets shared by the core's tests.
+#include <memory>
+
+#include "mimic/triangle_bvh.h"
 #include "mimic/types.h"
 
 namespace mimic::testing {
@@ -26,5 +29,20 @@ void grid(int n, Points& vertices, Triangles& triangles);
 /// outward-facing triangles.
 void cylinder(double r, double height, int segments, int rings, Points& vertices,
               Triangles& triangles);
+
+// An n by n grid of unit squares (the head) and the same grid one unit above it (the scan).
+struct GridUnderPlane {
+  explicit GridUnderPlane(int n) {
+    Points scan_v;
+    Triangles scan_f;
+    grid(n, scan_v, scan_f);
+    scan_v.col(2).setConstant(1.0);
+    scan = std::make_unique<TriangleBvh>(scan_v, scan_f);
+    grid(n, head, faces);
+  }
+  std::unique_ptr<TriangleBvh> scan;
+  Points head;
+  Triangles faces;
+};
 
 }  // namespace mimic::testing

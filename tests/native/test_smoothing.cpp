@@ -5,6 +5,7 @@
 #include "fixtures.h"
 #include "mimic/errors.h"
 #include "mimic/smoothing.h"
+#include "mimic/mesh_topology.h"
 
 namespace mimic {
 namespace {
@@ -69,76 +70,6 @@ TEST(Smoothing, BorderRingAndBorderSmooth) {
   EXPECT_GT(smoothed(2 * 5 + 1, 2), 0.0);  // the step spread into the ring
   EXPECT_LT(smoothed(2 * 5 + 2, 2), 1.0);
   EXPECT_DOUBLE_EQ(smoothed(2 * 5 + 4, 2), 1.0);  // outside the ring: untouched
-}
-
-TEST(Smoothing, UnfoldRemovesAFold) {
-  Points v;
-  Triangles f;
-  grid(6, v, f);
-  const MeshTopology t(v.rows(), f);
-  Points moved = v;
-  moved.col(2) = 0.1 * v.col(0);          // a gentle tilt ...
-  moved.row(3 * 7 + 3) << 5.5, 4.5, 0.3;  // ... and one vertex dragged across its neighbours
-  const UnfoldResult u = unfold(moved, v, t);
-  EXPECT_GT(u.folded_before, 0);
-  EXPECT_EQ(u.folded_after, 0);
-  EXPECT_EQ(count_flipped_triangles(v, u.vertices, f), 0);
-  EXPECT_LT(u.moved.count(), v.rows() / 2);  // only around the fold
-  EXPECT_FALSE(u.moved[0]);
-  EXPECT_TRUE((u.vertices.row(0) - moved.row(0)).isZero());
-}
-
-TEST(Smoothing, KeepUnfoldedAtFoldsGoesBackOnlyAroundTheFold) {
-  Points v;
-  Triangles f;
-  grid(8, v, f);
-  const MeshTopology t(v.rows(), f);
-  const Points before = v;
-  Points after = v;
-  after.col(2).setConstant(0.5);                 // the snap lifted everything ...
-  after.row(4 * 9 + 4) << 5.5, 5.5, 0.5;         // ... and dragged the centre across its ring
-  ASSERT_GT(count_flipped_triangles(v, after, f), 0);
-  const Points kept = keep_unfolded_at_folds(before, after, v, t);
-  EXPECT_EQ(count_flipped_triangles(v, kept, f), 0);
-  EXPECT_TRUE((kept.row(4 * 9 + 4) - before.row(4 * 9 + 4)).isZero());  // back on the fold
-  EXPECT_TRUE((kept.row(0) - after.row(0)).isZero());                    // far away: snapped
-  // In between, a fade: the fold's direct neighbour is mostly back, not a step.
-  EXPECT_GT(kept(4 * 9 + 3, 2), 0.0);
-  EXPECT_LT(kept(4 * 9 + 3, 2), 0.5);
-  // Nothing folded: nothing changes.
-  after.row(4 * 9 + 4) = before.row(4 * 9 + 4) + Eigen::RowVector3d(0, 0, 0.5);
-  EXPECT_TRUE(keep_unfolded_at_folds(before, after, v, t).isApprox(after));
-  EXPECT_THROW(keep_unfolded_at_folds(before.topRows(5), after, v, t), InvalidInput);
-  EXPECT_THROW(keep_unfolded_at_folds(before, after, v, t, 0), InvalidInput);
-}
-
-TEST(Smoothing, HarmonicExtensionInterpolatesTheBandAndIsAProjection) {
-  Points v;
-  Triangles f;
-  cylinder(5.0, 10.0, 24, 6, v, f);  // rows of 24 vertices from y = 0 up
-  const MeshTopology t(v.rows(), f);
-  const Eigen::Index rows = v.rows() / 24, top = rows - 1;
-  ASSERT_EQ(rows * 24, v.rows());
-  // Given on the bottom row (1 and 2) and the top row (0); the band is everything between.
-  Mask band = Mask::Constant(v.rows(), true);
-  Eigen::MatrixXd values = Eigen::MatrixXd::Constant(v.rows(), 2, 99.0);  // band values: ignored
-  for (Eigen::Index k = 0; k < 24; ++k) {
-    band[k] = band[top * 24 + k] = false;
-    values.row(k) << 1.0, 2.0;
-    values.row(top * 24 + k) << 0.0, 0.0;
-  }
-  const HarmonicExtension ext(t, band);
-  const Eigen::MatrixXd out = ext.apply(values);
-  // Each vertex has two neighbours above and two below: harmonic is linear from row to row.
-  for (Eigen::Index i = 0; i < v.rows(); ++i) {
-    const double expected = 1.0 - static_cast<double>(i / 24) / static_cast<double>(top);
-    EXPECT_NEAR(out(i, 0), expected, 1e-9) << i;
-    EXPECT_NEAR(out(i, 1), 2.0 * expected, 1e-9) << i;
-  }
-  EXPECT_LT((ext.apply(out) - out).cwiseAbs().maxCoeff(), 1e-12);  // a projection
-  // A band that is everything has nothing to interpolate from.
-  EXPECT_THROW(HarmonicExtension(t, Mask::Constant(v.rows(), true)), InvalidInput);
-  EXPECT_THROW(ext.apply(values.topRows(3)), InvalidInput);
 }
 
 }  // namespace

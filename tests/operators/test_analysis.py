@@ -139,7 +139,7 @@ def test_directions_do_not_depend_on_the_head_pose(template, fitted):
 
 def test_a_mirrored_smile_is_symmetric_and_a_one_sided_one_is_not(template):
     motion = true_motion("S3", "big_smile")
-    mirror = np.asarray(template.mirror_map(), int)
+    mirror = np.asarray(template.at(0).mirror, int)
     left = template.vertices[:, 0] > 0
     symmetric = motion.copy()
     symmetric[mirror[left]] = motion[left] * [-1, 1, 1]

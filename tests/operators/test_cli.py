@@ -44,14 +44,24 @@ def test_fit_writes_the_head_and_a_report(tmp_path):
     assert np.abs(scan_frame[ids] - picked).max() < 1e-4
     assert doc["registration"]["detected_units"] == "mm"
     assert len(doc["landmarks"]) == 68 and "register" in doc["timings_ms"]
-    assert doc["stages"] == ["register", "sparse", "subdivide"] and doc["quality"] is None
+    assert doc["stages"] == ["register", "check_landmarks", "sparse", "refine"]
+    assert doc["plan"]["stages"] == doc["stages"] and doc["quality"] is None
 
 
 def test_the_full_fit_reports_its_quality(tmp_path):
     r = run("fit", SCAN, "-l", LANDMARKS, "-o", str(tmp_path / "s.ply"), "-r", str(tmp_path / "r.json"), "-q")
     assert r.returncode == 0, r.stderr
     doc = json.loads((tmp_path / "r.json").read_text())
-    assert doc["stages"] == ["register", "sparse", "dense", "subdivide"]
+    assert doc["stages"] == ["register", "check_landmarks", "sparse", "dense", "refine", "snap",
+                             "repair"]
+    # The plan says what ran, with the core's settings: the model method's ICP departs from the
+    # core's defaults in its stiffness schedule and landmark weight only.
+    plan = doc["plan"]
+    assert plan["method"] == "model" and plan["stages"] == doc["stages"]
+    assert plan["dense"]["stiffness"] == [10.0, 3.0, 1.0] and plan["dense"]["landmark_weight"] == 0.1
+    assert plan["dense"]["point_to_plane"] == 0.9 and plan["sparse"]["kind"] == "model"
+    assert plan["snap"]["rejection"] == {"max_distance": 10.0, "max_normal_angle_deg": 60.0,
+                                         "reject_boundary": True}
     q = doc["quality"]
     assert q["fit_to_scan"]["median"] < 0.05 and q["scan_to_fit"]["median"] < 0.2
     assert q["flipped_triangles"] == 0

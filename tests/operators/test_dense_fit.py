@@ -123,14 +123,14 @@ def test_a_damaged_scan_still_fits(_fit, scan_data, template, kind, name):
 def test_every_method_fits_subdivided_heads(scan_data, template, method, level):
     s = scan_data("S3_neutral")
     r = fit(s.mesh, s.landmarks, template, FitOptions(method=method, subdivisions=level))
-    assert len(r.vertices) == template.subdivision(level).num_refined_vertices
-    face = template.region("face", level)
+    assert len(r.vertices) == template.at(level).subdivision.num_refined_vertices
+    face = template.at(level).region("face")
     d = r.scan_surface.distances(r.vertices[face], 20.0)
     assert np.median(d) < (0.2 if method == "thesis" else 0.01)
     e = np.linalg.norm(r.vertices_in("scan")[:template.num_vertices] - s.truth, axis=1)
     assert np.median(e[template.regions["face"]]) < {"model": 0.6, "nicp": 1.5, "thesis": 2.2}[method]
     if method != "thesis":  # (the thesis's method, as written, folds 559-863 triangles)
-        assert core.count_flipped_triangles(template.rest_shape(level), r.vertices, r.faces) == 0
+        assert core.count_flipped_triangles(template.at(level).rest, r.vertices, r.faces) == 0
 
 
 @pytest.mark.parametrize("name, level", [("S2_big_smile", 2), ("S2_small_smile", 1),
@@ -142,9 +142,9 @@ def test_refined_heads_do_not_fold(scan_data, template, name, level):
     # 2), going back to the unsnapped head must fade in: a step there left 6 folded.
     s = scan_data(name)
     r = fit(s.mesh, s.landmarks, template, FitOptions(subdivisions=level))
-    assert core.count_flipped_triangles(template.rest_shape(level), r.vertices, r.faces) == 0
+    assert core.count_flipped_triangles(template.at(level).rest, r.vertices, r.faces) == 0
     assert r.dense.folds_left == 0
-    face = template.region("face", level)
+    face = template.at(level).region("face")
     assert np.median(r.scan_surface.distances(r.vertices[face], 20.0)) < 0.01  # still snapped
 
 

@@ -71,7 +71,7 @@ def test_motion_fades_out_beyond_the_face(fitted, template):
     whole = motion_vectors(neutral, smile, template, confine=False).vectors
     kept = template.regions["face"] | template.regions["upper_face"]
     assert np.array_equal(confined[kept], whole[kept])
-    far = np.asarray(_core.distance_from_region(template.topology(0), template.vertices, kept,
+    far = np.asarray(_core.distance_from_region(template.at(0).topology, template.vertices, kept,
                                                 1e9)) > 30.0
     assert far.sum() > 300 and np.abs(confined[far]).max() == 0.0
     # Out there the fits' noise alone moved the whole-head vectors by half a millimetre (the
@@ -135,7 +135,7 @@ def test_cloning_follows_the_target_frame_and_intensity(fitted, template):
         assert np.abs(moved - (out @ r.T + t)).max() < 1e-5, method
         # A source that does not move clones to the target neutral; the thesis's smoothing
         # (eq. 3.12, on the whole result) smooths even a still face.
-        still = target if method != "thesis" else _core.laplacian_smooth(target, template.topology(0), 0.5, 1)
+        still = target if method != "thesis" else _core.laplacian_smooth(target, template.at(0).topology, 0.5, 1)
         assert np.abs(cloner.clone(sn, sn, method=method) - still).max() < 1e-6, method
 
 

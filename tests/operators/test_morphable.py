@@ -7,6 +7,7 @@ import pytest
 
 from conftest import SCANS
 from mimic.operators import FitOptions, Landmarks, Mesh, fit, load_template
+from mimic import _core as core
 from mimic._core import bounded_least_squares
 from mimic.operators.morphable import load_model
 
@@ -123,15 +124,20 @@ def test_a_template_without_a_model_says_which_method_to_use():
 
 
 def test_the_default_method_follows_the_template(template):
-    # One place decides it (FitOptions.for_template, which fit() calls): the model where the
-    # template has one, nicp where it has none; a method chosen is kept; and nothing guesses
-    # before the template is known.
-    assert FitOptions().for_template(template).method == "model"
-    assert FitOptions().for_template(load_template("mediapipe_face")).method == "nicp"
-    assert FitOptions(method="thesis").for_template(template).method == "thesis"
-    assert FitOptions().for_template(template).dense_options().landmark_weight == 0.1
-    with pytest.raises(ValueError, match="no fitting method chosen yet"):
-        FitOptions().dense_options()
+    # One place decides it (the plan, which fit() resolves once): the model where the template
+    # has one, nicp where it has none; a method chosen is kept; and the ICP after the model
+    # takes the model method's own settings, the rest the core's defaults.
+    assert FitOptions().plan(template).method.name == "model"
+    assert FitOptions().plan(load_template("mediapipe_face")).method.name == "nicp"
+    assert FitOptions(method="thesis").plan(template).method.name == "thesis"
+    plan = FitOptions().plan(template)
+    assert plan.icp.landmark_weight == 0.1 and list(plan.icp.stiffness) == [10.0, 3.0, 1.0]
+    assert plan.icp.point_to_plane == core.NonrigidIcpOptions().point_to_plane
+    assert FitOptions(method="nicp").plan(template).icp == core.NonrigidIcpOptions()
+    assert plan.stages == ("register", "check_landmarks", "sparse", "dense", "refine", "snap",
+                           "repair")
+    assert FitOptions(method="thesis").plan(template).stages == (
+        "register", "check_landmarks", "sparse", "refine", "dense")
 
 
 def test_a_model_of_another_head_is_refused(tmp_path, template):

@@ -27,7 +27,7 @@ def _edge_count(faces):
 def test_subdivision_counts_and_vertex_order(template):
     faces, verts = template.faces, template.num_vertices
     for level in (1, 2):
-        loop = template.subdivision(level)
+        loop = template.at(level).subdivision
         verts += _edge_count(faces)  # Loop adds one vertex per edge
         faces = np.asarray(loop.refined_faces)
         assert loop.num_refined_vertices == verts
@@ -36,7 +36,7 @@ def test_subdivision_counts_and_vertex_order(template):
         d = np.linalg.norm(refined[:template.num_vertices] - template.vertices, axis=1)
         assert np.median(d) < 0.5 and d.max() < 6.0
         assert len(loop.refined_faces) == 4 ** level * len(template.faces)
-    assert template.subdivision(2) is template.subdivision(2)  # stencils built once
+    assert template.at(2).subdivision is template.at(2).subdivision  # stencils built once
 
 
 def test_kdtree_from_python():

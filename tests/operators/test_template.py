@@ -30,13 +30,13 @@ def test_ibug68_landmarks_match_ict_vertex_indices(template):
 
 
 def test_region_survives_subdivision(template):
-    face1 = template.region("face", 1)
-    assert len(face1) == template.subdivision(1).num_refined_vertices
+    face1 = template.at(1).region("face")
+    assert len(face1) == template.at(1).subdivision.num_refined_vertices
     assert face1[:11248].tolist() == template.regions["face"].tolist()
     # Edge midpoints on the face join it; the refined face grows roughly 4x.
     assert 3.5 < face1.sum() / template.regions["face"].sum() < 4.5
     with pytest.raises(ValueError, match="has no region 'ears'; it has analysis, border"):
-        template.region("ears")
+        template.at(0).region("ears")
 
 
 def test_a_custom_template_with_barycentric_landmarks(tmp_path):

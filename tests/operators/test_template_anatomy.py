@@ -28,14 +28,14 @@ def test_landmark_sets(template):
 
 
 def test_mirror_map_is_an_involution_and_mirrors_positions(template):
-    m = template.mirror_map()
+    m = template.at(0).mirror
     assert np.array_equal(m[m], np.arange(template.num_vertices))
     mirrored = template.vertices[m] * [-1.0, 1.0, 1.0]
     assert np.abs(mirrored - template.vertices).max() < 0.5
     midline = np.abs(template.vertices[:, 0]) < 1e-6
     assert midline.sum() > 100 and np.all(m[midline] == np.flatnonzero(midline))
-    m2 = template.mirror_map(2)
-    rest = template.rest_shape(2)
+    m2 = template.at(2).mirror
+    rest = template.at(2).rest
     assert np.array_equal(m2[m2], np.arange(len(rest)))
     assert np.abs(rest[m2] * [-1.0, 1.0, 1.0] - rest).max() < 0.5
     # Landmarks pair up across the midline: the right eye's outer corner mirrors the left's.
@@ -47,7 +47,7 @@ def test_regions_are_where_the_anatomy_says(template):
     r = template.regions
     v = template.vertices
     P = dict(zip(template.landmark_names, template.landmark_positions()))
-    m = template.mirror_map()
+    m = template.at(0).mirror
     for muscle in MUSCLES:
         right, left = r[muscle + "_R"], r[muscle + "_L"]
         assert right.sum() > 30, muscle
@@ -87,8 +87,8 @@ def test_regions_are_where_the_anatomy_says(template):
 def test_regions_survive_subdivision(template):
     for level in (1, 2):
         for name in ("zygomaticus_major_L", "fitted", "analysis"):
-            refined = template.region(name, level)
-            assert len(refined) == template.subdivision(level).num_refined_vertices
+            refined = template.at(level).region(name)
+            assert len(refined) == template.at(level).subdivision.num_refined_vertices
             assert np.array_equal(refined[:template.num_vertices], template.regions[name])
             assert refined.sum() > template.regions[name].sum() * (3.0 ** level)
 

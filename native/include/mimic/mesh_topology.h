@@ -1,12 +1,14 @@
 #pragma once
 /// @file mesh_topology.h
 /// Connectivity of a triangle mesh, built once and shared by smoothing, fitting and measuring:
-/// vertex 1-rings (CSR), boundary vertices and edges, normals and the uniform Laplacian.
+/// vertex 1-rings (CSR), boundary vertices and edges, and the uniform Laplacian.
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <string>
 #include <vector>
 
+#include "mimic/errors.h"
 #include "mimic/types.h"
 
 namespace mimic {
@@ -46,36 +48,18 @@ class MeshTopology {
   Eigen::Index isolated_ = 0;
 };
 
-/// Boundary edges (used by one triangle) of a triangle mesh, without building 1-rings: per
-/// triangle a bit mask (bit k: edge from corner k to corner k+1), and per vertex a flag.
-/// @pre indices in [0, num_vertices)
-void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
-                   std::vector<unsigned char>& edge_bits, std::vector<bool>& boundary_vertices);
 
-/// #F by 3 unit face normals (right-handed corner order); zero for degenerate triangles.
-Points face_normals(const PointsRef& vertices, const TrianglesRef& triangles);
+namespace detail {
 
-/// #V by 3 unit vertex normals, area-weighted; zero where a vertex has no non-degenerate face.
-Points vertex_normals(const PointsRef& vertices, const TrianglesRef& triangles);
+/// Refuses a shape whose row count is not the topology's vertex count.
+inline void require_topology_rows(Eigen::Index rows, const MeshTopology& topology,
+                                  const std::string& where) {
+  if (rows != topology.num_vertices()) {
+    throw InvalidInput(where + ": " + std::to_string(rows) + " vertices for a topology of " +
+                       std::to_string(topology.num_vertices()));
+  }
+}
 
-/// Triangles whose normal turned by more than 90° between `reference` and `deformed` (same
-/// topology): the fold count of a fit. Degenerate triangles in either count as flipped.
-Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef& deformed,
-                                     const TrianglesRef& triangles);
-
-/// Distance from a region along the mesh's edges (Dijkstra, edge lengths in `vertices`): 0 on
-/// the region, +infinity beyond `limit` and where the region cannot be reached.
-/// @param[in] vertices  #V by 3
-/// @param[in] sources   #V flags, the region
-/// @throws InvalidInput for mismatched sizes or a negative or NaN limit
-Eigen::VectorXd distance_from_region(const MeshTopology& topology, const PointsRef& vertices,
-                                     const Mask& sources, double limit);
-
-/// Rings from a region: 0 on it, k on the vertices k edges away, and `max_rings` + 1 beyond
-/// `max_rings` or where the region cannot be reached (breadth first over the 1-rings).
-/// @param[in] sources  #V flags, the region
-/// @throws InvalidInput for a size mismatch or a negative max_rings
-Eigen::VectorXi rings_from_region(const MeshTopology& topology, const Mask& sources,
-                                  int max_rings);
+}  // namespace detail
 
 }  // namespace mimic

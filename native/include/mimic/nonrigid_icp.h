@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "mimic/mesh_topology.h"
-#include "mimic/projection.h"
+#include "mimic/match_rejection.h"
 #include "mimic/triangle_bvh.h"
 #include "mimic/types.h"
 
@@ -39,12 +39,15 @@ struct LandmarkConstraints {
 };
 
 struct NonrigidIcpOptions {
-  std::vector<double> stiffness{30.0, 10.0, 3.0, 1.0};  ///< λ per stage, decreasing
-  int iterations_per_stage = 3;
+  /// λ per stage, decreasing: from stiff enough that the generic head moves nearly as a whole,
+  /// to loose enough that it follows the scan's detail. (These defaults are the `nicp` method's;
+  /// a fit that starts closer, from the morphable model or a person's neutral, sets its own.)
+  std::vector<double> stiffness{100.0, 30.0, 10.0, 3.0, 1.0};
+  int iterations_per_stage = 4;
   /// β = landmark_weight · λ per landmark: the landmarks guide the stiff, coarse stages and fade
   /// as the fit follows the surface (a constraint much stronger than the smoothness around it
   /// would pull a spike, and fold the thin parts of the template near it).
-  double landmark_weight = 0.2;
+  double landmark_weight = 1.0;
   /// The smoothness term is λ (|L d|² + tension · dᵀ L d): bending (biharmonic, which lets a
   /// linear stretch through for free) plus membrane tension (which resists stretching, so that
   /// a face's proportions are not carried over the crown or down the neck).

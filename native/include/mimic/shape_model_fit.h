@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "mimic/nonrigid_icp.h"
-#include "mimic/projection.h"
+#include "mimic/match_rejection.h"
 #include "mimic/triangle_bvh.h"
 #include "mimic/types.h"
 

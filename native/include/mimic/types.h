@@ -73,6 +73,11 @@ constexpr long long kMaxSolverIterations = 1000;
 void require_iterations(long long count, const std::string& where, const std::string& what,
                         long long at_least = 0, long long at_most = kMaxIterations);
 
+/// Throws InvalidInput(`where`: `what` have m and n vertices; they must share one mesh) unless
+/// `a` and `b` have as many rows.
+void require_same_rows(const Eigen::Ref<const Points>& a, const Eigen::Ref<const Points>& b,
+                       const std::string& where, const std::string& what);
+
 }  // namespace detail
 }  // namespace mimic
 
@@ -142,6 +147,14 @@ inline void require_one_per_vertex(const Mask& flags, Eigen::Index n, const std:
   if (flags.size() != n) {
     throw InvalidInput(where + ": the " + what + " has " + std::to_string(flags.size()) +
                        " entries for " + std::to_string(n) + " vertices");
+  }
+}
+
+inline void require_same_rows(const Eigen::Ref<const Points>& a, const Eigen::Ref<const Points>& b,
+                              const std::string& where, const std::string& what) {
+  if (a.rows() != b.rows()) {
+    throw InvalidInput(where + ": " + what + " have " + std::to_string(a.rows()) + " and " +
+                       std::to_string(b.rows()) + " vertices; they must share one mesh");
   }
 }
 

@@ -11,7 +11,7 @@ namespace py = pybind11;
 
 namespace mimic::python {
 
-void bind_spatial(py::module_& m) {
+void bind_kdtree(py::module_& m) {
   py::class_<KdTree>(m, "KdTree", "k-d tree over (P,3) points, built once.")
       .def(py::init<const PointsRef&, int>(), py::arg("points"), py::arg("leaf_size") = 12,
            py::call_guard<py::gil_scoped_release>())

@@ -1,49 +1,15 @@
 #pragma once
-/// @file expression_transfer.h
-/// Expressions between heads that share one mesh (thesis 3.2 and beyond): motion vectors taken
-/// after a rigid stabilisation on regions that do not move, the thesis's bounding-box cloning,
-/// and deformation transfer (Sumner & Popović 2004, in its gradient-domain form: one Poisson
-/// system per target, factorised once and reused for every expression).
+/// @file deformation_transfer.h
+/// Deformation transfer (Sumner & Popovic 2004) in its gradient-domain form: one Poisson system
+/// per target, factorised once and reused for every expression.
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <memory>
 
-#include "mimic/mesh_topology.h"
-#include "mimic/procrustes.h"
 #include "mimic/types.h"
 
 namespace mimic {
-
-/// The rigid transform (rotation and translation; with allow_scale a similarity) that best maps
-/// `moving` onto `fixed` over the vertices of `region`.
-/// @param[in] moving, fixed  #V by 3, the same mesh in two shapes
-/// @param[in] region         #V flags, at least 3 non-collinear vertices set
-SimilarityTransform align_on_region(const PointsRef& moving, const PointsRef& fixed,
-                                    const Mask& region, bool allow_scale = false);
-
-struct MotionVectors {
-  Points vectors;                     ///< #V by 3, expression − neutral, in the neutral's frame
-  SimilarityTransform stabilisation;  ///< applied to the expression first (identity if not)
-};
-
-/// Thesis eq. 3.8, MV = v_expression − v_neutral. With `stabilise`, the expression is first
-/// moved rigidly onto the neutral over `region` (parts out of the mouth's and jaw's reach), so
-/// that a change of head pose between the two scans is not taken for motion. The alignment is
-/// robust (Tukey-reweighted): vertices of the region that do move (a squinting eye) lose their
-/// weight, and what stays still sets the pose.
-MotionVectors motion_vectors(const PointsRef& neutral, const PointsRef& expression,
-                             const Mask& region, bool stabilise = true);
-
-/// Thesis 3.2.2–3.2.3: the target neutral plus the motion vectors scaled per axis by the ratio of
-/// the target's bounding box to the source's (eq. 3.10–3.11), times `intensity`, then one
-/// Laplacian smoothing pass of factor `smoothing` (eq. 3.12) over the whole head.
-/// @param[in] target_neutral  #V by 3
-/// @param[in] motion          #V by 3, in the target's orientation
-/// @param[in] source          #V by 3, the source model whose box is measured
-Points clone_thesis(const PointsRef& target_neutral, const PointsRef& motion,
-                    const PointsRef& source, const MeshTopology& topology, double intensity = 1.0,
-                    double smoothing = 0.5);
 
 /// Deformation transfer onto one target neutral. The deformation of each source triangle (its
 /// 3 by 3 deformation gradient, Sumner & Popović) is applied to the matching target triangle,

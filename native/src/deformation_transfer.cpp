@@ -1,39 +1,17 @@
-#include "mimic/expression_transfer.h"
+#include "mimic/deformation_transfer.h"
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <cmath>
 #include <string>
-#include <utility>
 #include <vector>
 
 #include "mimic/errors.h"
-#include "mimic/smoothing.h"
 
 namespace mimic {
 
 namespace {
-
-void same_rows(const PointsRef& a, const PointsRef& b, const std::string& where,
-               const std::string& what) {
-  if (a.rows() != b.rows()) {
-    throw InvalidInput(where + ": " + what + " have " + std::to_string(a.rows()) + " and " +
-                       std::to_string(b.rows()) + " vertices; they must share one mesh");
-  }
-}
-
-// The rows of `moving` and `fixed` that `region` flags, as two point sets.
-std::pair<Points, Points> rows_in(const PointsRef& moving, const PointsRef& fixed,
-                                  const Mask& region) {
-  Points a(region.count(), 3), b(region.count(), 3);
-  for (Eigen::Index i = 0, k = 0; i < moving.rows(); ++i) {
-    if (!region[i]) continue;
-    a.row(k) = moving.row(i);
-    b.row(k++) = fixed.row(i);
-  }
-  return {a, b};
-}
 
 // Sumner & Popović's frame of a triangle: its two edges and a normal scaled to their size.
 Eigen::Matrix3d triangle_frame(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
@@ -47,70 +25,8 @@ Eigen::Matrix3d triangle_frame(const Eigen::Vector3d& a, const Eigen::Vector3d& 
   return m;
 }
 
+
 }  // namespace
-
-SimilarityTransform align_on_region(const PointsRef& moving, const PointsRef& fixed,
-                                    const Mask& region, bool allow_scale) {
-  const std::string where = __func__;
-  same_rows(moving, fixed, where, "the two shapes");
-  if (region.size() != moving.rows()) {
-    throw InvalidInput(where + ": the region needs one flag per vertex");
-  }
-  const Eigen::Index n = region.count();
-  if (n < 3) {
-    throw InvalidInput(where + ": the region has " + std::to_string(n) +
-                       " vertices; alignment needs at least 3");
-  }
-  const auto [a, b] = rows_in(moving, fixed, region);
-  return procrustes(a, b, Eigen::VectorXd(), {allow_scale, false}).transform;
-}
-
-MotionVectors motion_vectors(const PointsRef& neutral, const PointsRef& expression,
-                             const Mask& region, bool stabilise) {
-  const std::string where = __func__;
-  same_rows(neutral, expression, where, "the neutral and the expression");
-  detail::require_finite(neutral, where, "neutral");
-  detail::require_finite(expression, where, "expression");
-  MotionVectors mv;
-  if (stabilise) {
-    if (region.size() != neutral.rows() || region.count() < 3) {
-      throw InvalidInput(where +
-                         ": the stabilisation region needs one flag per vertex and at "
-                         "least 3 vertices");
-    }
-    const auto [a, b] = rows_in(expression, neutral, region);
-    RobustProcrustesOptions o;
-    o.fit = {false, false};
-    // Below this scale (the head's units) a difference counts as noise, not motion. It is taken
-    // from the region's spread about its centroid, which does not change when the head turns
-    // (an axis-aligned box would, and with it the weights and the motion).
-    const double spread =
-        std::sqrt((b.rowwise() - b.colwise().mean()).rowwise().squaredNorm().mean());
-    o.min_scale = 3e-3 * spread;
-    mv.stabilisation = robust_procrustes(a, b, Eigen::VectorXd(), o).transform;
-  }
-  mv.vectors = mv.stabilisation.apply(expression) - neutral;
-  return mv;
-}
-
-Points clone_thesis(const PointsRef& target_neutral, const PointsRef& motion,
-                    const PointsRef& source, const MeshTopology& topology, double intensity,
-                    double smoothing) {
-  const std::string where = __func__;
-  same_rows(target_neutral, motion, where, "the target and the motion vectors");
-  same_rows(target_neutral, source, where, "the target and the source");
-  detail::require_finite(motion, where, "motion vectors");
-  if (!std::isfinite(intensity)) throw InvalidInput(where + ": intensity must be finite");
-  const Eigen::RowVector3d t_size =
-      target_neutral.colwise().maxCoeff() - target_neutral.colwise().minCoeff();
-  const Eigen::RowVector3d s_size = source.colwise().maxCoeff() - source.colwise().minCoeff();
-  if (!(s_size.array() > 0.0).all()) {
-    throw InvalidInput(where + ": the source's bounding box is flat along an axis");
-  }
-  const Eigen::RowVector3d f = intensity * t_size.cwiseQuotient(s_size);  // eq. 3.10
-  const Points moved = target_neutral + (motion.array().rowwise() * f.array()).matrix();
-  return laplacian_smooth(moved, topology, smoothing, 1);  // eq. 3.12, once
-}
 
 struct DeformationTransfer::Factor {
   Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> llt;
@@ -194,8 +110,8 @@ DeformationTransfer::~DeformationTransfer() = default;
 Points DeformationTransfer::transfer(const PointsRef& source_neutral,
                                      const PointsRef& source_expression, double intensity) const {
   const std::string where = "DeformationTransfer::transfer";
-  same_rows(target_, source_neutral, where, "the target and the source neutral");
-  same_rows(target_, source_expression, where, "the target and the source expression");
+  detail::require_same_rows(target_, source_neutral, where, "the target and the source neutral");
+  detail::require_same_rows(target_, source_expression, where, "the target and the source expression");
   detail::require_finite(source_neutral, where, "source neutral");
   detail::require_finite(source_expression, where, "source expression");
   if (!std::isfinite(intensity)) throw InvalidInput(where + ": intensity must be finite");

@@ -9,7 +9,7 @@ namespace py = pybind11;
 
 namespace mimic::python {
 
-void bind_rbf(py::module_& m) {
+void bind_rbf_warp(py::module_& m) {
   py::class_<RbfWarp>(m, "RbfWarp",
                       "RBF warp fitted once to displacements at centres, applied to any points.")
       .def(py::init([](const PointsRef& centres, const PointsRef& displacements,

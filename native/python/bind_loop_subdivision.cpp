@@ -8,7 +8,7 @@ namespace py = pybind11;
 
 namespace mimic::python {
 
-void bind_subdivision(py::module_& m) {
+void bind_loop_subdivision(py::module_& m) {
   py::class_<LoopSubdivision>(m, "LoopSubdivision",
                               "Loop subdivision of one triangle topology; stencils built once.")
       .def(py::init<Eigen::Index, const Eigen::Ref<const Faces>&, int>(), py::arg("num_vertices"),

@@ -11,7 +11,7 @@ namespace py = pybind11;
 
 namespace mimic::python {
 
-void bind_registration(py::module_& m) {
+void bind_procrustes(py::module_& m) {
   py::class_<SimilarityTransform>(m, "SimilarityTransform",
                                   "x -> scale * rotation @ x + translation")
       .def(py::init([](double scale, const Eigen::Matrix3d& rotation,

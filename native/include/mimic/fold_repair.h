@@ -1,0 +1,50 @@
+#pragma once
+/// @file fold_repair.h
+/// Folds of a fitted head, counted against the template and taken out: triangles turned over by
+/// a fit or a snap, and the two repairs that remove them while moving as little as they can.
+
+#include <Eigen/Core>
+
+#include "mimic/mesh_topology.h"
+#include "mimic/types.h"
+
+namespace mimic {
+
+/// Triangles whose normal turned by more than 90° between `reference` and `deformed` (same
+/// topology): the fold count of a fit. Degenerate triangles in either count as flipped.
+Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef& deformed,
+                                     const TrianglesRef& triangles);
+
+struct UnfoldResult {
+  Points vertices;  ///< #V by 3
+  Mask moved;       ///< vertices whose displacement was smoothed
+  Eigen::Index folded_before = 0;
+  Eigen::Index folded_after = 0;
+};
+
+/// Removes folds: triangles whose normal turned by more than 90° from the reference shape (the
+/// template). Round r takes the vertices of folded triangles and r rings around them, and gives
+/// each connected part a similarity copy of the reference fitted to the ring around it (a copy
+/// of an unfolded reference cannot fold inside). It stops when nothing is folded or after
+/// `max_rounds` rounds, keeping the state with the fewest folds, so that it changes only the few
+/// vertices around a fold (a mouth corner, an eyelid rim). Folds a copy cannot take out (slivers
+/// of the reference beside a hole, which the copy's seam turns over) then get a displacement from
+/// the reference that is harmonic over them and r rings around, r = 1 .. `max_rounds`; and a
+/// sliver that any smooth change turns over has single vertices moved to their ring's mean plus
+/// the reference's offset from its own ring's mean, each move kept when it folds fewer of that
+/// vertex's triangles.
+UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
+                    const MeshTopology& topology, int max_rounds = 4);
+
+/// `after` (a head snapped onto a scan), except around the triangles it folds against
+/// `reference` that `before` (the head before the snap) does not: there it goes back to
+/// `before`, fully on the folds and fading out linearly over the rings around them, `rings`
+/// more each round (up to `rounds`), so that a seam the blend leaves folded moves out to where
+/// the two differ less. Where a scan's surface creases (a big smile's mouth corner) or ends (an
+/// eyelid rim at the eye's hole), the snaps of neighbouring vertices can cross.
+/// @param[in] before, after, reference  #V by 3 each
+Points keep_unfolded_at_folds(const PointsRef& before, const PointsRef& after,
+                              const PointsRef& reference, const MeshTopology& topology,
+                              int rings = 2, int rounds = 4);
+
+}  // namespace mimic

@@ -1,0 +1,310 @@
+#include "mimic/fold_repair.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "mimic/errors.h"
+#include "mimic/harmonic_extension.h"
+#include "mimic/normals.h"
+#include "mimic/procrustes.h"
+#include "mimic/region_distance.h"
+
+namespace mimic {
+
+Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef& deformed,
+                                     const TrianglesRef& triangles) {
+  if (reference.rows() != deformed.rows()) {
+    throw InvalidInput(std::string{__func__} + ": reference has " +
+                       std::to_string(reference.rows()) + " vertices but deformed has " +
+                       std::to_string(deformed.rows()));
+  }
+  detail::require_triangle_indices(triangles, reference.rows(), __func__);
+  const Points a = face_normals(reference, triangles);
+  const Points b = face_normals(deformed, triangles);
+  Eigen::Index flipped = 0;
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    if (!(a.row(f).dot(b.row(f)) > 0.0)) ++flipped;
+  }
+  return flipped;
+}
+
+
+namespace {
+
+// The triangles of `x` turned over against the reference's face normals: their count, with their
+// corners flagged in `verts`.
+Eigen::Index folded_vertices(const PointsRef& x, const Points& reference_normals,
+                             const Triangles& tris, Mask& verts) {
+  const Points fn = face_normals(x, tris);
+  verts = Mask::Constant(x.rows(), false);
+  Eigen::Index count = 0;
+  for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+    if (reference_normals.row(f).dot(fn.row(f)) > 0.0) continue;
+    ++count;
+    for (int k = 0; k < 3; ++k) verts[tris(f, k)] = true;
+  }
+  return count;
+}
+
+UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
+                         const MeshTopology& topology, int max_rounds) {
+  const std::string where = "unfold";
+  detail::require_topology_rows(vertices.rows(), topology, where);
+  detail::require_iterations(max_rounds, where, "max_rounds");
+  detail::require_finite(vertices, where, "vertices");
+  if (reference.rows() != vertices.rows()) {
+    throw InvalidInput(where + ": the reference has " + std::to_string(reference.rows()) +
+                       " vertices, the mesh " + std::to_string(vertices.rows()));
+  }
+  const Triangles& tris = topology.triangles();
+  const auto& nb = topology.neighbour_indices();
+  const Points ref_normals = face_normals(reference, tris);
+  const Eigen::Index n = vertices.rows();
+  UnfoldResult out;
+  out.vertices = vertices;
+  out.moved = Mask::Constant(n, false);
+  Mask folds;
+  out.folded_before = folded_vertices(out.vertices, ref_normals, tris, folds);
+  out.folded_after = out.folded_before;
+  Eigen::Index best_folds = out.folded_before;
+  Points best = out.vertices;
+  Mask best_moved = out.moved;
+  for (int round = 1; round <= max_rounds && out.folded_after > 0; ++round) {
+    // The folds found so far and `round` rings around them.
+    const Mask region = (rings_from_region(topology, folds, round).array() <= round).matrix();
+    // Each connected part of the region takes a similarity copy of the reference, fitted to the
+    // ring of vertices around it: a copy of the unfolded template cannot fold.
+    std::vector<int> component(static_cast<size_t>(n), -1);
+    int parts = 0;
+    for (Eigen::Index seed = 0; seed < n; ++seed) {
+      if (!region[seed] || component[static_cast<size_t>(seed)] >= 0) continue;
+      std::vector<int> members{static_cast<int>(seed)}, ring;
+      component[static_cast<size_t>(seed)] = parts;
+      Mask in_ring = Mask::Constant(n, false);
+      for (size_t q = 0; q < members.size(); ++q) {
+        const int v = members[q];
+        for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+          const int u = nb[static_cast<size_t>(k)];
+          if (region[u] && component[static_cast<size_t>(u)] < 0) {
+            component[static_cast<size_t>(u)] = parts;
+            members.push_back(u);
+          } else if (!region[u] && !in_ring[u]) {
+            in_ring[u] = true;
+            ring.push_back(u);
+          }
+        }
+      }
+      ++parts;
+      Points src(static_cast<Eigen::Index>(ring.size()), 3), dst(src.rows(), 3);
+      for (size_t k = 0; k < ring.size(); ++k) {
+        src.row(static_cast<Eigen::Index>(k)) = reference.row(ring[k]);
+        dst.row(static_cast<Eigen::Index>(k)) = out.vertices.row(ring[k]);
+      }
+      SimilarityTransform t;
+      try {
+        t = procrustes(src, dst).transform;
+      } catch (const InvalidInput&) {
+        // Too small a ring to fit a rotation: carry the reference by the mean displacement.
+        t.translation = (dst - src).colwise().mean().transpose();
+      }
+      for (int v : members) {
+        out.vertices.row(v) =
+            t.scale * reference.row(v) * t.rotation.transpose() + t.translation.transpose();
+      }
+    }
+    out.moved = out.moved.array() || region.array();
+    Mask now;
+    out.folded_after = folded_vertices(out.vertices, ref_normals, tris, now);
+    folds = folds.array() || now.array();
+    if (out.folded_after < best_folds) {
+      best_folds = out.folded_after;
+      best = out.vertices;
+      best_moved = out.moved;
+    }
+  }
+  out.vertices = best;
+  out.moved = best_moved;
+  out.folded_after = best_folds;
+  return out;
+}
+
+
+// Each vertex's triangles, CSR.
+struct Incidence {
+  std::vector<int> offsets, triangles;
+  Incidence(Eigen::Index n, const Triangles& tris) : offsets(static_cast<size_t>(n) + 1, 0) {
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      for (int k = 0; k < 3; ++k) ++offsets[static_cast<size_t>(tris(f, k)) + 1];
+    }
+    for (size_t v = 1; v < offsets.size(); ++v) offsets[v] += offsets[v - 1];
+    triangles.resize(static_cast<size_t>(offsets.back()));
+    std::vector<int> at(offsets.begin(), offsets.end() - 1);
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      for (int k = 0; k < 3; ++k) {
+        triangles[static_cast<size_t>(at[static_cast<size_t>(tris(f, k))]++)] = static_cast<int>(f);
+      }
+    }
+  }
+};
+
+// How many of vertex v's triangles are turned over against the reference's normals.
+int folded_around(const Points& x, const Points& reference_normals, const Triangles& tris,
+                  const Incidence& inc, Eigen::Index v) {
+  int count = 0;
+  const auto first = static_cast<size_t>(inc.offsets[static_cast<size_t>(v)]);
+  const auto last = static_cast<size_t>(inc.offsets[static_cast<size_t>(v) + 1]);
+  for (size_t k = first; k < last; ++k) {
+    const int f = inc.triangles[k];
+    const Eigen::RowVector3d a = x.row(tris(f, 0)), b = x.row(tris(f, 1)), c = x.row(tris(f, 2));
+    if (!(reference_normals.row(f).dot((b - a).cross(c - a)) > 0.0)) ++count;
+  }
+  return count;
+}
+
+}  // namespace
+
+UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
+                    const MeshTopology& topology, int max_rounds) {
+  // The rounds grow their regions from every fold seen so far; folds that are left when those
+  // regions stop helping usually go in a fresh pass that starts from them alone.
+  UnfoldResult out = unfold_once(vertices, reference, topology, max_rounds);
+  for (int pass = 1; pass < 4 && out.folded_after > 0; ++pass) {
+    const UnfoldResult again = unfold_once(out.vertices, reference, topology, max_rounds);
+    if (again.folded_after >= out.folded_after) break;
+    out.vertices = again.vertices;
+    out.moved = out.moved.array() || again.moved.array();
+    out.folded_after = again.folded_after;
+  }
+  // A copy cannot help where the reference itself has slivers beside a hole (a mouth corner):
+  // the copy's seam turns a neighbouring sliver over. There the displacement from the
+  // reference is made harmonic over the folds and `rings` rings around them, which is smooth
+  // across such a seam, with the rings growing until no fold is left.
+  if (out.folded_after == 0) return out;
+  const Triangles& tris = topology.triangles();
+  const Points ref_normals = face_normals(reference, tris);
+  for (int rings = 1; rings <= max_rounds && out.folded_after > 0; ++rings) {
+    Mask seeds;
+    folded_vertices(out.vertices, ref_normals, tris, seeds);
+    const Mask band = (rings_from_region(topology, seeds, rings).array() <= rings).matrix();
+    Points x;
+    try {
+      const HarmonicExtension extension(topology, band);
+      x = reference + extension.apply(out.vertices - reference);
+    } catch (const InvalidInput&) {
+      break;  // the band has taken a whole piece of the mesh: nothing to interpolate from
+    }
+    Mask unused;
+    const Eigen::Index left = folded_vertices(x, ref_normals, tris, unused);
+    if (left < out.folded_after) {
+      out.vertices = x;
+      out.moved = out.moved.array() || band.array();
+      out.folded_after = left;
+    }
+  }
+  // What is left is a sliver or two that any smooth change turns over: move single vertices of
+  // folded triangles to their ring's mean plus the reference's offset from its own ring's mean
+  // (one step toward the reference's Laplacian coordinates), each move kept only when fewer of
+  // that vertex's triangles are folded after it.
+  if (out.folded_after > 0) {
+    const Incidence incidence(vertices.rows(), tris);
+    const auto& nb = topology.neighbour_indices();
+    for (int pass = 0; pass < 4 * max_rounds && out.folded_after > 0; ++pass) {
+      Mask seeds;
+      folded_vertices(out.vertices, ref_normals, tris, seeds);
+      bool improved = false;
+      for (Eigen::Index v = 0; v < seeds.size(); ++v) {
+        if (!seeds[v] || topology.ring_end(v) == topology.ring_begin(v)) continue;
+        const int before = folded_around(out.vertices, ref_normals, tris, incidence, v);
+        if (before == 0) continue;
+        Eigen::RowVector3d mean = Eigen::RowVector3d::Zero(), ref_mean = mean;
+        for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+          mean += out.vertices.row(nb[static_cast<size_t>(k)]);
+          ref_mean += reference.row(nb[static_cast<size_t>(k)]);
+        }
+        const double size = topology.ring_end(v) - topology.ring_begin(v);
+        const Eigen::RowVector3d old = out.vertices.row(v);
+        out.vertices.row(v) = mean / size + reference.row(v) - ref_mean / size;
+        if (folded_around(out.vertices, ref_normals, tris, incidence, v) < before) {
+          improved = true;
+          out.moved[v] = true;
+        } else {
+          out.vertices.row(v) = old;
+        }
+      }
+      Mask unused;
+      out.folded_after = folded_vertices(out.vertices, ref_normals, tris, unused);
+      if (!improved) break;
+    }
+  }
+  return out;
+}
+
+Points keep_unfolded_at_folds(const PointsRef& before, const PointsRef& after,
+                              const PointsRef& reference, const MeshTopology& topology,
+                              int rings, int rounds) {
+  const std::string where = __func__;
+  const Eigen::Index n = topology.num_vertices();
+  if (before.rows() != n || after.rows() != n || reference.rows() != n) {
+    throw InvalidInput(where + ": before, after and reference need " + std::to_string(n) +
+                       " vertices each, got " + std::to_string(before.rows()) + ", " +
+                       std::to_string(after.rows()) + " and " + std::to_string(reference.rows()));
+  }
+  detail::require_iterations(rings, where, "rings", 1);
+  detail::require_iterations(rounds, where, "rounds", 1);
+  const Triangles& tris = topology.triangles();
+  const Points ref_normals = face_normals(reference, tris);
+  auto unfolded = [&](const Points& x) {
+    const Points fn = face_normals(x, tris);
+    std::vector<bool> ok(static_cast<size_t>(tris.rows()));
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      ok[static_cast<size_t>(f)] = ref_normals.row(f).dot(fn.row(f)) > 0.0;
+    }
+    return ok;
+  };
+  const std::vector<bool> ok_before = unfolded(before);
+  // The faces folded now that were not before, or none.
+  auto new_folds = [&](const Points& x) {
+    const std::vector<bool> ok = unfolded(x);
+    std::vector<Eigen::Index> faces;
+    for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+      if (ok_before[static_cast<size_t>(f)] && !ok[static_cast<size_t>(f)]) faces.push_back(f);
+    }
+    return faces;
+  };
+  Eigen::VectorXd w;
+  auto blend = [&] {
+    return Points((w.asDiagonal() * before + (1.0 - w.array()).matrix().asDiagonal() * after));
+  };
+  Points x = after;
+  Mask seed = Mask::Constant(n, false);
+  for (int round = 1; round <= rounds; ++round) {
+    const std::vector<Eigen::Index> folded = new_folds(x);
+    if (folded.empty()) break;
+    for (Eigen::Index f : folded) {
+      for (int k = 0; k < 3; ++k) seed[tris(f, k)] = true;
+    }
+    // Weight 1 on the folds so far, falling linearly to 0 past `reach` rings.
+    const int reach = rings * round;
+    w = 1.0 - rings_from_region(topology, seed, reach).cast<double>().array() / (reach + 1.0);
+    x = blend();
+    // A triangle thinner than the blend's slope across it (an eyelid rim) can fold between
+    // corners blended differently: it takes its corners' largest weight, all three alike.
+    for (int pass = 0; pass < 4 * reach; ++pass) {
+      const std::vector<Eigen::Index> bad = new_folds(x);
+      if (bad.empty()) break;
+      std::vector<double> top(bad.size());
+      for (size_t i = 0; i < bad.size(); ++i) {
+        top[i] = std::max({w[tris(bad[i], 0)], w[tris(bad[i], 1)], w[tris(bad[i], 2)]});
+      }
+      for (size_t i = 0; i < bad.size(); ++i) {
+        for (int k = 0; k < 3; ++k) w[tris(bad[i], k)] = std::max(w[tris(bad[i], k)], top[i]);
+      }
+      x = blend();
+    }
+  }
+  return x;
+}
+
+}  // namespace mimic

@@ -1,0 +1,71 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "fixtures.h"
+#include "mimic/errors.h"
+#include "mimic/fold_repair.h"
+#include "mimic/mesh_topology.h"
+#include "mimic/normals.h"
+
+namespace mimic {
+namespace {
+
+using namespace mimic::testing;
+
+TEST(FoldRepair, CountsFlippedTriangles) {
+  Points v;
+  Triangles f;
+  grid(2, v, f);
+  EXPECT_EQ(count_flipped_triangles(v, v, f), 0);
+  Points folded = v;
+  folded.row(4) << 3.0, 3.0, 0.0;  // the centre pulled past the far corner: its fan folds over
+  EXPECT_GT(count_flipped_triangles(v, folded, f), 0);
+  Points mirrored = v;
+  mirrored.col(0) *= -1.0;  // a mirror image turns every triangle over
+  EXPECT_EQ(count_flipped_triangles(v, mirrored, f), f.rows());
+}
+
+TEST(FoldRepair, UnfoldRemovesAFold) {
+  Points v;
+  Triangles f;
+  grid(6, v, f);
+  const MeshTopology t(v.rows(), f);
+  Points moved = v;
+  moved.col(2) = 0.1 * v.col(0);          // a gentle tilt ...
+  moved.row(3 * 7 + 3) << 5.5, 4.5, 0.3;  // ... and one vertex dragged across its neighbours
+  const UnfoldResult u = unfold(moved, v, t);
+  EXPECT_GT(u.folded_before, 0);
+  EXPECT_EQ(u.folded_after, 0);
+  EXPECT_EQ(count_flipped_triangles(v, u.vertices, f), 0);
+  EXPECT_LT(u.moved.count(), v.rows() / 2);  // only around the fold
+  EXPECT_FALSE(u.moved[0]);
+  EXPECT_TRUE((u.vertices.row(0) - moved.row(0)).isZero());
+}
+
+TEST(FoldRepair, KeepUnfoldedAtFoldsGoesBackOnlyAroundTheFold) {
+  Points v;
+  Triangles f;
+  grid(8, v, f);
+  const MeshTopology t(v.rows(), f);
+  const Points before = v;
+  Points after = v;
+  after.col(2).setConstant(0.5);                 // the snap lifted everything ...
+  after.row(4 * 9 + 4) << 5.5, 5.5, 0.5;         // ... and dragged the centre across its ring
+  ASSERT_GT(count_flipped_triangles(v, after, f), 0);
+  const Points kept = keep_unfolded_at_folds(before, after, v, t);
+  EXPECT_EQ(count_flipped_triangles(v, kept, f), 0);
+  EXPECT_TRUE((kept.row(4 * 9 + 4) - before.row(4 * 9 + 4)).isZero());  // back on the fold
+  EXPECT_TRUE((kept.row(0) - after.row(0)).isZero());                    // far away: snapped
+  // In between, a fade: the fold's direct neighbour is mostly back, not a step.
+  EXPECT_GT(kept(4 * 9 + 3, 2), 0.0);
+  EXPECT_LT(kept(4 * 9 + 3, 2), 0.5);
+  // Nothing folded: nothing changes.
+  after.row(4 * 9 + 4) = before.row(4 * 9 + 4) + Eigen::RowVector3d(0, 0, 0.5);
+  EXPECT_TRUE(keep_unfolded_at_folds(before, after, v, t).isApprox(after));
+  EXPECT_THROW(keep_unfolded_at_folds(before.topRows(5), after, v, t), InvalidInput);
+  EXPECT_THROW(keep_unfolded_at_folds(before, after, v, t, 0), InvalidInput);
+}
+
+}  // namespace
+}  // namespace mimic
