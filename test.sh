@@ -4,6 +4,7 @@
 #   2. the pipeline and command line under /usr/bin/python3 (pytest), and again under NumPy 2
 #   3. the add-on inside Blender 3.4 (blender -b), and its undo under a virtual display (Xvfb)
 #   4. the add-on inside Blender 4.5 LTS (PyPI's bpy module)
+#   5. the house style (ruff over the Python, clang-format over the C++)
 set -uo pipefail
 cd "$(dirname "$0")"
 tools/install-deps || exit 1
@@ -27,6 +28,7 @@ tier "add-on in Blender 3.4 (background)" blender -b "${blender_args[@]}" -q
 tier "add-on in Blender 3.4 (window, undo)" xvfb-run -a -s "-screen 0 1280x720x24" blender "${blender_args[@]}" -q
 bpy_python=$(tools/venv bpy) || failed+=("bpy 4.5 set-up")
 [ -n "${bpy_python:-}" ] && tier "add-on in Blender 4.5 (bpy module)" "$bpy_python" tests/blender/run_in_blender.py -q
+tier "style (ruff, clang-format)" tools/lint
 
 if [ ${#failed[@]} -gt 0 ]; then
   echo "FAILED: ${failed[*]}"

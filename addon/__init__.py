@@ -3,6 +3,7 @@
 This file stays importable without bpy, so that plain Python can use the package's pipeline
 (``mimic.operators``); Blender's parts are imported when the add-on registers.
 """
+
 import sys
 
 bl_info = {
@@ -25,16 +26,19 @@ def _check_runtime():
         raise RuntimeError(
             "Mimic's native module is built for Python %d.%d, but this Blender runs Python %d.%d. "
             "Use Blender 3.4-4.5 (Python 3.11) or rebuild Mimic for this Python."
-            % (REQUIRED_PYTHON + sys.version_info[:2]))
+            % (REQUIRED_PYTHON + sys.version_info[:2])
+        )
     from .operators import _native  # noqa: F401  (raises ImportError that says what is missing)
 
 
 def register():
     _check_runtime()
     from . import classes
+
     classes.register()
 
 
 def unregister():
     from . import classes
+
     classes.unregister()

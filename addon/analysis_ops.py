@@ -6,14 +6,23 @@ as arrows that a render shows.
 Both operators compute first and write in one step, so a failure leaves the scene as it was, and
 undo takes the result back.
 """
+
 import json
 
 import bpy
 import numpy as np
 
 from . import blender_mesh, shape_keys
-from .operators.analysis import (FACE_REGION, MUSCLES, PLANES, QUADRANT_COLOURS, STILL_COLOUR,
-                                 analyse_heads, length_scale, maps)
+from .operators.analysis import (
+    FACE_REGION,
+    MUSCLES,
+    PLANES,
+    QUADRANT_COLOURS,
+    STILL_COLOUR,
+    analyse_heads,
+    length_scale,
+    maps,
+)
 from .operators.errors import InputError, expected_errors
 
 _ERRORS = expected_errors()
@@ -29,7 +38,8 @@ MAP_ITEMS = [
 ]
 PLANE_ITEMS = [("xy", "Front", "The front plane (x, y)"), ("yz", "Side", "The side plane (z, y)")]
 REGION_ITEMS = [(FACE_REGION, "Whole Face", "The face without the upper forehead")] + [
-    (m, m.replace("_", " ").title(), f"The {m.replace('_', ' ')}, both sides") for m in MUSCLES]
+    (m, m.replace("_", " ").title(), f"The {m.replace('_', ' ')}, both sides") for m in MUSCLES
+]
 
 
 def attribute_name(kind: str, plane: str) -> str:
@@ -45,18 +55,25 @@ def _expression_vertices(context, neutral_obj, key: str):
         shape, _ = shape_keys.key_vertices(neutral_obj, name)
         return shape, name
     if len(others) != 1:
-        raise InputError("select the fitted neutral (active) and its fitted expression, or make "
-                         "one of the neutral's shape keys active")
+        raise InputError(
+            "select the fitted neutral (active) and its fitted expression, or make "
+            "one of the neutral's shape keys active"
+        )
     other = others[0]
     if len(other.data.vertices) != len(neutral_obj.data.vertices):
-        raise InputError(f"{other.name} has {len(other.data.vertices)} vertices and "
-                         f"{neutral_obj.name} {len(neutral_obj.data.vertices)}: they are not heads "
-                         "of one template at one level")
+        raise InputError(
+            f"{other.name} has {len(other.data.vertices)} vertices and "
+            f"{neutral_obj.name} {len(neutral_obj.data.vertices)}: they are not heads "
+            "of one template at one level"
+        )
     if not _same_person(neutral_obj, other):
-        raise InputError(f"{other.name} and {neutral_obj.name} are not the same person: analyse "
-                         "a person's expression against their own neutral")
-    return shape_keys.world_vertices_in(neutral_obj, other, shape_keys.neutral_vertices(other)), \
-        shape_keys.expression_name(other, shape_keys.person_name(neutral_obj))
+        raise InputError(
+            f"{other.name} and {neutral_obj.name} are not the same person: analyse "
+            "a person's expression against their own neutral"
+        )
+    return shape_keys.world_vertices_in(
+        neutral_obj, other, shape_keys.neutral_vertices(other)
+    ), shape_keys.expression_name(other, shape_keys.person_name(neutral_obj))
 
 
 def _same_person(neutral_obj, other) -> bool:
@@ -87,9 +104,17 @@ def _analyse(context, neutral_obj, key: str, min_motion_mm: float):
     neutral = shape_keys.neutral_vertices(neutral_obj)
     expression, name = _expression_vertices(context, neutral_obj, key)
     template = shape_keys_template(context, neutral_obj)
-    return neutral, name, analyse_heads(neutral, expression, template,
-                                        neutral_meta=_head_record(neutral_obj),
-                                        min_motion_mm=min_motion_mm)
+    return (
+        neutral,
+        name,
+        analyse_heads(
+            neutral,
+            expression,
+            template,
+            neutral_meta=_head_record(neutral_obj),
+            min_motion_mm=min_motion_mm,
+        ),
+    )
 
 
 class MIMIC_OT_analyse_expression(bpy.types.Operator):
@@ -101,17 +126,32 @@ class MIMIC_OT_analyse_expression(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     key: bpy.props.StringProperty(
-        name="Shape Key", description="The neutral's shape key to analyse (default: the selected "
-                                      "expression head, else the active key)")
-    show: bpy.props.EnumProperty(name="Show", items=MAP_ITEMS, default="quadrants",
-                                 description="The map the viewport shows")
-    plane: bpy.props.EnumProperty(name="Plane", items=PLANE_ITEMS, default="xy",
-                                  description="The plane the shown map is taken on")
-    region: bpy.props.EnumProperty(name="Region", items=REGION_ITEMS, default=FACE_REGION,
-                                   description="Show and count this region only; the rest grey")
+        name="Shape Key",
+        description="The neutral's shape key to analyse (default: the selected "
+        "expression head, else the active key)",
+    )
+    show: bpy.props.EnumProperty(
+        name="Show", items=MAP_ITEMS, default="quadrants", description="The map the viewport shows"
+    )
+    plane: bpy.props.EnumProperty(
+        name="Plane",
+        items=PLANE_ITEMS,
+        default="xy",
+        description="The plane the shown map is taken on",
+    )
+    region: bpy.props.EnumProperty(
+        name="Region",
+        items=REGION_ITEMS,
+        default=FACE_REGION,
+        description="Show and count this region only; the rest grey",
+    )
     min_motion_mm: bpy.props.FloatProperty(
-        name="Still Below (mm)", default=0.5, min=0.0, soft_max=3.0,
-        description="In-plane motion shorter than this has no direction (\"still\")")
+        name="Still Below (mm)",
+        default=0.5,
+        min=0.0,
+        soft_max=3.0,
+        description='In-plane motion shorter than this has no direction ("still")',
+    )
 
     @classmethod
     def poll(cls, context):
@@ -134,16 +174,28 @@ class MIMIC_OT_analyse_expression(bpy.types.Operator):
             for kind, _, _ in MAP_ITEMS:
                 for plane in PLANES:
                     rgb = np.where(mask[:, None], colours[f"colour_{kind}_{plane}"], grey)
-                    attributes[attribute_name(kind, plane)] = np.hstack([rgb, np.ones((len(rgb), 1))])
+                    attributes[attribute_name(kind, plane)] = np.hstack(
+                        [rgb, np.ones((len(rgb), 1))]
+                    )
             stats = a.statistics[self.region]
-            record = {"expression": name, "region": self.region, "length_scale_mm": scale,
-                      "min_motion_mm": a.min_motion_mm, "shown": attribute_name(self.show, self.plane),
-                      "symmetry": a.symmetry.get(self.region), "warnings": a.warnings,
-                      "planes": {plane: {
-                          "quadrants": list(getattr(stats, side).quadrants),
-                          "mean_mm": getattr(stats, side).absolute.mean,
-                          "p95_mm": getattr(stats, side).absolute.p95} for plane, side in PLANES.items()},
-                      "motion_3d_median_mm": stats.motion_3d.median}
+            record = {
+                "expression": name,
+                "region": self.region,
+                "length_scale_mm": scale,
+                "min_motion_mm": a.min_motion_mm,
+                "shown": attribute_name(self.show, self.plane),
+                "symmetry": a.symmetry.get(self.region),
+                "warnings": a.warnings,
+                "planes": {
+                    plane: {
+                        "quadrants": list(getattr(stats, side).quadrants),
+                        "mean_mm": getattr(stats, side).absolute.mean,
+                        "p95_mm": getattr(stats, side).absolute.p95,
+                    }
+                    for plane, side in PLANES.items()
+                },
+                "motion_3d_median_mm": stats.motion_3d.median,
+            }
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
@@ -153,16 +205,21 @@ class MIMIC_OT_analyse_expression(bpy.types.Operator):
         show_attribute(context, neutral_obj, record["shown"])
         neutral_obj[ANALYSIS_PROPERTY] = json.dumps(record)
         q = record["planes"][self.plane]["quadrants"]
-        msg = (f"Analysed {name} on {neutral_obj.name}, {self.region.replace('_', ' ')}: "
-               f"Q1 {q[0]:.2f}, Q2 {q[1]:.2f}, Q3 {q[2]:.2f}, Q4 {q[3]:.2f}, still {q[4]:.2f} on the "
-               f"{PLANES[self.plane]} plane; mean "
-               f"{record['planes'][self.plane]['mean_mm']:.2f} mm; lengths red at {scale:.1f} mm")
-        self.report({"WARNING"} if a.warnings else {"INFO"}, msg + "".join(f"; {w}" for w in a.warnings))
+        msg = (
+            f"Analysed {name} on {neutral_obj.name}, {self.region.replace('_', ' ')}: "
+            f"Q1 {q[0]:.2f}, Q2 {q[1]:.2f}, Q3 {q[2]:.2f}, Q4 {q[3]:.2f}, still {q[4]:.2f} on the "
+            f"{PLANES[self.plane]} plane; mean "
+            f"{record['planes'][self.plane]['mean_mm']:.2f} mm; lengths red at {scale:.1f} mm"
+        )
+        self.report(
+            {"WARNING"} if a.warnings else {"INFO"}, msg + "".join(f"; {w}" for w in a.warnings)
+        )
         return {"FINISHED"}
 
 
 def shape_keys_template(context, obj):
     from .expression_ops import shared_template
+
     return shared_template(context, [obj])
 
 
@@ -174,7 +231,7 @@ def show_attribute(context, obj, name):
         if hasattr(me.color_attributes, "render_color_index"):
             me.color_attributes.render_color_index = me.color_attributes.active_color_index
     screen = context.screen
-    for area in (screen.areas if screen else []):
+    for area in screen.areas if screen else []:
         if area.type == "VIEW_3D":
             for space in area.spaces:
                 if space.type == "VIEW_3D":
@@ -192,8 +249,13 @@ class MIMIC_OT_motion_arrows(bpy.types.Operator):
 
     key: bpy.props.StringProperty(name="Shape Key", description="As for Analyse Expression")
     region: bpy.props.EnumProperty(name="Region", items=REGION_ITEMS, default=FACE_REGION)
-    most: bpy.props.IntProperty(name="Arrows", default=1500, min=10, max=20000,
-                                description="At most this many arrows, spread over the region")
+    most: bpy.props.IntProperty(
+        name="Arrows",
+        default=1500,
+        min=10,
+        max=20000,
+        description="At most this many arrows, spread over the region",
+    )
     min_motion_mm: bpy.props.FloatProperty(name="Still Below (mm)", default=0.5, min=0.0)
 
     @classmethod
@@ -206,11 +268,15 @@ class MIMIC_OT_motion_arrows(bpy.types.Operator):
             neutral, name, a = _analyse(context, neutral_obj, self.key, self.min_motion_mm)
             # The arrows in the neutral's own frame: the template-axes motion turned back.
             mv = a.motion / a.pose.mm_per_unit @ a.pose.rotation
-            moving = a.regions[self.region] & (np.asarray(a.per_vertex.length_3d) >= self.min_motion_mm)
+            moving = a.regions[self.region] & (
+                np.asarray(a.per_vertex.length_3d) >= self.min_motion_mm
+            )
             idx = np.flatnonzero(moving)
             if len(idx) == 0:
-                raise InputError(f"nothing in the {self.region.replace('_', ' ')} moves by "
-                                 f"{self.min_motion_mm:g} mm or more")
+                raise InputError(
+                    f"nothing in the {self.region.replace('_', ' ')} moves by "
+                    f"{self.min_motion_mm:g} mm or more"
+                )
             idx = idx[np.linspace(0, len(idx) - 1, min(self.most, len(idx))).astype(int)]
             quadrant = np.asarray(a.per_vertex.front.quadrant)[idx]
         except _ERRORS as e:
@@ -234,7 +300,10 @@ class MIMIC_OT_motion_arrows(bpy.types.Operator):
             spline.material_index = max(0, int(q) - 1)
         obj = bpy.data.objects.new(curve.name, curve)
         obj.matrix_world = neutral_obj.matrix_world.copy()
-        (neutral_obj.users_collection[0] if neutral_obj.users_collection else
-         context.scene.collection).objects.link(obj)
+        (
+            neutral_obj.users_collection[0]
+            if neutral_obj.users_collection
+            else context.scene.collection
+        ).objects.link(obj)
         self.report({"INFO"}, f"Drew {len(idx)} arrows of {name} on {neutral_obj.name}")
         return {"FINISHED"}

@@ -4,6 +4,7 @@ place where axes are converted.
 Arrays move with foreach_get / foreach_set on float32 buffers (Blender's own type) and are
 converted to float64 once, here.
 """
+
 import bpy
 import numpy as np
 
@@ -11,10 +12,9 @@ from .operators.errors import InputError
 
 # Template space is +Y up with the face toward +Z; Blender is +Z up with the face toward -Y.
 # A Y-up file imported with Blender's axis conversion has (x, y, z) -> (x, -z, y).
-Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0, 0.0],
-                         [0.0, 0.0, -1.0, 0.0],
-                         [0.0, 1.0, 0.0, 0.0],
-                         [0.0, 0.0, 0.0, 1.0]])
+Y_UP_TO_Z_UP = np.array(
+    [[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+)
 
 
 def y_up_to_z_up(points: np.ndarray) -> np.ndarray:
@@ -49,8 +49,9 @@ def mesh_arrays(obj):
     return coordinates(me.vertices), tris.reshape(-1, 3)
 
 
-def new_mesh_object(name: str, vertices: np.ndarray, faces: np.ndarray, collection,
-                    matrix_world=None):
+def new_mesh_object(
+    name: str, vertices: np.ndarray, faces: np.ndarray, collection, matrix_world=None
+):
     """A new object with a new triangle mesh, linked to `collection`. Nothing is left behind if
     this fails."""
     me = bpy.data.meshes.new(name)

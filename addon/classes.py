@@ -1,4 +1,5 @@
 """Registers the add-on's classes and its scene settings."""
+
 import bpy
 
 from . import analysis_ops, expression_ops, ops, properties, ui

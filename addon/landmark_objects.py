@@ -2,12 +2,13 @@
 "<scan>:<landmark>" and carrying the landmark's exact name in the custom property
 `mimic_landmark`. Positions are in the scan mesh's own coordinates (the empties' local space).
 """
+
 import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from .operators.errors import InputError
 from .operators import Landmarks
+from .operators.errors import InputError
 
 PROPERTY = "mimic_landmark"
 UNITS_PROPERTY = "mimic_landmark_units"
@@ -23,8 +24,10 @@ def landmarks_of(scan) -> Landmarks:
     """The scan's landmark empties as Landmarks in the scan mesh's coordinates."""
     empties = landmark_empties(scan)
     if not empties:
-        raise InputError(f"{scan.name!r} has no landmark empties; import a landmark file or "
-                         "place landmarks first")
+        raise InputError(
+            f"{scan.name!r} has no landmark empties; import a landmark file or "
+            "place landmarks first"
+        )
     names = [e[PROPERTY] for e in empties]
     positions = np.array([list(e.matrix_parent_inverse @ e.location) for e in empties])
     return Landmarks(names, positions.reshape(-1, 3), scan.get(UNITS_PROPERTY, "unknown"))

@@ -1,5 +1,6 @@
 """The add-on's operators. Each computes everything first, then writes to Blender in one step, so a
 failure leaves the scene exactly as it was; errors reach the user through self.report."""
+
 import json
 from pathlib import Path
 
@@ -8,15 +9,15 @@ import numpy as np
 from bpy_extras import view3d_utils
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from .operators.errors import InputError, expected_errors
 from . import blender_mesh, landmark_objects, shape_keys
 from .operators import Landmarks, Mesh, read_landmarks, read_mesh, write_landmarks
+from .operators.errors import InputError, expected_errors
 from .operators.fit import FitOptions, fit
 from .operators.landmarks import choose_frame
 from .operators.quality import error_colours, measure
 from .operators.report import fit_report
-from .operators.verdict import judge
 from .operators.template import DEFAULT_TEMPLATE, load_template
+from .operators.verdict import judge
 from .placement import PlacementSession
 from .progress import WindowProgress
 
@@ -39,9 +40,11 @@ def landmarks_in_mesh_frame(lm: Landmarks, vertices: np.ndarray, axes: str):
     name, dist = choose_frame(lm, vertices, frames)
     size = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
     if dist > _LANDMARKS_OFF_SCAN * size:
-        raise InputError(f"the landmarks do not lie on this mesh (median {dist:.3g} units away, "
-                         f"{100 * dist / size:.0f}% of its size); is it the right file"
-                         + (" and axis convention?" if axes != "AUTO" else "?"))
+        raise InputError(
+            f"the landmarks do not lie on this mesh (median {dist:.3g} units away, "
+            f"{100 * dist / size:.0f}% of its size); is it the right file"
+            + (" and axis convention?" if axes != "AUTO" else "?")
+        )
     return lm.transformed(frames[name]), name
 
 
@@ -81,32 +84,55 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             if neutral_obj is not None and neutral_obj.name not in context.scene.objects:
                 neutral_obj = None  # deleted since it was chosen
             if neutral_obj == scan_obj:
-                raise InputError(f"{scan_obj.name} cannot be fitted from itself: choose the "
-                                 "person's fitted neutral under \"From neutral\", or none")
-            neutral = None if neutral_obj is None else shape_keys.world_vertices_in(
-                scan_obj, neutral_obj, shape_keys.neutral_vertices(neutral_obj))
-            options = FitOptions(method=settings.method, subdivisions=settings.subdivisions,
-                                 landmarks_used=[n for n in lm.names if n in template.landmark_names],
-                                 neutral=neutral)
+                raise InputError(
+                    f"{scan_obj.name} cannot be fitted from itself: choose the "
+                    'person\'s fitted neutral under "From neutral", or none'
+                )
+            neutral = (
+                None
+                if neutral_obj is None
+                else shape_keys.world_vertices_in(
+                    scan_obj, neutral_obj, shape_keys.neutral_vertices(neutral_obj)
+                )
+            )
+            options = FitOptions(
+                method=settings.method,
+                subdivisions=settings.subdivisions,
+                landmarks_used=[n for n in lm.names if n in template.landmark_names],
+                neutral=neutral,
+            )
             with WindowProgress(context) as progress:
                 result = fit(Mesh(vertices, tris), lm, template, options, progress)
             fitted = result.vertices_in("scan")
             quality = measure(result) if result.scan_surface is not None else None
             # The verdict the command line gives (exit 3), from the same report.
-            verdict = judge(fit_report(result, frame="scan", scan=Mesh(vertices, tris),
-                                       quality=quality)) if quality is not None else None
-            collection = scan_obj.users_collection[0] if scan_obj.users_collection else \
-                context.scene.collection
-            obj = blender_mesh.new_mesh_object(f"{scan_obj.name} fitted", fitted, result.faces,
-                                               collection, scan_obj.matrix_world.copy())
+            verdict = (
+                judge(fit_report(result, frame="scan", scan=Mesh(vertices, tris), quality=quality))
+                if quality is not None
+                else None
+            )
+            collection = (
+                scan_obj.users_collection[0]
+                if scan_obj.users_collection
+                else context.scene.collection
+            )
+            obj = blender_mesh.new_mesh_object(
+                f"{scan_obj.name} fitted",
+                fitted,
+                result.faces,
+                collection,
+                scan_obj.matrix_world.copy(),
+            )
             if quality is not None:
                 try:
                     # Distances in the scan's units, like the mesh itself.
                     error = quality.fit_to_scan / result.registration.scale
-                    blender_mesh.set_point_floats(obj.data, "fit_error_distance", np.where(
-                        np.isfinite(error), error, -1.0))
-                    blender_mesh.set_point_colours(obj.data, "fit_error",
-                                                   error_colours(quality.fit_to_scan))
+                    blender_mesh.set_point_floats(
+                        obj.data, "fit_error_distance", np.where(np.isfinite(error), error, -1.0)
+                    )
+                    blender_mesh.set_point_colours(
+                        obj.data, "fit_error", error_colours(quality.fit_to_scan)
+                    )
                 except Exception:
                     blender_mesh.remove_object(obj)
                     raise
@@ -115,12 +141,18 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             return {"CANCELLED"}
         reg = result.registration
         outliers = result.landmark_check.inconsistent if result.landmark_check else []
-        info = {"scan": scan_obj.name, "method": result.method.name, "subdivisions": result.level,
-                "mm_per_unit": result.pose_in("scan")[1],
-                "template": result.template.name, "landmark_axes": axes,
-                "landmarks_used": list(result.scan_landmarks.names),
-                "scale_mm_per_unit": reg.scale, "outliers": outliers,
-                "from_neutral": neutral_obj.name if neutral_obj is not None else None}
+        info = {
+            "scan": scan_obj.name,
+            "method": result.method.name,
+            "subdivisions": result.level,
+            "mm_per_unit": result.pose_in("scan")[1],
+            "template": result.template.name,
+            "landmark_axes": axes,
+            "landmarks_used": list(result.scan_landmarks.names),
+            "scale_mm_per_unit": reg.scale,
+            "outliers": outliers,
+            "from_neutral": neutral_obj.name if neutral_obj is not None else None,
+        }
         if quality is not None:
             info["quality"] = quality.as_dict()
         if verdict is not None:
@@ -129,15 +161,20 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         if result.model_fit is not None:
             model = result.model_fit.as_dict()
             found = model["expressions"]
-            info["model"] = {"name": model["model"], "expressions": found,
-                             "pose_correction": model["pose_correction"]}
+            info["model"] = {
+                "name": model["model"],
+                "expressions": found,
+                "pose_correction": model["pose_correction"],
+            }
         obj["mimic_fit"] = json.dumps(info)
         obj[shape_keys.TEMPLATE_PROPERTY] = result.template.name
         if neutral_obj is not None:
             obj[shape_keys.PERSON_PROPERTY] = shape_keys.person_name(neutral_obj)
         blender_mesh.select_only(context, obj)
-        msg = (f"Fitted {obj.name}: {len(fitted)} vertices from {len(result.scan_landmarks)} "
-               f"landmarks, scale {reg.scale:.4g} mm per unit")
+        msg = (
+            f"Fitted {obj.name}: {len(fitted)} vertices from {len(result.scan_landmarks)} "
+            f"landmarks, scale {reg.scale:.4g} mm per unit"
+        )
         if outliers:
             msg += f"; left out mis-placed landmarks {', '.join(outliers)}"
         strong = [f"{name} {weight:.2f}" for name, weight in found.items() if weight >= 0.2][:4]
@@ -158,27 +195,43 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
     bl_label = "Import Fitted Heads"
     bl_options = {"REGISTER", "UNDO"}
     filter_glob: bpy.props.StringProperty(default="*.ply;*.obj;*.gz;*.xz", options={"HIDDEN"})
-    files: bpy.props.CollectionProperty(type=bpy.types.OperatorFileListElement,
-                                        options={"HIDDEN", "SKIP_SAVE"})
+    files: bpy.props.CollectionProperty(
+        type=bpy.types.OperatorFileListElement, options={"HIDDEN", "SKIP_SAVE"}
+    )
     directory: bpy.props.StringProperty(subtype="DIR_PATH", options={"HIDDEN", "SKIP_SAVE"})
     axes: bpy.props.EnumProperty(
-        name="Axes", default="Y_UP",
-        items=[("Y_UP", "Y up", "The file is +Y up (Mimic's template frame and the shared "
-                                "scans): turn it to Blender's +Z up"),
-               ("AS_IS", "As in the file", "Keep the file's coordinates")])
+        name="Axes",
+        default="Y_UP",
+        items=[
+            (
+                "Y_UP",
+                "Y up",
+                "The file is +Y up (Mimic's template frame and the shared "
+                "scans): turn it to Blender's +Z up",
+            ),
+            ("AS_IS", "As in the file", "Keep the file's coordinates"),
+        ],
+    )
 
     def execute(self, context):
-        paths = [Path(self.directory) / f.name for f in self.files if f.name] or [Path(self.filepath)]
+        paths = [Path(self.directory) / f.name for f in self.files if f.name] or [
+            Path(self.filepath)
+        ]
         collection = context.collection or context.scene.collection
         try:
             # Read every file before making anything.
             heads = []
             for path in paths:
                 mesh = read_mesh(path)
-                v = blender_mesh.y_up_to_z_up(mesh.vertices) if self.axes == "Y_UP" else mesh.vertices
+                v = (
+                    blender_mesh.y_up_to_z_up(mesh.vertices)
+                    if self.axes == "Y_UP"
+                    else mesh.vertices
+                )
                 name = path.name.split(".")[0]
-                heads.append((name, v, mesh.faces, mesh.meta.get("template"),
-                              mesh.meta.get("mm_per_unit")))
+                heads.append(
+                    (name, v, mesh.faces, mesh.meta.get("template"), mesh.meta.get("mm_per_unit"))
+                )
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
@@ -197,8 +250,11 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         blender_mesh.select_only(context, made[-1], *made[:-1])
-        self.report({"INFO"}, f"Imported {len(made)} head{'s' if len(made) != 1 else ''}: "
-                              + ", ".join(o.name for o in made))
+        self.report(
+            {"INFO"},
+            f"Imported {len(made)} head{'s' if len(made) != 1 else ''}: "
+            + ", ".join(o.name for o in made),
+        )
         return {"FINISHED"}
 
 
@@ -224,8 +280,11 @@ class MIMIC_OT_add_generic_head(bpy.types.Operator):
         head = next((o for o in objects if o.type == "MESH"), None)
         if head is not None:
             blender_mesh.select_only(context, head)
-        self.report({"INFO"}, f"Added {head.name if head else 'the generic head'} with "
-                              f"{len(objects) - 1} landmarks")
+        self.report(
+            {"INFO"},
+            f"Added {head.name if head else 'the generic head'} with "
+            f"{len(objects) - 1} landmarks",
+        )
         return {"FINISHED"}
 
 
@@ -253,8 +312,9 @@ class MIMIC_OT_import_landmarks(bpy.types.Operator, ImportHelper):
                 info = _template(context).landmark_info
             except _ERRORS:
                 info = {}
-            landmark_objects.replace_landmarks(scan, local, {n: i.get("anatomy", "")
-                                                             for n, i in info.items()})
+            landmark_objects.replace_landmarks(
+                scan, local, {n: i.get("anatomy", "") for n, i in info.items()}
+            )
             scan[landmark_objects.AXES_PROPERTY] = axes
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
@@ -304,16 +364,21 @@ class MIMIC_OT_place_landmarks(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return obj is not None and obj.type == "MESH" and context.area is not None and \
-            context.area.type == "VIEW_3D"
+        return (
+            obj is not None
+            and obj.type == "MESH"
+            and context.area is not None
+            and context.area.type == "VIEW_3D"
+        )
 
     def invoke(self, context, event):
         settings = context.scene.mimic
         try:
             template = _template(context)
             if settings.placement_set not in template.landmark_sets:
-                raise InputError(f"template {template.name} has no landmark set "
-                                 f"{settings.placement_set!r}")
+                raise InputError(
+                    f"template {template.name} has no landmark set " f"{settings.placement_set!r}"
+                )
             names = template.landmark_sets[settings.placement_set]
             anatomy = {n: template.landmark_info.get(n, {}).get("anatomy", "") for n in names}
             self.session = PlacementSession(context.active_object, names, anatomy)
@@ -351,7 +416,11 @@ class MIMIC_OT_place_landmarks(bpy.types.Operator):
             return self._finish(context, cancelled=False)
         elif event.type == "ESC" and event.value == "PRESS":
             return self._finish(context, cancelled=True)
-        elif event.type in {"MIDDLEMOUSE", "WHEELUPMOUSE", "WHEELDOWNMOUSE"} or event.type.startswith("NUMPAD"):
+        elif event.type in {
+            "MIDDLEMOUSE",
+            "WHEELUPMOUSE",
+            "WHEELDOWNMOUSE",
+        } or event.type.startswith("NUMPAD"):
             return {"PASS_THROUGH"}  # the view can still be turned and zoomed
         else:
             return {"RUNNING_MODAL"}
@@ -363,6 +432,7 @@ class MIMIC_OT_place_landmarks(bpy.types.Operator):
         if cancelled:
             self.session.cancel()
             return {"CANCELLED"}
-        self.report({"INFO"}, f"Placed {len(self.session.placed)} landmarks on "
-                              f"{self.session.scan.name}")
+        self.report(
+            {"INFO"}, f"Placed {len(self.session.placed)} landmarks on " f"{self.session.scan.name}"
+        )
         return {"FINISHED"}

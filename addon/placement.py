@@ -1,6 +1,7 @@
 """Interactive landmark placement: the state of one session, apart from Blender's event loop so
 that it can be driven (and tested) without a window. The modal operator in ops.py feeds it
 clicks as rays; each hit snaps to the scan's surface."""
+
 import bpy
 from mathutils import Vector
 
@@ -19,8 +20,10 @@ class PlacementSession:
         self.anatomy = dict(anatomy or {})
         self.index = 0
         # What was there before, to restore on cancel: name -> scan-space position or None.
-        self.before = {e[landmark_objects.PROPERTY]: tuple(e.location)
-                       for e in landmark_objects.landmark_empties(scan)}
+        self.before = {
+            e[landmark_objects.PROPERTY]: tuple(e.location)
+            for e in landmark_objects.landmark_empties(scan)
+        }
         self.placed = {}
 
     @property
@@ -36,9 +39,11 @@ class PlacementSession:
             return f"All {len(self.names)} landmarks placed: Enter to finish"
         name = self.current
         what = self.anatomy.get(name, "")
-        return (f"Landmark {self.index + 1}/{len(self.names)}: {name}"
-                + (f" ({what})" if what else "")
-                + "  |  click it on the scan, S skip, Backspace back, Enter done, Esc cancel")
+        return (
+            f"Landmark {self.index + 1}/{len(self.names)}: {name}"
+            + (f" ({what})" if what else "")
+            + "  |  click it on the scan, S skip, Backspace back, Enter done, Esc cancel"
+        )
 
     def snap(self, origin, direction):
         """Where a world-space ray first meets the scan, in the scan's own coordinates (or None)."""

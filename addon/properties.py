@@ -1,4 +1,5 @@
 """Settings of the add-on, kept on the scene (bpy.types.Scene.mimic)."""
+
 import bpy
 
 from .analysis_ops import MAP_ITEMS, PLANE_ITEMS, REGION_ITEMS
@@ -6,9 +7,11 @@ from .expression_ops import intensity_property, method_property
 from .operators.fit import DEFAULT_METHOD, METHODS
 from .operators.template import DEFAULT_TEMPLATE, load_template
 
-AXES = [("AUTO", "Auto", "Use whichever of the two conventions puts the landmarks on the scan"),
-        ("AS_IS", "As in the mesh", "The file's coordinates are the mesh's own"),
-        ("Y_UP", "Y up", "The file is Y-up and the mesh was converted to Blender's Z-up on import")]
+AXES = [
+    ("AUTO", "Auto", "Use whichever of the two conventions puts the landmarks on the scan"),
+    ("AS_IS", "As in the mesh", "The file's coordinates are the mesh's own"),
+    ("Y_UP", "Y up", "The file is Y-up and the mesh was converted to Blender's Z-up on import"),
+]
 
 
 def _is_mesh(self, obj):
@@ -23,46 +26,78 @@ def _landmark_set_items(self, context):
         sets = load_template(self.template or DEFAULT_TEMPLATE).landmark_sets
     except (ValueError, FileNotFoundError):
         sets = {}
-    items = [(name, f"{name} ({len(names)})", f"Place the {len(names)} landmarks of {name}")
-             for name, names in sets.items()]
+    items = [
+        (name, f"{name} ({len(names)})", f"Place the {len(names)} landmarks of {name}")
+        for name, names in sets.items()
+    ]
     _set_items[:] = items or [("NONE", "none", "The template has no landmark sets")]
     return _set_items
 
 
 class MimicSettings(bpy.types.PropertyGroup):
     template: bpy.props.StringProperty(
-        name="Template", default=DEFAULT_TEMPLATE,
-        description="A shipped template by name (ict_skin, mediapipe_face) or the folder of one")
+        name="Template",
+        default=DEFAULT_TEMPLATE,
+        description="A shipped template by name (ict_skin, mediapipe_face) or the folder of one",
+    )
     landmarks_path: bpy.props.StringProperty(
-        name="Landmarks", subtype="FILE_PATH",
-        description="Landmark JSON file of the active scan")
+        name="Landmarks", subtype="FILE_PATH", description="Landmark JSON file of the active scan"
+    )
     landmark_source: bpy.props.EnumProperty(
         name="Landmarks from",
-        items=[("AUTO", "Auto", "The scan's landmark empties if it has any, else the file"),
-               ("OBJECTS", "Scan's empties", "The landmark empties parented to the scan"),
-               ("FILE", "File", "The landmark file")],
-        default="AUTO")
+        items=[
+            ("AUTO", "Auto", "The scan's landmark empties if it has any, else the file"),
+            ("OBJECTS", "Scan's empties", "The landmark empties parented to the scan"),
+            ("FILE", "File", "The landmark file"),
+        ],
+        default="AUTO",
+    )
     method: bpy.props.EnumProperty(
-        name="Method", items=[(m.name, m.name, m.description) for m in METHODS.values()],
-        default=DEFAULT_METHOD, description="Fitting method")
+        name="Method",
+        items=[(m.name, m.name, m.description) for m in METHODS.values()],
+        default=DEFAULT_METHOD,
+        description="Fitting method",
+    )
     subdivisions: bpy.props.IntProperty(
-        name="Subdivisions", min=0, max=3, default=0,
-        description="Loop subdivision level of the fitted head (0 keeps the template's vertices)")
+        name="Subdivisions",
+        min=0,
+        max=3,
+        default=0,
+        description="Loop subdivision level of the fitted head (0 keeps the template's vertices)",
+    )
     landmark_axes: bpy.props.EnumProperty(
-        name="Landmark axes", items=AXES, default="AUTO",
-        description="How the landmark file's axes relate to the scan mesh")
+        name="Landmark axes",
+        items=AXES,
+        default="AUTO",
+        description="How the landmark file's axes relate to the scan mesh",
+    )
     placement_set: bpy.props.EnumProperty(
-        name="Set", items=_landmark_set_items,
-        description="The landmarks to place, in order")
+        name="Set", items=_landmark_set_items, description="The landmarks to place, in order"
+    )
     neutral_object: bpy.props.PointerProperty(
-        name="From neutral", type=bpy.types.Object, poll=_is_mesh,
+        name="From neutral",
+        type=bpy.types.Object,
+        poll=_is_mesh,
         description="For an expression scan: the person's fitted neutral head to fit it from, so "
-                    "that what does not move keeps its place (empty: fit the generic head)")
+        "that what does not move keeps its place (empty: fit the generic head)",
+    )
     clone_method: method_property()
     clone_intensity: intensity_property()
-    analysis_show: bpy.props.EnumProperty(name="Show", items=MAP_ITEMS, default="quadrants",
-                                          description="The analysis map the viewport shows")
-    analysis_plane: bpy.props.EnumProperty(name="Plane", items=PLANE_ITEMS, default="xy",
-                                           description="The plane the shown map is taken on")
-    analysis_region: bpy.props.EnumProperty(name="Region", items=REGION_ITEMS, default="analysis",
-                                            description="Show and count this region only")
+    analysis_show: bpy.props.EnumProperty(
+        name="Show",
+        items=MAP_ITEMS,
+        default="quadrants",
+        description="The analysis map the viewport shows",
+    )
+    analysis_plane: bpy.props.EnumProperty(
+        name="Plane",
+        items=PLANE_ITEMS,
+        default="xy",
+        description="The plane the shown map is taken on",
+    )
+    analysis_region: bpy.props.EnumProperty(
+        name="Region",
+        items=REGION_ITEMS,
+        default="analysis",
+        description="Show and count this region only",
+    )

@@ -6,6 +6,7 @@ what: ``{"<key>": {"kind": "expression" | "clone", "person": ..., "from": ...}}`
 "expression" is the person's own (stabilised motion from a fitted expression); "clone" keys came
 from another person and are never passed on again.
 """
+
 import json
 
 import numpy as np
@@ -38,7 +39,7 @@ def expression_name(expression_obj, person: str) -> str:
     name = _strip(expression_obj.name, _SUFFIXES)
     for sep in ("_", " ", "-"):
         if name.startswith(person + sep) and len(name) > len(person) + 1:
-            return name[len(person) + 1:]
+            return name[len(person) + 1 :]
     return name
 
 
@@ -93,8 +94,10 @@ class KeyWriter:
 
     def add(self, obj, name: str, vertices: np.ndarray, record: dict) -> None:
         if len(vertices) != len(obj.data.vertices):
-            raise ValueError(f"the key {name!r} has {len(vertices)} vertices but {obj.name!r} has "
-                             f"{len(obj.data.vertices)}")
+            raise ValueError(
+                f"the key {name!r} has {len(vertices)} vertices but {obj.name!r} has "
+                f"{len(obj.data.vertices)}"
+            )
         if not np.all(np.isfinite(vertices)):
             raise ValueError(f"the key {name!r} for {obj.name!r} is not finite")
         self.pending.append((obj, name, np.ascontiguousarray(vertices, np.float32).ravel(), record))

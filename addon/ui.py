@@ -1,4 +1,5 @@
 """The add-on's panels, in the 3D view's sidebar under "Mimic"."""
+
 import bpy
 
 from . import landmark_objects, shape_keys
@@ -19,8 +20,10 @@ class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
         layout = self.layout
         settings = context.scene.mimic
         obj = context.active_object
-        layout.label(text=f"Scan: {obj.name}" if obj and obj.type == "MESH" else "Select a scan mesh",
-                     icon="MESH_DATA")
+        layout.label(
+            text=f"Scan: {obj.name}" if obj and obj.type == "MESH" else "Select a scan mesh",
+            icon="MESH_DATA",
+        )
         layout.prop(settings, "template")
         layout.prop(settings, "landmark_source")
         layout.prop(settings, "landmarks_path")
@@ -60,8 +63,11 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
         obj = context.active_object
         if obj is not None and obj.type == "MESH":
             own = shape_keys.own_expressions(obj)
-            layout.label(text=f"{shape_keys.person_name(obj)}: {len(own)} expression"
-                              f"{'s' if len(own) != 1 else ''} of their own", icon="SHAPEKEY_DATA")
+            layout.label(
+                text=f"{shape_keys.person_name(obj)}: {len(own)} expression"
+                f"{'s' if len(own) != 1 else ''} of their own",
+                icon="SHAPEKEY_DATA",
+            )
         else:
             layout.label(text="Select fitted heads")
         col = layout.column(align=True)
@@ -69,8 +75,10 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
         col.label(text="Active: the neutral; selected: the expression")
         layout.prop(settings, "clone_method")
         layout.prop(settings, "clone_intensity")
-        for idname, icon in (("mimic.clone_expression", "DUPLICATE"),
-                             ("mimic.exchange_expressions", "FILE_REFRESH")):
+        for idname, icon in (
+            ("mimic.clone_expression", "DUPLICATE"),
+            ("mimic.exchange_expressions", "FILE_REFRESH"),
+        ):
             op = layout.operator(idname, icon=icon)
             op.method = settings.clone_method
             op.intensity = settings.clone_intensity
@@ -78,13 +86,14 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
             layout.label(text="Clone takes the selected head's active shape key", icon="INFO")
 
 
-
 class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
     bl_label = "Analysis"
 
     def draw(self, context):
         import json
+
         from .analysis_ops import ANALYSIS_PROPERTY
+
         layout = self.layout
         settings = context.scene.mimic
         col = layout.column()
@@ -92,8 +101,11 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
         col.prop(settings, "analysis_plane", expand=True)
         col.prop(settings, "analysis_region")
         op = layout.operator("mimic.analyse_expression", icon="ORIENTATION_VIEW")
-        op.show, op.plane, op.region = (settings.analysis_show, settings.analysis_plane,
-                                        settings.analysis_region)
+        op.show, op.plane, op.region = (
+            settings.analysis_show,
+            settings.analysis_plane,
+            settings.analysis_region,
+        )
         arrows = layout.operator("mimic.motion_arrows", icon="FORWARD")
         arrows.region = settings.analysis_region
         col = layout.column(align=True)

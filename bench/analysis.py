@@ -2,12 +2,13 @@
 motion of the shipped people, and how fast the core analyses one expression at level 0 and at
 level 2 (178,726 vertices), beside the same per-vertex quantities written with NumPy. Prints JSON
 for bench/run."""
+
 import json
 import sys
 
 import numpy as np
-
 from common import ROOT, median_ms
+
 from mimic import _core
 from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
 from mimic.operators.analysis import analyse_expression, analyse_heads
@@ -31,17 +32,24 @@ def numpy_quantities(motion):
 def agreement(template):
     rows = []
     for person in ("S1", "S2", "S3"):
-        fit_n = fit(read_mesh(SCANS / f"{person}_neutral.ply.xz"),
-                    read_landmarks(SCANS / f"{person}_neutral_landmarks.json"), template)
+        fit_n = fit(
+            read_mesh(SCANS / f"{person}_neutral.ply.xz"),
+            read_landmarks(SCANS / f"{person}_neutral_landmarks.json"),
+            template,
+        )
         n = fit_n.vertices_in("scan")
         pose = np.load(SCANS / f"{person}_neutral_truth.npz")["scan_from_model"][:3, :3]
         for expression in ("small_smile", "big_smile"):
-            e = fit(read_mesh(SCANS / f"{person}_{expression}.ply.xz"),
-                    read_landmarks(SCANS / f"{person}_{expression}_landmarks.json"), template,
-                    FitOptions(neutral=n)).vertices_in("scan")
+            e = fit(
+                read_mesh(SCANS / f"{person}_{expression}.ply.xz"),
+                read_landmarks(SCANS / f"{person}_{expression}_landmarks.json"),
+                template,
+                FitOptions(neutral=n),
+            ).vertices_in("scan")
             got = analyse_heads(n, e, template, neutral_meta=fit_n.mesh("scan").meta)
-            want = analyse_expression(TRUTH[f"{person}_{expression}_mv"].astype(float) @ pose,
-                                      template)
+            want = analyse_expression(
+                TRUTH[f"{person}_{expression}_mv"].astype(float) @ pose, template
+            )
             for region, w in want.statistics.items():
                 for plane in ("front", "side"):
                     wp, gp = getattr(w, plane), getattr(got.statistics[region], plane)
@@ -49,11 +57,18 @@ def agreement(template):
                         continue
                     share = float(np.abs(np.subtract(gp.quadrants, wp.quadrants)).max())
                     allowed = max(LENGTH_MARK * wp.absolute.mean, LENGTH_FLOOR)
-                    rows.append({"smile": f"{person} {expression}", "region": region,
-                                 "plane": plane, "share_diff": share,
-                                 "length_true": wp.absolute.mean, "length_fitted": gp.absolute.mean,
-                                 "ok": share <= SHARE_MARK and
-                                 abs(gp.absolute.mean - wp.absolute.mean) <= allowed})
+                    rows.append(
+                        {
+                            "smile": f"{person} {expression}",
+                            "region": region,
+                            "plane": plane,
+                            "share_diff": share,
+                            "length_true": wp.absolute.mean,
+                            "length_fitted": gp.absolute.mean,
+                            "ok": share <= SHARE_MARK
+                            and abs(gp.absolute.mean - wp.absolute.mean) <= allowed,
+                        }
+                    )
     return rows
 
 
@@ -69,8 +84,13 @@ def speed(template):
         stats = median_ms(lambda: _core.region_statistics(a, region), runs=15)[0]
         peer = median_ms(lambda: numpy_quantities(motion), runs=15)[0]
         whole = median_ms(lambda: analyse_expression(motion, template), runs=5, warmup=1)[0]
-        out[level] = {"vertices": len(motion), "core_ms": ours, "face_statistics_ms": stats,
-                      "numpy_ms": peer, "every_region_ms": whole}
+        out[level] = {
+            "vertices": len(motion),
+            "core_ms": ours,
+            "face_statistics_ms": stats,
+            "numpy_ms": peer,
+            "every_region_ms": whole,
+        }
     return out
 
 
@@ -78,35 +98,57 @@ def sheet_seconds(heads):
     """One figure sheet (3 people x 2 expressions x 3 views), the whole tool as a user runs it."""
     import subprocess
     import tempfile
+
     with tempfile.TemporaryDirectory() as tmp:
-        out = subprocess.run([sys.executable, str(ROOT / "tools/figure_analysis.py"), "--heads",
-                              str(heads), "--out", tmp, "--only", "face_quadrants_xy"],
-                             capture_output=True, text=True, check=True).stdout
+        out = subprocess.run(
+            [
+                sys.executable,
+                str(ROOT / "tools/figure_analysis.py"),
+                "--heads",
+                str(heads),
+                "--out",
+                tmp,
+                "--only",
+                "face_quadrants_xy",
+            ],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
     return json.loads(out.strip().splitlines()[-1])["seconds"]
 
 
 def write_heads(template, folder):
     from mimic.operators import write_mesh
+
     for person in ("S1", "S2", "S3"):
-        n = fit(read_mesh(SCANS / f"{person}_neutral.ply.xz"),
-                read_landmarks(SCANS / f"{person}_neutral_landmarks.json"), template)
+        n = fit(
+            read_mesh(SCANS / f"{person}_neutral.ply.xz"),
+            read_landmarks(SCANS / f"{person}_neutral_landmarks.json"),
+            template,
+        )
         write_mesh(folder / f"{person}_neutral.ply", n.mesh("scan"))
         for e in ("small_smile", "big_smile"):
-            head = fit(read_mesh(SCANS / f"{person}_{e}.ply.xz"),
-                       read_landmarks(SCANS / f"{person}_{e}_landmarks.json"), template,
-                       FitOptions(neutral=n.vertices_in("scan")))
+            head = fit(
+                read_mesh(SCANS / f"{person}_{e}.ply.xz"),
+                read_landmarks(SCANS / f"{person}_{e}_landmarks.json"),
+                template,
+                FitOptions(neutral=n.vertices_in("scan")),
+            )
             write_mesh(folder / f"{person}_{e}.ply", head.mesh("scan"))
 
 
 def main():
     import tempfile
     from pathlib import Path
+
     template = load_template()
     with tempfile.TemporaryDirectory() as tmp:
         write_heads(template, Path(tmp))
         sheet = sheet_seconds(Path(tmp))
-    json.dump({"agreement": agreement(template), "speed": speed(template), "sheet": sheet},
-              sys.stdout)
+    json.dump(
+        {"agreement": agreement(template), "speed": speed(template), "sheet": sheet}, sys.stdout
+    )
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 """Helpers for the benchmarks' Blender side (run inside `blender -b`): meshes made by the
 add-on's own boundary code, and the timing of a modifier re-evaluated after a change of shape."""
+
 import statistics
 import time
 

@@ -7,6 +7,7 @@
     blender -b --factory-startup --python bench/blender_expressions.py -- OUT.json BUILD \\
         TARGET.ply CLONE.ply SOURCE.ply SOURCE_SMILE.ply
 """
+
 import json
 import os
 import statistics
@@ -16,11 +17,12 @@ import time
 import bpy
 import numpy as np
 
-args = sys.argv[sys.argv.index("--") + 1:]
+args = sys.argv[sys.argv.index("--") + 1 :]
 out_path, build = args[0], args[1]
 sys.path.insert(0, build)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from blender_common import mesh_object, nudged, time_reevaluation  # noqa: E402
+
 from mimic import shape_keys  # noqa: E402
 from mimic.operators import read_mesh  # noqa: E402
 
@@ -59,8 +61,9 @@ head.shape_key_clear()
 smooth = mesh_object("smooth", target)
 mod = smooth.modifiers.new("smooth", "SMOOTH")
 mod.factor, mod.iterations = 0.5, 1
-result["smooth_modifier_ms"] = time_reevaluation(smooth, smooth, nudged(target.vertices, 17),
-                                                 17)[:2]
+result["smooth_modifier_ms"] = time_reevaluation(smooth, smooth, nudged(target.vertices, 17), 17)[
+    :2
+]
 
 # Surface Deform: the target bound to the source neutral, then following the source's smile.
 src = mesh_object("source", source)
@@ -74,8 +77,10 @@ with bpy.context.temp_override(object=follower, active_object=follower):
 dg = bpy.context.evaluated_depsgraph_get()
 dg.update()
 result["surface_deform_bind_ms"] = (time.perf_counter() - t0) * 1e3
-shapes = [np.ascontiguousarray(source.vertices, np.float32).ravel(),
-          np.ascontiguousarray(smile.vertices, np.float32).ravel()]
+shapes = [
+    np.ascontiguousarray(source.vertices, np.float32).ravel(),
+    np.ascontiguousarray(smile.vertices, np.float32).ravel(),
+]
 result["surface_deform_ms"] = time_reevaluation(src, follower, shapes, 13)[:2]
 result["blender"] = bpy.app.version_string
 json.dump(result, open(out_path, "w"))

@@ -2,8 +2,10 @@
 same scan, from a cold start (a fresh copy of the scan each run, so its BVH is built inside the
 timing). Modes NEAREST_SURFACEPOINT and PROJECT (along normals, both directions).
 
-    blender -b --factory-startup --python bench/blender_shrinkwrap.py -- SCAN.ply HEAD.ply OUT.json BUILD
+    blender -b --factory-startup --python bench/blender_shrinkwrap.py -- \
+        SCAN.ply HEAD.ply OUT.json BUILD
 """
+
 import json
 import os
 import statistics
@@ -12,12 +14,12 @@ import time
 
 import bpy
 
-scan_path, head_path, out, build = sys.argv[sys.argv.index("--") + 1:][:4]
+scan_path, head_path, out, build = sys.argv[sys.argv.index("--") + 1 :][:4]
 sys.path.insert(0, build)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from blender_common import mesh_object  # noqa: E402
-from mimic.operators import read_mesh  # noqa: E402
 
+from mimic.operators import read_mesh  # noqa: E402
 
 bpy.ops.wm.read_homefile(use_empty=True)
 scan_mesh, head_mesh = read_mesh(scan_path), read_mesh(head_path)

@@ -3,6 +3,7 @@ template, levels 1 and 2, timed as a re-evaluation after the base mesh changes.
 
     blender -b --factory-startup --python bench/blender_subsurf.py -- OUT.json
 """
+
 import json
 import os
 import sys
@@ -12,6 +13,7 @@ import bpy
 sys.path.insert(0, sys.argv[sys.argv.index("--") + 2])
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from blender_common import mesh_object, nudged, time_reevaluation  # noqa: E402
+
 from mimic.operators import Mesh, load_template  # noqa: E402
 
 out = sys.argv[sys.argv.index("--") + 1]

@@ -1,4 +1,5 @@
 """Shared helpers for the benchmarks: timing by medians, and a plain-text table."""
+
 import os
 import statistics
 import sys
@@ -25,12 +26,16 @@ def median_ms(fn, runs=15, warmup=2):
 
 def table(rows, headers):
     """rows: list of tuples. Floats print with 2 decimals."""
+
     def fmt(x):
         return f"{x:.2f}" if isinstance(x, float) else str(x)
+
     cells = [[fmt(c) for c in r] for r in rows]
     widths = [max(len(h), *(len(r[i]) for r in cells)) for i, h in enumerate(headers)]
     line = "  ".join(h.ljust(w) for h, w in zip(headers, widths))
     out = [line, "  ".join("-" * w for w in widths)]
-    out += ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths)))
-            for r in cells]
+    out += [
+        "  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths)))
+        for r in cells
+    ]
     return "\n".join(out)

@@ -2,26 +2,39 @@
 level 2 (178,726 vertices), their motion vectors, and cloning by each method, beside Blender's
 own peers (bench/blender_expressions.py: writing a shape key, the Smooth and Surface Deform
 modifiers) measured in the same run. Prints JSON for bench/run."""
+
 import json
 import os
-import sys
 import tempfile
 import time
 
 import numpy as np
-
 from common import BUILD, ROOT, median_ms
+
+from mimic.operators import (
+    Cloner,
+    FitOptions,
+    Mesh,
+    fit,
+    load_template,
+    motion_vectors,
+    read_landmarks,
+    read_mesh,
+    write_mesh,
+)
 from mimic.operators.background import run_blender
-from mimic.operators import (Cloner, FitOptions, Mesh, fit, load_template, motion_vectors,
-                             read_landmarks, read_mesh, write_mesh)
 
 SCANS = ROOT / "data" / "scans"
 LEVEL = 2
 
 
 def _fit(name, neutral=None):
-    return fit(read_mesh(SCANS / f"{name}.ply.xz"), read_landmarks(SCANS / f"{name}_landmarks.json"),
-               load_template(), FitOptions(subdivisions=LEVEL, neutral=neutral)).vertices_in("scan")
+    return fit(
+        read_mesh(SCANS / f"{name}.ply.xz"),
+        read_landmarks(SCANS / f"{name}_landmarks.json"),
+        load_template(),
+        FitOptions(subdivisions=LEVEL, neutral=neutral),
+    ).vertices_in("scan")
 
 
 def main():
@@ -46,17 +59,31 @@ def main():
         out[f"{method}_ms"] = median_ms(lambda: cloner.clone(s1, s1_smile, method=method), 9, 1)[0]
         mv = motion_vectors(s1, s1_smile, t, confine=method != "thesis").vectors
         out[f"{method}_from_motion_ms"] = median_ms(
-            lambda: cloner.clone_motion(s1, mv, method=method), 9, 1)[0]
+            lambda: cloner.clone_motion(s1, mv, method=method), 9, 1
+        )[0]
     with tempfile.TemporaryDirectory() as tmp:
         faces = np.asarray(t.at(LEVEL).subdivision.refined_faces)
         paths = {}
-        for name, v in (("target", s2), ("clone", cloner.clone(s1, s1_smile)),
-                        ("source", s1), ("source_smile", s1_smile)):
+        for name, v in (
+            ("target", s2),
+            ("clone", cloner.clone(s1, s1_smile)),
+            ("source", s1),
+            ("source_smile", s1_smile),
+        ):
             paths[name] = os.path.join(tmp, f"{name}.ply")
             write_mesh(paths[name], Mesh(v, faces))
         peer = os.path.join(tmp, "peer.json")
-        run_blender("--python", ROOT / "bench" / "blender_expressions.py", "--", peer, BUILD,
-                    paths["target"], paths["clone"], paths["source"], paths["source_smile"])
+        run_blender(
+            "--python",
+            ROOT / "bench" / "blender_expressions.py",
+            "--",
+            peer,
+            BUILD,
+            paths["target"],
+            paths["clone"],
+            paths["source"],
+            paths["source_smile"],
+        )
         out["blender"] = json.load(open(peer))
     print(json.dumps(out))
 

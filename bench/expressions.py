@@ -1,12 +1,13 @@
 """Expressions against truth: motion vectors of each shipped person's smiles, and every smile
 cloned onto every other person, by each cloning method. Prints JSON for bench/run (and is what
 tests/operators/test_expressions.py measures on a subset)."""
+
 import json
 import time
 
 import numpy as np
-
 from common import ROOT
+
 from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
 from mimic.operators.evaluate import scanned_mask
 from mimic.operators.expression import CLONE_METHODS, Cloner, motion_vectors
@@ -17,8 +18,11 @@ DATA = ROOT / "data" / "scans"
 
 
 def load(name):
-    return (read_mesh(DATA / f"{name}.ply.xz"), read_landmarks(DATA / f"{name}_landmarks.json"),
-            np.load(DATA / f"{name}_truth.npz")["skin"].astype(np.float64))
+    return (
+        read_mesh(DATA / f"{name}.ply.xz"),
+        read_landmarks(DATA / f"{name}_landmarks.json"),
+        np.load(DATA / f"{name}_truth.npz")["skin"].astype(np.float64),
+    )
 
 
 def main():
@@ -32,7 +36,9 @@ def main():
         masks[p, "neutral"] = scanned_mask(mesh, skin)
         for e in SMILES:
             mesh, lm, skin = load(f"{p}_{e}")
-            fits[p, e] = fit(mesh, lm, t, FitOptions(neutral=fits[p, "neutral"])).vertices_in("scan")
+            fits[p, e] = fit(mesh, lm, t, FitOptions(neutral=fits[p, "neutral"])).vertices_in(
+                "scan"
+            )
             masks[p, e] = scanned_mask(mesh, skin)
     rows = {"motion": [], "clone": []}
     for p in PEOPLE:
@@ -48,13 +54,19 @@ def main():
             whole = motion_vectors(fits[p, "neutral"], fits[p, e], t, confine=False).vectors
             err_out = np.linalg.norm(mv.vectors - true, axis=1)[out]
             err_whole = np.linalg.norm(whole - true, axis=1)[out]
-            rows["motion"].append({"person": p, "expression": e, "median": float(np.median(err)),
-                                   "p95": float(np.percentile(err, 95)),
-                                   "moving_median": float(np.median(err[big])),
-                                   "unstabilised_median": float(np.median(err_u)),
-                                   "outside_face_median": float(np.median(err_out)),
-                                   "outside_face_unconfined_median": float(np.median(err_whole)),
-                                   "true_motion_median": float(np.median(np.linalg.norm(true, axis=1)[m]))})
+            rows["motion"].append(
+                {
+                    "person": p,
+                    "expression": e,
+                    "median": float(np.median(err)),
+                    "p95": float(np.percentile(err, 95)),
+                    "moving_median": float(np.median(err[big])),
+                    "unstabilised_median": float(np.median(err_u)),
+                    "outside_face_median": float(np.median(err_out)),
+                    "outside_face_unconfined_median": float(np.median(err_whole)),
+                    "true_motion_median": float(np.median(np.linalg.norm(true, axis=1)[m])),
+                }
+            )
     for b in PEOPLE:
         cloner = Cloner(fits[b, "neutral"], t)
         b_true = np.load(DATA / f"{b}_neutral_truth.npz")["skin"].astype(np.float64)
@@ -69,9 +81,17 @@ def main():
                     out = cloner.clone(fits[a, "neutral"], fits[a, e], method=method)
                     ms = (time.perf_counter() - t0) * 1e3
                     err = np.linalg.norm((out - fits[b, "neutral"]) - true_disp, axis=1)[m]
-                    rows["clone"].append({"source": a, "target": b, "expression": e,
-                                          "method": method, "median": float(np.median(err)),
-                                          "p95": float(np.percentile(err, 95)), "ms": ms})
+                    rows["clone"].append(
+                        {
+                            "source": a,
+                            "target": b,
+                            "expression": e,
+                            "method": method,
+                            "median": float(np.median(err)),
+                            "p95": float(np.percentile(err, 95)),
+                            "ms": ms,
+                        }
+                    )
     print(json.dumps(rows))
 
 

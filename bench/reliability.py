@@ -6,6 +6,7 @@ claiming the cores no other holds (threads.py), against the same four in a row; 
 together with every process forced to use every core (OMP_NUM_THREADS=cores), which is what
 they did before the claim.
 """
+
 import hashlib
 import json
 import os
@@ -22,8 +23,19 @@ SCANS = ROOT / "data" / "scans"
 
 
 def fit_command(out, level=1):
-    return [sys.executable, MIMIC, "fit", str(SCANS / "S2_small_smile.ply.xz"), "-l",
-            str(SCANS / "S2_small_smile_landmarks.json"), "-o", str(out), "-s", str(level), "-q"]
+    return [
+        sys.executable,
+        MIMIC,
+        "fit",
+        str(SCANS / "S2_small_smile.ply.xz"),
+        "-l",
+        str(SCANS / "S2_small_smile_landmarks.json"),
+        "-o",
+        str(out),
+        "-s",
+        str(level),
+        "-q",
+    ]
 
 
 def env_with(threads=None):
@@ -35,9 +47,15 @@ def env_with(threads=None):
 
 def at_once(tmp, n, env):
     t0 = time.perf_counter()
-    procs = [subprocess.Popen(fit_command(Path(tmp) / f"at_once_{k}.ply"), env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-             for k in range(n)]
+    procs = [
+        subprocess.Popen(
+            fit_command(Path(tmp) / f"at_once_{k}.ply"),
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        for k in range(n)
+    ]
     codes = [p.wait() for p in procs]
     assert codes == [0] * n, codes
     return time.perf_counter() - t0
@@ -46,8 +64,13 @@ def at_once(tmp, n, env):
 def in_a_row(tmp, n, env):
     t0 = time.perf_counter()
     for k in range(n):
-        subprocess.run(fit_command(Path(tmp) / f"in_a_row_{k}.ply"), env=env, check=True,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(
+            fit_command(Path(tmp) / f"in_a_row_{k}.ply"),
+            env=env,
+            check=True,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
     return time.perf_counter() - t0
 
 
@@ -56,9 +79,18 @@ def main():
     rounds = 3
     out = {"cores": cores, "rounds": rounds, "fits": 4}
     with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run(fit_command(Path(tmp) / "warm.ply"), check=True, env=env_with(),
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        times = {"in a row": [], "at once, cores claimed": [], "at once, every process on every core": []}
+        subprocess.run(
+            fit_command(Path(tmp) / "warm.ply"),
+            check=True,
+            env=env_with(),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        times = {
+            "in a row": [],
+            "at once, cores claimed": [],
+            "at once, every process on every core": [],
+        }
         for _ in range(rounds):
             times["in a row"].append(in_a_row(tmp, 4, env_with()))
             times["at once, cores claimed"].append(at_once(tmp, 4, env_with()))
@@ -67,8 +99,13 @@ def main():
         digests = {}
         for threads in (1, 2, 4):
             path = Path(tmp) / f"threads_{threads}.ply"
-            subprocess.run(fit_command(path, level=2), check=True, env=env_with(threads),
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            subprocess.run(
+                fit_command(path, level=2),
+                check=True,
+                env=env_with(threads),
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
             digests[threads] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
         out["sha256_by_threads"] = digests
     json.dump(out, sys.stdout)

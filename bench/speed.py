@@ -3,6 +3,7 @@ Shrinkwrap. Prints JSON for bench/run.
 
 The scan is S1dense_neutral (about 410k vertices, 810k triangles) from the team's shared data; the
 template is refined twice (178,726 vertices)."""
+
 import json
 import os
 import statistics
@@ -12,11 +13,19 @@ import tempfile
 import time
 
 import numpy as np
-
 from common import BUILD, ROOT, SHARED, median_ms
+
 from mimic import _core
+from mimic.operators import (
+    FitOptions,
+    Mesh,
+    fit,
+    load_template,
+    read_landmarks,
+    read_mesh,
+    write_mesh,
+)
 from mimic.operators.background import run_blender
-from mimic.operators import FitOptions, Mesh, fit, load_template, read_landmarks, read_mesh, write_mesh
 
 SCAN = SHARED / "scans" / "S1dense_neutral.ply"
 RUNS = 15  # of each projection, ours
@@ -26,8 +35,19 @@ LANDMARKS = SHARED / "scans" / "S1dense_neutral_landmarks.json"
 def whole_process(tmp, report: bool, runs=5):
     walls, stages = [], []
     for _ in range(runs):
-        cmd = [sys.executable, str(ROOT / "mimic"), "fit", str(SCAN), "-l", str(LANDMARKS), "-s", "2",
-               "-o", os.path.join(tmp, "fit.ply"), "-q"]
+        cmd = [
+            sys.executable,
+            str(ROOT / "mimic"),
+            "fit",
+            str(SCAN),
+            "-l",
+            str(LANDMARKS),
+            "-s",
+            "2",
+            "-o",
+            os.path.join(tmp, "fit.ply"),
+            "-q",
+        ]
         if report:
             cmd += ["-r", os.path.join(tmp, "r.json")]
         t0 = time.perf_counter()
@@ -82,8 +102,15 @@ def main():
         out["ours_project_ms"] = median_ms(along_normals, RUNS, 1)[0]
         write_mesh(os.path.join(tmp, "head.ply"), Mesh(head, faces))
         peer = os.path.join(tmp, "peer.json")
-        run_blender("--python", ROOT / "bench" / "blender_shrinkwrap.py", "--", SCAN,
-                    os.path.join(tmp, "head.ply"), peer, BUILD)
+        run_blender(
+            "--python",
+            ROOT / "bench" / "blender_shrinkwrap.py",
+            "--",
+            SCAN,
+            os.path.join(tmp, "head.ply"),
+            peer,
+            BUILD,
+        )
         out["shrinkwrap"] = json.load(open(peer))
         out["vertices"] = len(head)
         out["closest_point_lanes"] = _core.closest_point_lanes()

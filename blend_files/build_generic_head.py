@@ -2,8 +2,10 @@
 the head as a mesh (Blender's Z-up, the template's quads kept), its regions as vertex groups and
 its landmarks as empties parented to it.
 
-    blender -b --factory-startup --python blend_files/build_generic_head.py -- [TEMPLATE] [OUT.blend]
+    blender -b --factory-startup --python blend_files/build_generic_head.py -- \
+        [TEMPLATE] [OUT.blend]
 """
+
 import json
 import os
 import sys
@@ -17,7 +19,7 @@ sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", str(HERE.parent / "build"))
 from mimic.operators import load_template  # noqa: E402
 from mimic.operators.mesh_io import _COMPRESSION  # noqa: E402
 
-args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+args = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else []
 template_path = Path(args[0]) if args else HERE.parent / "data" / "templates" / "ict_skin"
 out = Path(args[1]) if len(args) > 1 else HERE / "generic_head.blend"
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -64,8 +66,10 @@ def main():
         bpy.context.scene.collection.objects.link(e)
     bpy.context.preferences.filepaths.save_version = 0  # no .blend1 backup beside it
     bpy.ops.wm.save_as_mainfile(filepath=str(out.resolve()), compress=True)
-    print(f"{out}: {len(v)} vertices, {len(polys)} faces, {len(t.regions)} vertex groups, "
-          f"{len(t.landmark_names)} landmarks")
+    print(
+        f"{out}: {len(v)} vertices, {len(polys)} faces, {len(t.regions)} vertex groups, "
+        f"{len(t.landmark_names)} landmarks"
+    )
 
 
 main()

@@ -12,6 +12,7 @@ points (template_anatomy.py); landmark sets ibug68, registration13 and full128; 
 left/right mirror map. build_model.py writes its morphable model (model.npz); then
 build_generic_head.py makes the .blend from it.
 """
+
 import json
 import lzma
 import os
@@ -24,37 +25,78 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", str(ROOT / "build")))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from mimic.operators.mesh_io import triangulate  # noqa: E402
 from template_anatomy import REGISTRATION13, Anatomy  # noqa: E402
+
+from mimic.operators.mesh_io import triangulate  # noqa: E402
 
 SOURCE = ROOT / "data" / "source" / "ict"
 OUT = ROOT / "data" / "templates" / "ict_skin"
-N_SKIN = 11248      # face + head and neck
-N_FACE = 9409       # ICT's face area
+N_SKIN = 11248  # face + head and neck
+N_FACE = 9409  # ICT's face area
 
 # What each iBUG-68 point marks (Multi-PIE numbering, 0-based; "right" is the subject's right).
 IBUG68_ANATOMY = (
-    ["jaw contour, right, at the ear"] + [f"jaw contour, right, {k} of 7 toward the chin" for k in range(1, 8)]
+    ["jaw contour, right, at the ear"]
+    + [f"jaw contour, right, {k} of 7 toward the chin" for k in range(1, 8)]
     + ["chin (menton)"]
-    + [f"jaw contour, left, {k} of 7 from the chin" for k in range(7, 0, -1)] + ["jaw contour, left, at the ear"]
-    + ["right eyebrow, outer end", "right eyebrow", "right eyebrow, peak", "right eyebrow",
-       "right eyebrow, inner end",
-       "left eyebrow, inner end", "left eyebrow", "left eyebrow, peak", "left eyebrow",
-       "left eyebrow, outer end"]
+    + [f"jaw contour, left, {k} of 7 from the chin" for k in range(7, 0, -1)]
+    + ["jaw contour, left, at the ear"]
+    + [
+        "right eyebrow, outer end",
+        "right eyebrow",
+        "right eyebrow, peak",
+        "right eyebrow",
+        "right eyebrow, inner end",
+        "left eyebrow, inner end",
+        "left eyebrow",
+        "left eyebrow, peak",
+        "left eyebrow",
+        "left eyebrow, outer end",
+    ]
     + ["nose bridge, top (nasion)", "nose bridge", "nose bridge", "nose tip (pronasale)"]
-    + ["right nostril, outer edge", "right nostril", "base of the nose (subnasale)", "left nostril",
-       "left nostril, outer edge"]
-    + ["right eye, outer corner", "right eye, upper lid, outer", "right eye, upper lid, inner",
-       "right eye, inner corner", "right eye, lower lid, inner", "right eye, lower lid, outer",
-       "left eye, inner corner", "left eye, upper lid, inner", "left eye, upper lid, outer",
-       "left eye, outer corner", "left eye, lower lid, outer", "left eye, lower lid, inner"]
-    + ["mouth, right corner", "upper lip, outer, right", "upper lip, outer, right of centre",
-       "upper lip, outer, centre", "upper lip, outer, left of centre", "upper lip, outer, left",
-       "mouth, left corner", "lower lip, outer, left", "lower lip, outer, left of centre",
-       "lower lip, outer, centre", "lower lip, outer, right of centre", "lower lip, outer, right",
-       "mouth, right inner corner", "upper lip, inner, right", "upper lip, inner, centre",
-       "upper lip, inner, left", "mouth, left inner corner", "lower lip, inner, left",
-       "lower lip, inner, centre", "lower lip, inner, right"]
+    + [
+        "right nostril, outer edge",
+        "right nostril",
+        "base of the nose (subnasale)",
+        "left nostril",
+        "left nostril, outer edge",
+    ]
+    + [
+        "right eye, outer corner",
+        "right eye, upper lid, outer",
+        "right eye, upper lid, inner",
+        "right eye, inner corner",
+        "right eye, lower lid, inner",
+        "right eye, lower lid, outer",
+        "left eye, inner corner",
+        "left eye, upper lid, inner",
+        "left eye, upper lid, outer",
+        "left eye, outer corner",
+        "left eye, lower lid, outer",
+        "left eye, lower lid, inner",
+    ]
+    + [
+        "mouth, right corner",
+        "upper lip, outer, right",
+        "upper lip, outer, right of centre",
+        "upper lip, outer, centre",
+        "upper lip, outer, left of centre",
+        "upper lip, outer, left",
+        "mouth, left corner",
+        "lower lip, outer, left",
+        "lower lip, outer, left of centre",
+        "lower lip, outer, centre",
+        "lower lip, outer, right of centre",
+        "lower lip, outer, right",
+        "mouth, right inner corner",
+        "upper lip, inner, right",
+        "upper lip, inner, centre",
+        "upper lip, inner, left",
+        "mouth, left inner corner",
+        "lower lip, inner, left",
+        "lower lip, inner, centre",
+        "lower lip, inner, right",
+    ]
 )
 assert len(IBUG68_ANATOMY) == 68
 
@@ -94,8 +136,10 @@ def main():
     mirror = anatomy.at(0).mirror
     assert np.array_equal(mirror[mirror], np.arange(N_SKIN)), "the mirror map is an involution"
     extra = anatomy.feature_points()
-    landmarks = [{"name": "ibug68_%02d" % k, "vertex": int(v), "anatomy": IBUG68_ANATOMY[k]}
-                 for k, v in enumerate(ids)]
+    landmarks = [
+        {"name": "ibug68_%02d" % k, "vertex": int(v), "anatomy": IBUG68_ANATOMY[k]}
+        for k, v in enumerate(ids)
+    ]
     landmarks += [{"name": name, "vertex": v, "anatomy": what} for name, v, what in extra]
     names = [lm["name"] for lm in landmarks]
     assert len(names) == len(set(names)) == 128, len(names)
@@ -104,8 +148,11 @@ def main():
     regions = anatomy.regions(mirror)
 
     OUT.mkdir(parents=True, exist_ok=True)
-    lines = ["# Mimic template: ICT-FaceKit skin (vertices 0-11247 in ICT order), mm, +Y up, face +Z",
-             "# Derived from ICT-FaceKit, Copyright (c) 2020 USC Institute for Creative Technologies, MIT"]
+    lines = [
+        "# Mimic template: ICT-FaceKit skin (vertices 0-11247 in ICT order), mm, +Y up, face +Z",
+        "# Derived from ICT-FaceKit, Copyright (c) 2020 USC Institute for Creative Technologies, "
+        "MIT",
+    ]
     lines += ["v %.5f %.5f %.5f" % tuple(p) for p in skin]
     lines += ["f " + " ".join(str(i + 1) for i in f) for f in kept]
     (OUT / "head.obj").write_text("\n".join(lines) + "\n")
@@ -125,16 +172,21 @@ def main():
             "registration13": REGISTRATION13,
             "full128": names,
         },
-        "regions": {name: {"ranges": ranges(mask), "description": what}
-                    for name, (mask, what) in regions.items()},
+        "regions": {
+            name: {"ranges": ranges(mask), "description": what}
+            for name, (mask, what) in regions.items()
+        },
         "mirror": mirror.tolist(),
         "attribution": "ICT-FaceKit, Copyright (c) 2020 USC Institute for Creative Technologies, "
-                       "MIT licence (LICENSE.txt)",
+        "MIT licence (LICENSE.txt)",
     }
     (OUT / "template.json").write_text(json.dumps(doc, indent=1) + "\n")
     shutil.copyfile(SOURCE / "LICENSE.txt", OUT / "LICENSE.txt")
-    print(f"{OUT}: {len(skin)} vertices, {len(kept)} faces, {len(landmarks)} landmarks, "
-          f"{len(regions)} regions: " + ", ".join(f"{k} {int(m.sum())}" for k, (m, _) in regions.items()))
+    print(
+        f"{OUT}: {len(skin)} vertices, {len(kept)} faces, {len(landmarks)} landmarks, "
+        f"{len(regions)} regions: "
+        + ", ".join(f"{k} {int(m.sum())}" for k, (m, _) in regions.items())
+    )
 
 
 if __name__ == "__main__":

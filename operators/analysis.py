@@ -11,6 +11,7 @@ Several people's expressions are compared per region: mean lengths and quadrant 
 side, each with a 95% bootstrap interval over the region's vertices, and the cosine similarity of
 each pair of people's motion fields on the shared mesh.
 """
+
 from __future__ import annotations
 
 import csv
@@ -30,15 +31,21 @@ from .outputs import write_atomic
 from .template import Template, as_template
 
 #: The muscles of thesis 4.4, each a pair of the template's regions NAME_L and NAME_R.
-MUSCLES = ("orbicularis_oris", "zygomaticus_major", "zygomaticus_minor", "masseter",
-           "depressor_anguli_oris")
+MUSCLES = (
+    "orbicularis_oris",
+    "zygomaticus_major",
+    "zygomaticus_minor",
+    "masseter",
+    "depressor_anguli_oris",
+)
 #: The face without the upper forehead.
 FACE_REGION = "analysis"
 PLANES = {"xy": "front", "yz": "side"}
 QUADRANT_NAMES = ("Q1", "Q2", "Q3", "Q4", "still")
 #: Thesis fig. 4.5: Q1 blue, Q2 red, Q3 green, Q4 black; still vertices grey.
-QUADRANT_COLOURS = np.array([[0.6, 0.6, 0.6], [0.1, 0.25, 0.95], [0.9, 0.1, 0.1],
-                             [0.1, 0.7, 0.2], [0.0, 0.0, 0.0]])
+QUADRANT_COLOURS = np.array(
+    [[0.6, 0.6, 0.6], [0.1, 0.25, 0.95], [0.9, 0.1, 0.1], [0.1, 0.7, 0.2], [0.0, 0.0, 0.0]]
+)
 STILL_COLOUR = np.array([0.6, 0.6, 0.6])
 #: The length percentile that sets a map's full scale when none is given.
 LENGTH_SCALE_PERCENTILE = 99.0
@@ -52,7 +59,7 @@ class HeadPose:
 
     rotation: np.ndarray
     mm_per_unit: float
-    unit_source: str             #: "recorded" (the head's record) or "assumed mm"
+    unit_source: str  #: "recorded" (the head's record) or "assumed mm"
     recorded_rotation_deg: float | None = None  #: how far the record's rotation is from this one
 
 
@@ -70,7 +77,9 @@ def head_pose(neutral: np.ndarray, template: Template, meta: dict | None = None)
     recorded = None
     if "template_rotation" in meta:
         try:
-            r = np.array([float(x) for x in str(meta["template_rotation"]).split(",")]).reshape(3, 3)
+            r = np.array([float(x) for x in str(meta["template_rotation"]).split(",")]).reshape(
+                3, 3
+            )
         except ValueError:
             raise InputError("the head's record has a malformed template_rotation") from None
         cos = np.clip((np.trace(r.T @ rotation) - 1) / 2, -1, 1)
@@ -96,11 +105,11 @@ def in_template_axes(motion: np.ndarray, pose: HeadPose) -> np.ndarray:
 
 @dataclass
 class ExpressionAnalysis:
-    motion: np.ndarray                 #: (N,3) template axes, mm
-    per_vertex: object                 #: core.MotionAnalysis
-    regions: dict                      #: name -> (N,) bool mask
-    statistics: dict                   #: name -> core.RegionStatistics
-    symmetry: dict                     #: muscle -> float
+    motion: np.ndarray  #: (N,3) template axes, mm
+    per_vertex: object  #: core.MotionAnalysis
+    regions: dict  #: name -> (N,) bool mask
+    statistics: dict  #: name -> core.RegionStatistics
+    symmetry: dict  #: muscle -> float
     template: Template
     level: int
     min_motion_mm: float
@@ -125,55 +134,89 @@ def analysed_regions(template: Template, level: int) -> dict:
             regions[sides[0]], regions[sides[1]] = left, right
             regions[muscle] = left | right
     if not regions:
-        raise InputError(f"template {template.name} has no region to analyse (an `analysis` "
-                         "region or muscles NAME_L / NAME_R)")
+        raise InputError(
+            f"template {template.name} has no region to analyse (an `analysis` "
+            "region or muscles NAME_L / NAME_R)"
+        )
     return regions
 
 
-def analyse_expression(motion: np.ndarray, template: Template | str | None = None, *,
-                       min_motion_mm: float = 0.5, quadrant_overlap_deg: float = 3.0,
-                       regions: list[str] | None = None) -> ExpressionAnalysis:
+def analyse_expression(
+    motion: np.ndarray,
+    template: Template | str | None = None,
+    *,
+    min_motion_mm: float = 0.5,
+    quadrant_overlap_deg: float = 3.0,
+    regions: list[str] | None = None,
+) -> ExpressionAnalysis:
     """Analyses motion vectors already in the template's axes and in mm (see in_template_axes)."""
     template = as_template(template)
     motion = validate.points("motion", motion)
     level = head_level(template, motion, "motion")
     options = core.MotionAnalysisOptions(
         validate.scalar("min_motion_mm", min_motion_mm, nonnegative=True),
-        validate.scalar("quadrant_overlap_deg", quadrant_overlap_deg, low=0, high=44.999))
+        validate.scalar("quadrant_overlap_deg", quadrant_overlap_deg, low=0, high=44.999),
+    )
     per_vertex = core.analyse_motion(motion, options)
     masks = analysed_regions(template, level)
     if regions is not None:
         unknown = [r for r in regions if r not in masks]
         if unknown:
-            raise InputError(f"regions the template {template.name} does not analyse: "
-                             f"{', '.join(unknown)} (it has {', '.join(masks)})")
+            raise InputError(
+                f"regions the template {template.name} does not analyse: "
+                f"{', '.join(unknown)} (it has {', '.join(masks)})"
+            )
         masks = {r: masks[r] for r in regions}
     stats = {name: core.region_statistics(per_vertex, m) for name, m in masks.items()}
     symmetry = {}
     mirror = template.at(level).mirror if template.mirror is not None else None
     for muscle in MUSCLES:
         if muscle in masks and mirror is not None:
-            symmetry[muscle] = core.motion_symmetry(motion, np.asarray(mirror, np.int32),
-                                                    masks[f"{muscle}_L"])
+            symmetry[muscle] = core.motion_symmetry(
+                motion, np.asarray(mirror, np.int32), masks[f"{muscle}_L"]
+            )
     warnings = []
     if not np.any(per_vertex.length_3d >= options.min_motion_mm):
-        warnings.append(f"no vertex moves by {options.min_motion_mm:g} mm or more: the "
-                        "expression is the neutral (every vertex is still)")
-    return ExpressionAnalysis(motion, per_vertex, masks, stats, symmetry, template, level,
-                              options.min_motion_mm, options.quadrant_overlap_deg,
-                              warnings=warnings)
+        warnings.append(
+            f"no vertex moves by {options.min_motion_mm:g} mm or more: the "
+            "expression is the neutral (every vertex is still)"
+        )
+    return ExpressionAnalysis(
+        motion,
+        per_vertex,
+        masks,
+        stats,
+        symmetry,
+        template,
+        level,
+        options.min_motion_mm,
+        options.quadrant_overlap_deg,
+        warnings=warnings,
+    )
 
 
-def analyse_heads(neutral, expression, template: Template | str | None = None, *,
-                  neutral_meta: dict | None = None, **options) -> ExpressionAnalysis:
+def analyse_heads(
+    neutral,
+    expression,
+    template: Template | str | None = None,
+    *,
+    neutral_meta: dict | None = None,
+    **options,
+) -> ExpressionAnalysis:
     """Analyses an expression head against its neutral (both fitted, one mesh, any frames)."""
     template = as_template(template)
     mv = motion_vectors(neutral, expression, template)
     return analyse_motion_of(neutral, mv.vectors, template, neutral_meta=neutral_meta, **options)
 
 
-def analyse_motion_of(neutral, motion, template: Template | str | None = None, *,
-                      neutral_meta: dict | None = None, **options) -> ExpressionAnalysis:
+def analyse_motion_of(
+    neutral,
+    motion,
+    template: Template | str | None = None,
+    *,
+    neutral_meta: dict | None = None,
+    **options,
+) -> ExpressionAnalysis:
     """Analyses motion vectors in a fitted neutral's frame (as ./mimic expression writes them)."""
     template = as_template(template)
     pose = head_pose(neutral, template, neutral_meta)
@@ -187,35 +230,57 @@ def analyse_motion_of(neutral, motion, template: Template | str | None = None, *
 
 # --- documents: analysis.json, maps.npz, muscles.csv -----------------------------------------
 
+
 def _lengths(s) -> dict:
     return {"mean": s.mean, "median": s.median, "p95": s.p95}
 
 
 def _plane(p) -> dict:
-    return {"quadrants": dict(zip(QUADRANT_NAMES, p.quadrants)),
-            "orientation_histogram": list(p.orientation_histogram),
-            "length_mm": {"absolute": _lengths(p.absolute), "vertical": _lengths(p.vertical),
-                          "horizontal": _lengths(p.horizontal)}}
+    return {
+        "quadrants": dict(zip(QUADRANT_NAMES, p.quadrants)),
+        "orientation_histogram": list(p.orientation_histogram),
+        "length_mm": {
+            "absolute": _lengths(p.absolute),
+            "vertical": _lengths(p.vertical),
+            "horizontal": _lengths(p.horizontal),
+        },
+    }
 
 
 def analysis_doc(a: ExpressionAnalysis, length_scale_mm: float) -> dict:
     """The analysis as analysis.json holds it."""
     regions = {}
     for name, s in a.statistics.items():
-        entry = {"vertices": int(s.vertices), "xy": _plane(s.front), "yz": _plane(s.side),
-                 "motion_3d_mm": _lengths(s.motion_3d)}
+        entry = {
+            "vertices": int(s.vertices),
+            "xy": _plane(s.front),
+            "yz": _plane(s.side),
+            "motion_3d_mm": _lengths(s.motion_3d),
+        }
         if name in a.symmetry:
             entry["symmetry"] = a.symmetry[name]
         regions[name] = entry
-    return {"neutral": a.neutral, "expression": a.expression, "person": a.person,
-            "template": a.template.name, "level": a.level, "min_motion_mm": a.min_motion_mm,
-            "quadrant_overlap_deg": a.quadrant_overlap_deg, "length_scale_mm": length_scale_mm,
-            "frame": "template axes, mm", "warnings": list(a.warnings),
-            "pose": None if a.pose is None else {
-                "mm_per_unit": a.pose.mm_per_unit, "unit_source": a.pose.unit_source,
-                "rotation_template_from_head": a.pose.rotation.tolist(),
-                "recorded_rotation_differs_deg": a.pose.recorded_rotation_deg},
-            "regions": regions}
+    return {
+        "neutral": a.neutral,
+        "expression": a.expression,
+        "person": a.person,
+        "template": a.template.name,
+        "level": a.level,
+        "min_motion_mm": a.min_motion_mm,
+        "quadrant_overlap_deg": a.quadrant_overlap_deg,
+        "length_scale_mm": length_scale_mm,
+        "frame": "template axes, mm",
+        "warnings": list(a.warnings),
+        "pose": None
+        if a.pose is None
+        else {
+            "mm_per_unit": a.pose.mm_per_unit,
+            "unit_source": a.pose.unit_source,
+            "rotation_template_from_head": a.pose.rotation.tolist(),
+            "recorded_rotation_differs_deg": a.pose.recorded_rotation_deg,
+        },
+        "regions": regions,
+    }
 
 
 def length_scale(analyses: list[ExpressionAnalysis], given: float | None = None) -> float:
@@ -223,11 +288,19 @@ def length_scale(analyses: list[ExpressionAnalysis], given: float | None = None)
     length shown together (so that the faces of one sheet compare); 1 mm when nothing moves."""
     if given is not None:
         return validate.scalar("length_scale_mm", given, positive=True)
-    values = [np.concatenate([a.per_vertex.front.length_absolute[a.regions[FACE_REGION]]
-                              if FACE_REGION in a.regions else a.per_vertex.front.length_absolute,
-                              a.per_vertex.side.length_absolute[a.regions[FACE_REGION]]
-                              if FACE_REGION in a.regions else a.per_vertex.side.length_absolute])
-              for a in analyses]
+    values = [
+        np.concatenate(
+            [
+                a.per_vertex.front.length_absolute[a.regions[FACE_REGION]]
+                if FACE_REGION in a.regions
+                else a.per_vertex.front.length_absolute,
+                a.per_vertex.side.length_absolute[a.regions[FACE_REGION]]
+                if FACE_REGION in a.regions
+                else a.per_vertex.side.length_absolute,
+            ]
+        )
+        for a in analyses
+    ]
     scale = float(np.percentile(np.concatenate(values), LENGTH_SCALE_PERCENTILE))
     return scale if scale > 0 else 1.0
 
@@ -285,12 +358,21 @@ def csv_rows(a: ExpressionAnalysis) -> list[tuple]:
             for q, v in p["quadrants"].items():
                 rows.append((a.person, a.expression, region, plane, f"quadrant_{q}", v))
             for k, v in enumerate(p["orientation_histogram"]):
-                rows.append((a.person, a.expression, region, plane,
-                             f"orientation_{30 * k:03d}_{30 * k + 30:03d}", v))
+                rows.append(
+                    (
+                        a.person,
+                        a.expression,
+                        region,
+                        plane,
+                        f"orientation_{30 * k:03d}_{30 * k + 30:03d}",
+                        v,
+                    )
+                )
             for kind, s in p["length_mm"].items():
                 for stat, v in s.items():
-                    rows.append((a.person, a.expression, region, plane,
-                                 f"length_{kind}_{stat}_mm", v))
+                    rows.append(
+                        (a.person, a.expression, region, plane, f"length_{kind}_{stat}_mm", v)
+                    )
         for stat, v in entry["motion_3d_mm"].items():
             rows.append((a.person, a.expression, region, "3d", f"motion_{stat}_mm", v))
         if "symmetry" in entry:
@@ -336,8 +418,10 @@ def _plain(x):
 
 # --- comparing people -------------------------------------------------------------------------
 
-def bootstrap_interval(values: np.ndarray, samples: int = BOOTSTRAP_SAMPLES,
-                       seed: int = 0) -> tuple[float, float]:
+
+def bootstrap_interval(
+    values: np.ndarray, samples: int = BOOTSTRAP_SAMPLES, seed: int = 0
+) -> tuple[float, float]:
     """The 95% percentile-bootstrap interval of the mean of `values`, over resamples of the
     region's vertices (seeded: the same interval every run). For 0/1 values (a quadrant's
     membership) a resample's mean is a binomial count over n, drawn as such."""
@@ -350,8 +434,12 @@ def bootstrap_interval(values: np.ndarray, samples: int = BOOTSTRAP_SAMPLES,
         means = rng.binomial(n, values.mean(), size=samples) / n
     else:
         chunk = max(1, 2_000_000 // n)
-        means = np.concatenate([values[rng.integers(0, n, size=(min(chunk, samples - k), n))]
-                                .mean(axis=1) for k in range(0, samples, chunk)])
+        means = np.concatenate(
+            [
+                values[rng.integers(0, n, size=(min(chunk, samples - k), n))].mean(axis=1)
+                for k in range(0, samples, chunk)
+            ]
+        )
     lo, hi = np.percentile(means, [2.5, 97.5])
     return float(lo), float(hi)
 
@@ -379,23 +467,30 @@ def compare(analyses: list[ExpressionAnalysis]) -> dict:
                     quadrants = {}
                     for k, q in enumerate(QUADRANT_NAMES[:4]):
                         inside = (bits >> k) & 1
-                        quadrants[q] = {"share": float(inside.mean()) if len(inside) else 0.0,
-                                        "ci95": bootstrap_interval(inside, seed=k)}
+                        quadrants[q] = {
+                            "share": float(inside.mean()) if len(inside) else 0.0,
+                            "ci95": bootstrap_interval(inside, seed=k),
+                        }
                     still = (bits == 0).astype(float)
-                    quadrants["still"] = {"share": float(still.mean()) if len(still) else 0.0,
-                                          "ci95": bootstrap_interval(still, seed=4)}
+                    quadrants["still"] = {
+                        "share": float(still.mean()) if len(still) else 0.0,
+                        "ci95": bootstrap_interval(still, seed=4),
+                    }
                     entry[plane] = {
                         "mean_absolute_mm": float(lengths.mean()) if len(lengths) else 0.0,
                         "mean_absolute_ci95": bootstrap_interval(lengths),
-                        "quadrants": quadrants}
+                        "quadrants": quadrants,
+                    }
                 people[a.person or "?"] = entry
             similarity = {}
             for i, a in enumerate(group):
-                for b in group[i + 1:]:
+                for b in group[i + 1 :]:
                     m = a.regions[region]
                     u, v = a.motion[m].ravel(), b.motion[m].ravel()
                     nu, nv = np.linalg.norm(u), np.linalg.norm(v)
-                    similarity[f"{a.person}~{b.person}"] = float(u @ v / (nu * nv)) if nu and nv else None
+                    similarity[f"{a.person}~{b.person}"] = (
+                        float(u @ v / (nu * nv)) if nu and nv else None
+                    )
             doc[region] = {"people": people, "cosine_similarity": similarity}
         out["expressions"][expression] = doc
         out["conclusions"] += _conclusions(expression, doc)
@@ -409,21 +504,32 @@ def _conclusions(expression: str, doc: dict) -> list[str]:
         people = entry["people"]
         for plane in PLANES:
             # The dominant quadrant, over everyone.
-            shares = {q: np.mean([p[plane]["quadrants"][q]["share"] for p in people.values()])
-                      for q in QUADRANT_NAMES[:4]}
+            shares = {
+                q: np.mean([p[plane]["quadrants"][q]["share"] for p in people.values()])
+                for q in QUADRANT_NAMES[:4]
+            }
             top = max(shares, key=shares.get)
-            lines.append(f"{expression}, {region}, {plane}: most motion vectors lie in {top} "
-                         f"({shares[top]:.2f} of the vertices on average)")
+            lines.append(
+                f"{expression}, {region}, {plane}: most motion vectors lie in {top} "
+                f"({shares[top]:.2f} of the vertices on average)"
+            )
         if len(people) > 1:
             means = {name: p["xy"]["mean_absolute_mm"] for name, p in people.items()}
             least = min(means, key=means.get)
             others = [p for n, p in people.items() if n != least]
-            separated = all(people[least]["xy"]["mean_absolute_ci95"][1] <
-                            o["xy"]["mean_absolute_ci95"][0] for o in others)
-            lines.append(f"{expression}, {region}: {least}'s moves least on the front plane "
-                         f"({means[least]:.2f} mm mean)" +
-                         (", clearly (the 95% intervals do not overlap)" if separated else
-                          ", within the noise of the others (the 95% intervals overlap)"))
+            separated = all(
+                people[least]["xy"]["mean_absolute_ci95"][1] < o["xy"]["mean_absolute_ci95"][0]
+                for o in others
+            )
+            lines.append(
+                f"{expression}, {region}: {least}'s moves least on the front plane "
+                f"({means[least]:.2f} mm mean)"
+                + (
+                    ", clearly (the 95% intervals do not overlap)"
+                    if separated
+                    else ", within the noise of the others (the 95% intervals overlap)"
+                )
+            )
     return lines
 
 
@@ -435,21 +541,43 @@ def comparison_rows(comparison: dict) -> list[tuple]:
                 for plane in PLANES:
                     e = p[plane]
                     lo, hi = e["mean_absolute_ci95"]
-                    rows.append((person, expression, region, plane, "mean_absolute_mm",
-                                 e["mean_absolute_mm"], lo, hi))
+                    rows.append(
+                        (
+                            person,
+                            expression,
+                            region,
+                            plane,
+                            "mean_absolute_mm",
+                            e["mean_absolute_mm"],
+                            lo,
+                            hi,
+                        )
+                    )
                     for q, s in e["quadrants"].items():
-                        rows.append((person, expression, region, plane, f"quadrant_{q}",
-                                     s["share"], *s["ci95"]))
+                        rows.append(
+                            (
+                                person,
+                                expression,
+                                region,
+                                plane,
+                                f"quadrant_{q}",
+                                s["share"],
+                                *s["ci95"],
+                            )
+                        )
             for pair, value in entry["cosine_similarity"].items():
-                rows.append((pair, expression, region, "3d", "cosine_similarity", value, None, None))
+                rows.append(
+                    (pair, expression, region, "3d", "cosine_similarity", value, None, None)
+                )
     return rows
 
 
 def comparison_csv(comparison: dict) -> bytes:
     buffer = io.StringIO()
     w = csv.writer(buffer, lineterminator="\n")
-    w.writerow(("person", "expression", "region", "plane", "statistic", "value", "ci95_low",
-                "ci95_high"))
+    w.writerow(
+        ("person", "expression", "region", "plane", "statistic", "value", "ci95_low", "ci95_high")
+    )
     for r in comparison_rows(comparison):
         w.writerow(["" if x is None else (f"{x:.6g}" if isinstance(x, float) else x) for x in r])
     return buffer.getvalue().encode()

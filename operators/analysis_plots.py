@@ -1,6 +1,7 @@
 """Plots the thesis lacks and a reader wants: an orientation rose per muscle (a polar histogram of
 the front plane's orientations, one outline per person) and a bar chart of the mean lengths per
 person per muscle with their 95% intervals. Drawn with matplotlib, without a display."""
+
 from __future__ import annotations
 
 import io
@@ -16,11 +17,14 @@ from .outputs import write_atomic
 def _pyplot():
     try:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        raise InputError("the plots need matplotlib (Debian: python3-matplotlib); leave them out "
-                         "with --no-figures") from None
+        raise InputError(
+            "the plots need matplotlib (Debian: python3-matplotlib); leave them out "
+            "with --no-figures"
+        ) from None
     return plt
 
 
@@ -46,8 +50,15 @@ def rose(analyses: list[ExpressionAnalysis], path: Path, plane: str = "xy") -> P
         ax = fig.add_subplot(rows, cols, k + 1, projection="polar")
         for j, a in enumerate(analyses):
             h = np.asarray(getattr(a.statistics[region], side).orientation_histogram)
-            ax.bar(centres, h, width=np.radians(30), fill=False, linewidth=1.6,
-                   edgecolor=f"C{j}", label=f"{a.person} {a.expression}")
+            ax.bar(
+                centres,
+                h,
+                width=np.radians(30),
+                fill=False,
+                linewidth=1.6,
+                edgecolor=f"C{j}",
+                label=f"{a.person} {a.expression}",
+            )
         for angle in (0, 90, 180, 270):
             ax.axvline(np.radians(angle), color="0.8", linewidth=0.6)
         ax.set_title(region.replace("_", " "), fontsize=9, pad=12)
@@ -56,9 +67,11 @@ def rose(analyses: list[ExpressionAnalysis], path: Path, plane: str = "xy") -> P
         ax.tick_params(labelsize=7, pad=1)
     handles, labels = fig.axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=8)
-    fig.suptitle(f"Orientation of the motion on the {side} plane ({plane}): share of each "
-                 "muscle's moving vertices per 30 degrees; 0 = toward the face's left, 90 = up",
-                 fontsize=10)
+    fig.suptitle(
+        f"Orientation of the motion on the {side} plane ({plane}): share of each "
+        "muscle's moving vertices per 30 degrees; 0 = toward the face's left, 90 = up",
+        fontsize=10,
+    )
     path = _save(fig, Path(path))
     plt.close(fig)
     return path
@@ -77,16 +90,20 @@ def lengths(comparison: dict, path: Path, expression: str) -> Path:
             means = np.array([doc[r]["people"][person][plane]["mean_absolute_mm"] for r in regions])
             ci = np.array([doc[r]["people"][person][plane]["mean_absolute_ci95"] for r in regions])
             x = np.arange(len(regions)) + (k - (len(people) - 1) / 2) * width
-            ax.bar(x, means, width, yerr=[means - ci[:, 0], ci[:, 1] - means], capsize=2,
-                   label=person)
+            ax.bar(
+                x, means, width, yerr=[means - ci[:, 0], ci[:, 1] - means], capsize=2, label=person
+            )
         ax.set_xticks(np.arange(len(regions)))
         ax.set_xticklabels([r.replace("_", "\n") for r in regions], fontsize=8)
         ax.set_title(f"{PLANES[plane]} plane ({plane})", fontsize=10)
         ax.grid(axis="y", color="0.9")
     axes[0].set_ylabel("mean absolute length (mm)")
     axes[1].legend(fontsize=8)
-    fig.suptitle(f"{expression.replace('_', ' ')}: how far each muscle's skin moves, per person "
-                 "(bars: 95% bootstrap intervals over the region's vertices)", fontsize=10)
+    fig.suptitle(
+        f"{expression.replace('_', ' ')}: how far each muscle's skin moves, per person "
+        "(bars: 95% bootstrap intervals over the region's vertices)",
+        fontsize=10,
+    )
     path = _save(fig, Path(path))
     plt.close(fig)
     return path

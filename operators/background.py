@@ -1,5 +1,6 @@
 """Blender in the background, run from another Python: the benchmarks' peers, the figures and
 the tests use it. No bpy here; Blender is a separate process."""
+
 import os
 import subprocess
 import sys
@@ -11,8 +12,11 @@ def blender_environment() -> dict:
     python3 found there."""
     env = dict(os.environ)
     own = os.path.realpath(os.path.dirname(sys.executable))
-    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep)
-                                  if os.path.realpath(p) != own or own == "/usr/bin")
+    env["PATH"] = os.pathsep.join(
+        p
+        for p in env.get("PATH", "").split(os.pathsep)
+        if os.path.realpath(p) != own or own == "/usr/bin"
+    )
     return env
 
 
@@ -23,10 +27,17 @@ def run_blender(*args, timeout=None, check=True, exit_code=True) -> subprocess.C
     cmd = ["blender", "-b", "--factory-startup", "-noaudio"]
     if exit_code:
         cmd += ["--python-exit-code", "1"]
-    r = subprocess.run(cmd + [str(a) for a in args], capture_output=True, text=True,
-                       timeout=timeout, env=blender_environment())
+    r = subprocess.run(
+        cmd + [str(a) for a in args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=blender_environment(),
+    )
     if check and r.returncode != 0:
         tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-25:])
-        raise RuntimeError(f"blender exited with {r.returncode}: {' '.join(cmd + list(map(str, args)))}"
-                           f"\n{tail}")
+        raise RuntimeError(
+            f"blender exited with {r.returncode}: {' '.join(cmd + list(map(str, args)))}"
+            f"\n{tail}"
+        )
     return r

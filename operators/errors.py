@@ -14,6 +14,7 @@ numerical failures (``_core.SolverError``, a RuntimeError: a singular system fro
 input) too. A plain ValueError, TypeError or RuntimeError from NumPy or Python is not one of
 these: it is a bug and is reported as one.
 """
+
 from __future__ import annotations
 
 import errno
@@ -69,6 +70,7 @@ class BatchFailed(MimicError):
 def core_errors() -> tuple[type, ...]:
     """The core's refusal and solver-failure classes (imported late: this module loads first)."""
     from ._native import core
+
     return core.InvalidInput, core.SolverError
 
 

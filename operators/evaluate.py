@@ -1,5 +1,6 @@
 """Fidelity measures against ground truth: the distance of each fitted vertex to where that
 vertex really is, not only to the scan surface."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,12 +15,17 @@ def error_stats(errors: np.ndarray) -> dict:
     e = np.asarray(errors, np.float64)
     if e.size == 0:
         raise InputError("no vertices to measure")
-    return {"median": float(np.median(e)), "p95": float(np.percentile(e, 95)),
-            "max": float(e.max()), "count": int(e.size)}
+    return {
+        "median": float(np.median(e)),
+        "p95": float(np.percentile(e, 95)),
+        "max": float(e.max()),
+        "count": int(e.size),
+    }
 
 
-def correspondence_errors(fitted: np.ndarray, truth: np.ndarray, mask: np.ndarray | None = None
-                          ) -> np.ndarray:
+def correspondence_errors(
+    fitted: np.ndarray, truth: np.ndarray, mask: np.ndarray | None = None
+) -> np.ndarray:
     """|fitted_i - truth_i| for the vertices in `mask` (all by default). `fitted` may have more
     rows than `truth` (a subdivided head: its first rows are the template's vertices)."""
     truth = validate.points("truth", truth)
@@ -39,8 +45,13 @@ def scanned_mask(scan, truth: np.ndarray, within: float = 1.0) -> np.ndarray:
     return np.asarray(bvh.closest_points(truth, 10.0 * within).distance) < within
 
 
-def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: float = 1.0,
-             scanned: np.ndarray | None = None) -> dict:
+def fidelity(
+    result,
+    truth: np.ndarray,
+    region: str = "face",
+    scanned_within: float = 1.0,
+    scanned: np.ndarray | None = None,
+) -> dict:
     """The figures of the fidelity table for one fit against ground truth.
 
     `truth` (N,3): where each template vertex really is, in the scan's frame and units (mm).
@@ -63,10 +74,16 @@ def fidelity(result, truth: np.ndarray, region: str = "face", scanned_within: fl
     fitted = result.vertices_in("scan")[: t.num_vertices]
     e = np.linalg.norm(fitted - truth, axis=1)
     surface = result.scan_surface.distances(result.vertices[: t.num_vertices], 20.0) * to_scan_units
-    flipped = int(core.count_flipped_triangles(t.at(result.level).rest, result.vertices,
-                                               result.faces))
-    return {"scanned": {"count": int(scanned.sum()),
-                        "correspondence": error_stats(e[scanned]),
-                        "surface_distance": error_stats(surface[scanned])},
-            "all": {"count": int(mask.sum()), "correspondence": error_stats(e[mask])},
-            "flipped_triangles": flipped, "scanned_mask": scanned}
+    flipped = int(
+        core.count_flipped_triangles(t.at(result.level).rest, result.vertices, result.faces)
+    )
+    return {
+        "scanned": {
+            "count": int(scanned.sum()),
+            "correspondence": error_stats(e[scanned]),
+            "surface_distance": error_stats(surface[scanned]),
+        },
+        "all": {"count": int(mask.sum()), "correspondence": error_stats(e[mask])},
+        "flipped_triangles": flipped,
+        "scanned_mask": scanned,
+    }

@@ -17,6 +17,7 @@ Methods of cloning:
 - ``offsets``: the motion vectors rotated into the target's orientation and added, unscaled (a
   baseline: what the thesis does without its scaling and smoothing).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -25,8 +26,8 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .template import Template, as_template, load_template
 from .errors import InputError
+from .template import Template, as_template, load_template
 
 CLONE_METHODS = ("transfer", "thesis", "offsets")
 DEFAULT_CLONE = "transfer"
@@ -53,14 +54,18 @@ def head_level(template: Template, vertices: np.ndarray, name: str = "head") -> 
         if template.at(level).subdivision.num_refined_vertices == n:
             return level
     counts = ", ".join(str(template.at(k).subdivision.num_refined_vertices) for k in range(3))
-    raise InputError(f"`{name}` has {n} vertices, which is no subdivision of template "
-                     f"{template.name} ({counts}, ...): was it fitted to another template?")
+    raise InputError(
+        f"`{name}` has {n} vertices, which is no subdivision of template "
+        f"{template.name} ({counts}, ...): was it fitted to another template?"
+    )
 
 
 def _check_pair(a: np.ndarray, b: np.ndarray, name_a: str, name_b: str) -> None:
     if a.shape != b.shape:
-        raise InputError(f"`{name_a}` has {len(a)} vertices and `{name_b}` {len(b)}: they must "
-                         "share one mesh (fitted to the same template at the same level)")
+        raise InputError(
+            f"`{name_a}` has {len(a)} vertices and `{name_b}` {len(b)}: they must "
+            "share one mesh (fitted to the same template at the same level)"
+        )
 
 
 def _rigid_mask(template: Template, level: int, regions) -> np.ndarray:
@@ -69,8 +74,10 @@ def _rigid_mask(template: Template, level: int, regions) -> np.ndarray:
     if not present and tuple(names) == RIGID_REGIONS:
         present = [r for r in FALLBACK_REGIONS if r in template.regions]
     if not present:
-        raise InputError(f"template {template.name} has none of the regions {', '.join(names)} "
-                         "to stabilise expressions on")
+        raise InputError(
+            f"template {template.name} has none of the regions {', '.join(names)} "
+            "to stabilise expressions on"
+        )
     mask = np.zeros(template.at(level).subdivision.num_refined_vertices, bool)
     for r in present:
         mask |= template.at(level).region(r)
@@ -78,15 +85,15 @@ def _rigid_mask(template: Template, level: int, regions) -> np.ndarray:
         mask &= template.at(level).region("fitted")
     # A refined head's first vertices are the template's own, spread over the same parts: they
     # set the pose as well as all of them would, sixteen times faster at level 2.
-    mask[template.num_vertices:] = False
+    mask[template.num_vertices :] = False
     return mask
 
 
 @dataclass
 class MotionResult:
-    vectors: np.ndarray           #: (N,3) expression - neutral, in the neutral's frame
-    unstabilised: np.ndarray      #: (N,3) the plain subtraction, for comparison
-    stabilisation: object         #: core.SimilarityTransform applied to the expression
+    vectors: np.ndarray  #: (N,3) expression - neutral, in the neutral's frame
+    unstabilised: np.ndarray  #: (N,3) the plain subtraction, for comparison
+    stabilisation: object  #: core.SimilarityTransform applied to the expression
     level: int
     template: str
 
@@ -94,14 +101,23 @@ class MotionResult:
         length = np.linalg.norm(self.vectors, axis=1)
         diff = np.linalg.norm(self.vectors - self.unstabilised, axis=1)
         t = self.stabilisation
-        angle = float(np.degrees(np.arccos(np.clip((np.trace(np.asarray(t.rotation)) - 1) / 2, -1, 1))))
-        return {"template": self.template, "level": self.level, "vertices": int(len(length)),
-                "length_median": float(np.median(length)), "length_p95": float(np.percentile(length, 95)),
-                "length_max": float(length.max()),
-                "stabilisation": {"rotation_deg": angle,
-                                  "translation": np.asarray(t.translation).tolist()},
-                "unstabilised_difference_median": float(np.median(diff)),
-                "unstabilised_difference_p95": float(np.percentile(diff, 95))}
+        angle = float(
+            np.degrees(np.arccos(np.clip((np.trace(np.asarray(t.rotation)) - 1) / 2, -1, 1)))
+        )
+        return {
+            "template": self.template,
+            "level": self.level,
+            "vertices": int(len(length)),
+            "length_median": float(np.median(length)),
+            "length_p95": float(np.percentile(length, 95)),
+            "length_max": float(length.max()),
+            "stabilisation": {
+                "rotation_deg": angle,
+                "translation": np.asarray(t.translation).tolist(),
+            },
+            "unstabilised_difference_median": float(np.median(diff)),
+            "unstabilised_difference_p95": float(np.percentile(diff, 95)),
+        }
 
 
 def confine_motion(template: Template, level: int, motion: np.ndarray) -> np.ndarray:
@@ -117,9 +133,15 @@ def confine_motion(template: Template, level: int, motion: np.ndarray) -> np.nda
     return np.asarray(extension.apply(m))
 
 
-def motion_vectors(neutral, expression, template: Template | None = None, *,
-                   stabilise: bool = True, confine: bool = True,
-                   rigid_regions=RIGID_REGIONS) -> MotionResult:
+def motion_vectors(
+    neutral,
+    expression,
+    template: Template | None = None,
+    *,
+    stabilise: bool = True,
+    confine: bool = True,
+    rigid_regions=RIGID_REGIONS,
+) -> MotionResult:
     """MV = expression - neutral (eq. 3.8) for two fitted heads of one person, in the neutral's
     frame. With `stabilise`, the expression is first aligned rigidly onto the neutral over the
     still parts of the head, so that head pose is not motion. With `confine`, motion fades out
@@ -173,8 +195,9 @@ class Cloner:
     def _solver(self):
         if self._transfer is None:
             faces = np.asarray(self.template.at(self.level).subdivision.refined_faces)
-            self._transfer = core.DeformationTransfer(self.target_neutral, faces, self.anchors,
-                                                      1.0, self.motion_weight)
+            self._transfer = core.DeformationTransfer(
+                self.target_neutral, faces, self.anchors, 1.0, self.motion_weight
+            )
         return self._transfer
 
     def _head_axes(self) -> np.ndarray:
@@ -189,21 +212,36 @@ class Cloner:
         """Factorises the target's system now (it is otherwise done by the first clone)."""
         self._solver()
 
-    def clone(self, source_neutral, source_expression, *, method: str = DEFAULT_CLONE,
-              intensity: float = 1.0) -> np.ndarray:
+    def clone(
+        self,
+        source_neutral,
+        source_expression,
+        *,
+        method: str = DEFAULT_CLONE,
+        intensity: float = 1.0,
+    ) -> np.ndarray:
         """The target neutral with the source person's expression, in the target's frame."""
         method = validate.choice("method", method, CLONE_METHODS)
-        _check_pair(validate.points("source_neutral", source_neutral),
-                    validate.points("source_expression", source_expression),
-                    "source_neutral", "source_expression")
+        _check_pair(
+            validate.points("source_neutral", source_neutral),
+            validate.points("source_expression", source_expression),
+            "source_neutral",
+            "source_expression",
+        )
         # The source's expression stabilised on its neutral; confined to the face, except for
         # the thesis, which moves the whole head.
-        mv = motion_vectors(source_neutral, source_expression, self.template,
-                            confine=method != "thesis", rigid_regions=self.rigid_regions)
+        mv = motion_vectors(
+            source_neutral,
+            source_expression,
+            self.template,
+            confine=method != "thesis",
+            rigid_regions=self.rigid_regions,
+        )
         return self.clone_motion(source_neutral, mv.vectors, method=method, intensity=intensity)
 
-    def clone_motion(self, source_neutral, motion, *, method: str = DEFAULT_CLONE,
-                     intensity: float = 1.0) -> np.ndarray:
+    def clone_motion(
+        self, source_neutral, motion, *, method: str = DEFAULT_CLONE, intensity: float = 1.0
+    ) -> np.ndarray:
         """Like clone, from the source's motion vectors as motion_vectors gives them (stabilised,
         in the source neutral's frame), for cloning one expression onto many targets."""
         method = validate.choice("method", method, CLONE_METHODS)
@@ -226,16 +264,30 @@ class Cloner:
             to_head = self._head_axes()
             source = (sn + mv) @ rotation.T
             topo = self.template.at(self.level).topology
-            out = core.clone_thesis(self.target_neutral @ to_head.T, moved @ to_head.T,
-                                    source @ to_head.T, topo, intensity, 0.5)
+            out = core.clone_thesis(
+                self.target_neutral @ to_head.T,
+                moved @ to_head.T,
+                source @ to_head.T,
+                topo,
+                intensity,
+                0.5,
+            )
             return np.asarray(out) @ to_head
         sn_t = np.asarray(to_target.apply(sn))
         return np.asarray(self._solver().transfer(sn_t, sn_t + moved * to_target.scale, intensity))
 
 
-def clone(source_neutral, source_expression, target_neutral, template: Template | None = None,
-          *, method: str = DEFAULT_CLONE, intensity: float = 1.0) -> np.ndarray:
+def clone(
+    source_neutral,
+    source_expression,
+    target_neutral,
+    template: Template | None = None,
+    *,
+    method: str = DEFAULT_CLONE,
+    intensity: float = 1.0,
+) -> np.ndarray:
     """One clone: `Cloner(target_neutral).clone(...)`. Keep a Cloner to clone several
     expressions onto one target without factorising again."""
     return Cloner(target_neutral, as_template(template)).clone(
-        source_neutral, source_expression, method=method, intensity=intensity)
+        source_neutral, source_expression, method=method, intensity=intensity
+    )

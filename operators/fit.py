@@ -7,6 +7,7 @@ subdivision), snap, repair (folds), as thesis 3.1 and beyond. Each stage is a fu
 (state, plan, context); the work itself lives in the stage's own module. The context times the
 stages and reports progress. The result keeps every intermediate for the report.
 """
+
 from __future__ import annotations
 
 import threading
@@ -17,19 +18,25 @@ import numpy as np
 
 from . import validate
 from ._native import core
+from .dense import (
+    DenseResult,
+    ScanSurface,
+    icp_fit,
+    matches_on_scan,
+    snap_onto_scan,
+    thesis_projection,
+)
+from .errors import InputError
+from .expression import head_level
 from .landmarks import UNITS_TO_MM, Landmarks
 from .mesh_io import Mesh
-from .progress import ProgressCallback, report
-from .expression import head_level
-from .dense import (DenseResult, ScanSurface, icp_fit, matches_on_scan, snap_onto_scan,
-                    thesis_projection)
 from .morphable import ModelFit, fit_model
 from .plan import DEFAULT_METHOD, METHODS, UNTIL, FitPlan, Method, resolve_plan
+from .progress import ProgressCallback, report
 from .registration import Registration, register
 from .repair import repair_after_snap, repair_folds
 from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
 from .template import Template, as_template
-from .errors import InputError
 
 __all__ = ["DEFAULT_METHOD", "METHODS", "UNTIL", "FitOptions", "FitResult", "Method", "fit"]
 
@@ -70,37 +77,50 @@ class FitOptions:
     #: that still landmarks hold still and moving ones pull.
     landmark_motion_ramp: tuple = (1.5, 3.0)
 
-    def validated(self) -> "FitOptions":
+    def validated(self) -> FitOptions:
         if self.method is not None:
             validate.choice("method", self.method, METHODS)
         validate.integer("subdivisions", self.subdivisions, low=0, high=3)
         validate.choice("until", self.until, UNTIL)
-        ramp = [validate.scalar("landmark_motion_ramp", x, nonnegative=True)
-                for x in self.landmark_motion_ramp]
+        ramp = [
+            validate.scalar("landmark_motion_ramp", x, nonnegative=True)
+            for x in self.landmark_motion_ramp
+        ]
         if len(ramp) != 2 or ramp[1] < ramp[0]:
-            raise InputError(f"`landmark_motion_ramp` should be (start, end) with start <= end, "
-                             f"got {self.landmark_motion_ramp!r}")
+            raise InputError(
+                f"`landmark_motion_ramp` should be (start, end) with start <= end, "
+                f"got {self.landmark_motion_ramp!r}"
+            )
         self.landmark_motion_ramp = tuple(ramp)
         return self
 
     def plan(self, template: Template, num_landmarks: int = 0) -> FitPlan:
         """The fit these options make on `template` with `num_landmarks` landmarks."""
-        return resolve_plan(template, method=self.method, level=self.subdivisions,
-                            until=self.until, from_neutral=self.neutral is not None,
-                            num_landmarks=num_landmarks,
-                            registration_landmarks=self.registration_landmarks,
-                            allow_reflection=self.allow_reflection, kernel=self.kernel,
-                            length_scale=self.length_scale, regularization=self.regularization,
-                            icp=self.icp, model=self.model, snap=self.snap,
-                            landmark_motion_ramp=self.landmark_motion_ramp)
+        return resolve_plan(
+            template,
+            method=self.method,
+            level=self.subdivisions,
+            until=self.until,
+            from_neutral=self.neutral is not None,
+            num_landmarks=num_landmarks,
+            registration_landmarks=self.registration_landmarks,
+            allow_reflection=self.allow_reflection,
+            kernel=self.kernel,
+            length_scale=self.length_scale,
+            regularization=self.regularization,
+            icp=self.icp,
+            model=self.model,
+            snap=self.snap,
+            landmark_motion_ramp=self.landmark_motion_ramp,
+        )
 
 
 @dataclass
 class FitResult:
-    vertices: np.ndarray            #: (R,3) the fitted head, template space (mm)
-    faces: np.ndarray               #: (RF,3) its triangles
+    vertices: np.ndarray  #: (R,3) the fitted head, template space (mm)
+    faces: np.ndarray  #: (RF,3) its triangles
     template: Template
-    level: int                      #: subdivision level of `vertices`
+    level: int  #: subdivision level of `vertices`
     plan: FitPlan
     registration: Registration
     landmark_check: LandmarkCheck | None
@@ -125,10 +145,17 @@ class FitResult:
         """The fitted head as a Mesh, recording its template, level and frame (kept in the files
         Mimic writes, so that expressions can check what they are given)."""
         rotation, mm = self.pose_in(frame)
-        return Mesh(self.vertices_in(frame), self.faces,
-                    {"template": self.template.name, "level": self.level, "frame": frame,
-                     "template_rotation": ",".join(f"{x:.12g}" for x in rotation.ravel()),
-                     "mm_per_unit": f"{mm:.12g}"})
+        return Mesh(
+            self.vertices_in(frame),
+            self.faces,
+            {
+                "template": self.template.name,
+                "level": self.level,
+                "frame": frame,
+                "template_rotation": ",".join(f"{x:.12g}" for x in rotation.ravel()),
+                "mm_per_unit": f"{mm:.12g}",
+            },
+        )
 
     def pose_in(self, frame: str) -> tuple[np.ndarray, float]:
         """How the head's `frame` relates to the template's: the rotation that turns its
@@ -150,15 +177,26 @@ class FitResult:
         after_reg = np.linalg.norm(self.template.landmark_positions(names) - targets, axis=1)
         final_base = self.vertices[: self.template.num_vertices]
         rows = []
-        warped = (self.sparse.vertices if self.sparse is not None else
-                  self.model_fit.vertices if self.model_fit is not None else None)
+        warped = (
+            self.sparse.vertices
+            if self.sparse is not None
+            else self.model_fit.vertices
+            if self.model_fit is not None
+            else None
+        )
         used = set(self.registration.names)
         excluded = set(self.landmark_check.inconsistent) if self.landmark_check else set()
         for k, name in enumerate(names):
-            row = {"name": name, "registration_mm": float(after_reg[k]),
-                   "used_for_registration": name in used, "outlier": name in excluded}
+            row = {
+                "name": name,
+                "registration_mm": float(after_reg[k]),
+                "used_for_registration": name in used,
+                "outlier": name in excluded,
+            }
             if name in used:
-                row["registration_weight"] = float(self.registration.weights[self.registration.names.index(name)])
+                row["registration_weight"] = float(
+                    self.registration.weights[self.registration.names.index(name)]
+                )
             if warped is not None:
                 p = self.template.landmark_positions([name], warped)[0]
                 row["warp_mm"] = float(np.linalg.norm(p - targets[k]))
@@ -192,9 +230,13 @@ def shrink_landmark_motion(template: Template, targets: Landmarks, ramp=(1.5, 3.
     return Landmarks(list(targets.names), base + m * keep, targets.units, dict(targets.meta))
 
 
-def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
-                           regions=("rigid_forehead", "rigid_nose_bridge"),
-                           iterations: int = 6) -> Registration:
+def refine_on_rigid_region(
+    reg: Registration,
+    scan: Mesh,
+    template: Template,
+    regions=("rigid_forehead", "rigid_nose_bridge"),
+    iterations: int = 6,
+) -> Registration:
     """Registration refined by rigid ICP of the template's rigid regions (forehead, nose bridge,
     ears) onto the scan: for an expression scan fitted from the person's neutral, the parts that
     do not move set the pose, not the landmarks of a moving mouth."""
@@ -214,10 +256,12 @@ def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
         if ok.sum() < 10:
             return reg
         # Scan points onto the template's, keeping the landmarks' scale (one person, one size).
-        r = core.procrustes(np.asarray(hits.points)[ok] * transform.scale, points[ok],
-                            allow_scale=False)
-        transform = core.SimilarityTransform(transform.scale, np.asarray(r.transform.rotation),
-                                             np.asarray(r.transform.translation))
+        r = core.procrustes(
+            np.asarray(hits.points)[ok] * transform.scale, points[ok], allow_scale=False
+        )
+        transform = core.SimilarityTransform(
+            transform.scale, np.asarray(r.transform.rotation), np.asarray(r.transform.translation)
+        )
     return replace(reg, transform=transform)
 
 
@@ -226,8 +270,9 @@ def refine_on_rigid_region(reg: Registration, scan: Mesh, template: Template,
 LANDMARKS_OFF_SCAN_MM = 10.0
 
 
-def check_landmarks_on_scan(scan: Mesh, landmarks: Landmarks, reg: Registration,
-                            surface: ScanSurface | None = None) -> None:
+def check_landmarks_on_scan(
+    scan: Mesh, landmarks: Landmarks, reg: Registration, surface: ScanSurface | None = None
+) -> None:
     """Refuses landmarks that do not lie on their scan (another frame, another unit, another
     scan's file), with a message that says which it looks like."""
     if scan.num_vertices == 0 or len(landmarks) == 0:
@@ -255,9 +300,12 @@ def check_landmarks_on_scan(scan: Mesh, landmarks: Landmarks, reg: Registration,
         raise InputError(
             f"the landmarks lie {where} mm (median) from the scan's surface, but times "
             f"{best[1]:.4g} they lie on it ({best[0]:.1f} mm): the landmark file is in another "
-            "unit than the scan; save both in one")
-    raise InputError(f"the landmarks lie {where} mm (median) from the scan's surface, so they "
-                     "are not in the scan's frame: another frame, or another scan's landmarks")
+            "unit than the scan; save both in one"
+        )
+    raise InputError(
+        f"the landmarks lie {where} mm (median) from the scan's surface, so they "
+        "are not in the scan's frame: another frame, or another scan's landmarks"
+    )
 
 
 class FitContext:
@@ -284,15 +332,15 @@ class FitState:
 
     scan: Mesh
     scan_landmarks: Landmarks
-    generic: Template          #: the template as given
-    template: Template         #: it, or the person's neutral when fitting from one
-    model: object = None       #: the morphable model (sparse == "model")
+    generic: Template  #: the template as given
+    template: Template  #: it, or the person's neutral when fitting from one
+    model: object = None  #: the morphable model (sparse == "model")
     registration: Registration | None = None
     check: LandmarkCheck | None = None
-    targets: Landmarks | None = None   #: the landmarks in template space, as the fit uses them
+    targets: Landmarks | None = None  #: the landmarks in template space, as the fit uses them
     surface: ScanSurface | None = None
-    shaped: Template | None = None     #: the template in the shape the ICP keeps
-    vertices: np.ndarray | None = None #: the head as it stands, at `level`
+    shaped: Template | None = None  #: the template in the shape the ICP keeps
+    vertices: np.ndarray | None = None  #: the head as it stands, at `level`
     level: int = 0
     sparse: SparseFit | None = None
     model_fit: ModelFit | None = None
@@ -317,9 +365,15 @@ def stage_register(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     refined on the rigid regions."""
     ctx.report("registration", 0.0)
     r = plan.registration
-    state.registration = ctx.clock("register", register, state.scan_landmarks, state.template,
-                                   names=r["landmarks"], robust=r["robust"],
-                                   allow_reflection=r["allow_reflection"])
+    state.registration = ctx.clock(
+        "register",
+        register,
+        state.scan_landmarks,
+        state.template,
+        names=r["landmarks"],
+        robust=r["robust"],
+        allow_reflection=r["allow_reflection"],
+    )
 
 
 def stage_check_landmarks(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
@@ -329,16 +383,27 @@ def stage_check_landmarks(state: FitState, plan: FitPlan, ctx: FitContext) -> No
     r = plan.registration
     reg = state.registration
     if r["check_landmarks"]:
-        state.check = ctx.clock("check_landmarks", find_inconsistent_landmarks, state.template,
-                                state.scan_landmarks.transformed(reg.matrix, "mm"))
+        state.check = ctx.clock(
+            "check_landmarks",
+            find_inconsistent_landmarks,
+            state.template,
+            state.scan_landmarks.transformed(reg.matrix, "mm"),
+        )
         if state.check.inconsistent:
             keep = [n for n in reg.names if n not in state.check.inconsistent]
-            reg = ctx.clock("register", register, state.scan_landmarks, state.template,
-                            names=keep, robust=r["robust"],
-                            allow_reflection=r["allow_reflection"])
+            reg = ctx.clock(
+                "register",
+                register,
+                state.scan_landmarks,
+                state.template,
+                names=keep,
+                robust=r["robust"],
+                allow_reflection=r["allow_reflection"],
+            )
     if plan.from_neutral:
-        reg = ctx.clock("register_rigid_regions", refine_on_rigid_region, reg, state.scan,
-                        state.template)
+        reg = ctx.clock(
+            "register_rigid_regions", refine_on_rigid_region, reg, state.scan, state.template
+        )
     state.registration = reg
     targets = state.scan_landmarks.transformed(reg.matrix, "mm")
     if plan.from_neutral:
@@ -346,8 +411,9 @@ def stage_check_landmarks(state: FitState, plan: FitPlan, ctx: FitContext) -> No
     state.targets = targets
     if state.model is not None or plan.runs("dense"):
         ctx.report("scan search structure", 0.2)
-        state.surface = ctx.clock("scan_bvh", ScanSurface, reg.to_template(state.scan.vertices),
-                                  state.scan.faces)
+        state.surface = ctx.clock(
+            "scan_bvh", ScanSurface, reg.to_template(state.scan.vertices), state.scan.faces
+        )
     check_landmarks_on_scan(state.scan, state.scan_landmarks, reg, state.surface)
 
 
@@ -362,9 +428,18 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         # undoes the registration's, which sized the person to the template (or, from a
         # neutral, took the landmarks' scale, which moves with the expression).
         reg = state.registration
-        mf = ctx.clock("model", fit_model, state.model, t, state.surface, state.targets,
-                       plan.model, state.excluded, expressions_only=plan.from_neutral,
-                       expression_scale=reg.size_ratio if plan.from_neutral else 1.0)
+        mf = ctx.clock(
+            "model",
+            fit_model,
+            state.model,
+            t,
+            state.surface,
+            state.targets,
+            plan.model,
+            state.excluded,
+            expressions_only=plan.from_neutral,
+            expression_scale=reg.size_ratio if plan.from_neutral else 1.0,
+        )
         repaired = repair_folds(mf.vertices, t.at(0))
         state.model_fit = replace(mf, vertices=repaired.vertices, folds_removed=repaired.removed)
         state.vertices = repaired.vertices
@@ -372,9 +447,17 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     else:
         ctx.report("rbf warp", 0.25)
         m = plan.method
-        state.sparse = ctx.clock("rbf", sparse_fit, t, state.targets, kernel=m.kernel,
-                                 length_scale=m.length_scale, regularization=m.regularization,
-                                 affine=m.affine, exclude=state.excluded)
+        state.sparse = ctx.clock(
+            "rbf",
+            sparse_fit,
+            t,
+            state.targets,
+            kernel=m.kernel,
+            length_scale=m.length_scale,
+            regularization=m.regularization,
+            affine=m.affine,
+            exclude=state.excluded,
+        )
         state.vertices = state.sparse.vertices
 
 
@@ -384,9 +467,13 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     head."""
     if plan.method.dense == "cylindrical":
         ctx.report("cylindrical projection", 0.6)
-        state.dense = thesis_projection(state.template.at(plan.level), state.vertices,
-                                        state.surface, plan.method.cylinder_max_distance,
-                                        ctx.clock)
+        state.dense = thesis_projection(
+            state.template.at(plan.level),
+            state.vertices,
+            state.surface,
+            plan.method.cylinder_max_distance,
+            ctx.clock,
+        )
         state.vertices = state.dense.vertices
         return
     ctx.report("non-rigid ICP", 0.35)
@@ -398,14 +485,22 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     def prepare():
         try:
             shaped.at(level).prepare()
-            state.template.at(level).rest  # what a fold is measured against
+            _ = state.template.at(level).rest  # what a fold is measured against
         except BaseException as e:  # noqa: BLE001 - raised again in the fit's thread
             state.helper_failed.append(e)
+
     state.helper = threading.Thread(target=prepare)
     state.helper.start()
     try:
-        icp = icp_fit(shaped, state.vertices, state.surface, state.targets, plan.icp,
-                      state.excluded, ctx.clock)
+        icp = icp_fit(
+            shaped,
+            state.vertices,
+            state.surface,
+            state.targets,
+            plan.icp,
+            state.excluded,
+            ctx.clock,
+        )
     except BaseException:
         state.helper.join()
         raise
@@ -415,8 +510,9 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         # Refinement carries a fold of the coarse head (the ICP can fold a big smile's mouth
         # corner) into many small ones, more than the repair after the snap takes out: repair
         # it here, where it is one.
-        state.vertices = ctx.clock("unfold_coarse", repair_folds, state.vertices,
-                                   state.template.at(0)).vertices
+        state.vertices = ctx.clock(
+            "unfold_coarse", repair_folds, state.vertices, state.template.at(0)
+        ).vertices
 
 
 def wait_for_helper(state: FitState, ctx: FitContext) -> None:
@@ -443,7 +539,8 @@ def stage_snap(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     level = (state.shaped or state.template).at(plan.level)
     state.unsnapped = state.vertices
     state.vertices, state.matched, state.rejected = snap_onto_scan(
-        state.vertices, level, state.surface, state.orientation, plan.rejection, ctx.clock)
+        state.vertices, level, state.surface, state.orientation, plan.rejection, ctx.clock
+    )
 
 
 def stage_repair(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
@@ -453,51 +550,80 @@ def stage_repair(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     if state.unsnapped is not None:
         r = repair_after_snap(state.unsnapped, state.vertices, reference, ctx.clock)
     else:
-        state.matched, state.rejected = matches_on_scan(state.vertices, level, state.surface,
-                                                        state.orientation, plan.rejection)
+        state.matched, state.rejected = matches_on_scan(
+            state.vertices, level, state.surface, state.orientation, plan.rejection
+        )
         r = ctx.clock("unfold", repair_folds, state.vertices, reference)
     state.vertices = r.vertices
-    state.dense = DenseResult(r.vertices, level.faces, plan.level, state.matched, level.fitted,
-                              state.rejected, folds_removed=r.removed, folds_left=r.folded_after,
-                              unfolded_vertices=r.moved, orientation=state.orientation,
-                              iterations=state.icp_iterations)
+    state.dense = DenseResult(
+        r.vertices,
+        level.faces,
+        plan.level,
+        state.matched,
+        level.fitted,
+        state.rejected,
+        folds_removed=r.removed,
+        folds_left=r.folded_after,
+        unfolded_vertices=r.moved,
+        orientation=state.orientation,
+        iterations=state.icp_iterations,
+    )
 
 
-STAGE_FUNCTIONS = {"register": stage_register, "check_landmarks": stage_check_landmarks,
-                   "sparse": stage_sparse, "dense": stage_dense, "refine": stage_refine,
-                   "snap": stage_snap, "repair": stage_repair}
+STAGE_FUNCTIONS = {
+    "register": stage_register,
+    "check_landmarks": stage_check_landmarks,
+    "sparse": stage_sparse,
+    "dense": stage_dense,
+    "refine": stage_refine,
+    "snap": stage_snap,
+    "repair": stage_repair,
+}
 
 
-def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
-        options: FitOptions | None = None, progress: ProgressCallback = None) -> FitResult:
+def fit(
+    scan: Mesh,
+    scan_landmarks: Landmarks,
+    template: Template | None = None,
+    options: FitOptions | None = None,
+    progress: ProgressCallback = None,
+) -> FitResult:
     """Fits `template` (the default ICT skin if None) to `scan` guided by `scan_landmarks`.
 
     The scan and its landmarks are in the scan's own frame and units; the result is in template
     space, with `FitResult.vertices_in("scan")` for the scan's frame.
     """
     generic = as_template(template)
-    options = validate.instance("options", FitOptions() if options is None else options,
-                                FitOptions).validated()
+    options = validate.instance(
+        "options", FitOptions() if options is None else options, FitOptions
+    ).validated()
     if not isinstance(scan, Mesh):
         raise InputError(f"`scan` should be a Mesh, got {type(scan).__name__}")
     if not isinstance(scan_landmarks, Landmarks):
-        raise InputError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
+        raise InputError(
+            f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}"
+        )
     if options.landmarks_used is not None:
         absent = [n for n in options.landmarks_used if n not in scan_landmarks.names]
         if absent:
-            raise InputError(f"landmarks to use that the landmark file does not have: "
-                             f"{', '.join(absent)}")
+            raise InputError(
+                f"landmarks to use that the landmark file does not have: " f"{', '.join(absent)}"
+            )
         scan_landmarks = scan_landmarks.subset(list(options.landmarks_used))
     unknown = [n for n in scan_landmarks.names if n not in generic.landmark_names]
     if unknown:
-        raise InputError(f"landmarks not defined on template {generic.name}: {', '.join(unknown)}"
-                         " (choose the ones to use with landmarks_used / --landmarks-used)")
+        raise InputError(
+            f"landmarks not defined on template {generic.name}: {', '.join(unknown)}"
+            " (choose the ones to use with landmarks_used / --landmarks-used)"
+        )
     plan = options.plan(generic, len(scan_landmarks))
     uses_surface = plan.runs("dense") or (plan.runs("sparse") and plan.method.sparse == "model")
     if scan.num_faces == 0 and uses_surface:
-        raise InputError("the scan has no triangles: dense fitting and the morphable model need "
-                         "a surface, not a point cloud (for a landmark-only fit use --method nicp "
-                         "--until sparse)")
+        raise InputError(
+            "the scan has no triangles: dense fitting and the morphable model need "
+            "a surface, not a point cloud (for a landmark-only fit use --method nicp "
+            "--until sparse)"
+        )
     template = generic if options.neutral is None else person_template(generic, options.neutral)
     ctx = FitContext(progress)
     state = FitState(scan, scan_landmarks, generic, template, vertices=template.vertices)
@@ -513,6 +639,19 @@ def fit(scan: Mesh, scan_landmarks: Landmarks, template: Template | None = None,
             state.helper.join()
     ctx.report("done", 1.0)
     faces = state.dense.faces if state.dense is not None else template.at(plan.level).faces
-    return FitResult(np.asarray(state.vertices), np.asarray(faces), template, plan.level, plan,
-                     state.registration, state.check, state.sparse, scan_landmarks,
-                     list(state.done), ctx.timings, state.dense, state.surface, state.model_fit)
+    return FitResult(
+        np.asarray(state.vertices),
+        np.asarray(faces),
+        template,
+        plan.level,
+        plan,
+        state.registration,
+        state.check,
+        state.sparse,
+        scan_landmarks,
+        list(state.done),
+        ctx.timings,
+        state.dense,
+        state.surface,
+        state.model_fit,
+    )

@@ -3,6 +3,7 @@
 ``units`` may be a length unit (mm, cm, m, in, ...) or ``"unknown"`` when the scan's scale is to be
 found by registration. Any other string is refused, so that a typo cannot silently rescale a head.
 """
+
 from __future__ import annotations
 
 import json
@@ -17,13 +18,27 @@ from .errors import InputError, describe_os_error
 from .outputs import write_atomic
 
 #: millimetres per unit, for the units a landmark file may declare.
-UNITS_TO_MM = {"um": 1e-3, "mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "in": 25.4,
-               "ft": 304.8}
+UNITS_TO_MM = {"um": 1e-3, "mm": 1.0, "cm": 10.0, "dm": 100.0, "m": 1000.0, "in": 25.4, "ft": 304.8}
 UNKNOWN_UNITS = "unknown"
-_UNIT_ALIASES = {"millimetre": "mm", "millimeter": "mm", "millimetres": "mm", "millimeters": "mm",
-                 "centimetre": "cm", "centimeter": "cm", "centimetres": "cm", "centimeters": "cm",
-                 "metre": "m", "meter": "m", "metres": "m", "meters": "m", "inch": "in",
-                 "inches": "in", "micron": "um", "µm": "um", "arbitrary": UNKNOWN_UNITS}
+_UNIT_ALIASES = {
+    "millimetre": "mm",
+    "millimeter": "mm",
+    "millimetres": "mm",
+    "millimeters": "mm",
+    "centimetre": "cm",
+    "centimeter": "cm",
+    "centimetres": "cm",
+    "centimeters": "cm",
+    "metre": "m",
+    "meter": "m",
+    "metres": "m",
+    "meters": "m",
+    "inch": "in",
+    "inches": "in",
+    "micron": "um",
+    "µm": "um",
+    "arbitrary": UNKNOWN_UNITS,
+}
 
 
 def canonical_units(units: str | None) -> str:
@@ -34,8 +49,10 @@ def canonical_units(units: str | None) -> str:
     u = _UNIT_ALIASES.get(u, u)
     if u == UNKNOWN_UNITS or u in UNITS_TO_MM:
         return u
-    raise InputError(f"unknown units {units!r}; use one of {', '.join(UNITS_TO_MM)} or "
-                     f"'{UNKNOWN_UNITS}' to let registration find the scale")
+    raise InputError(
+        f"unknown units {units!r}; use one of {', '.join(UNITS_TO_MM)} or "
+        f"'{UNKNOWN_UNITS}' to let registration find the scale"
+    )
 
 
 def nearest_units(mm_per_unit: float) -> tuple[str, float]:
@@ -55,17 +72,19 @@ class Landmarks:
 
     def __post_init__(self):
         if isinstance(self.names, (str, bytes)) or not hasattr(self.names, "__iter__"):
-            raise InputError(f"`names` should be a list of landmark names, got "
-                             f"{type(self.names).__name__}")
+            raise InputError(
+                f"`names` should be a list of landmark names, got " f"{type(self.names).__name__}"
+            )
         self.names = validate.names("landmark names", self.names)
-        self.positions = validate.points("landmark positions", self.positions,
-                                         rows=len(self.names), min_rows=0)
+        self.positions = validate.points(
+            "landmark positions", self.positions, rows=len(self.names), min_rows=0
+        )
         self.units = canonical_units(self.units)
 
     def __len__(self) -> int:
         return len(self.names)
 
-    def subset(self, names) -> "Landmarks":
+    def subset(self, names) -> Landmarks:
         index = {n: i for i, n in enumerate(self.names)}
         missing = [n for n in names if n not in index]
         if missing:
@@ -73,10 +92,12 @@ class Landmarks:
         rows = [index[n] for n in names]
         return Landmarks(list(names), self.positions[rows], self.units, dict(self.meta))
 
-    def transformed(self, matrix: np.ndarray, units: str | None = None) -> "Landmarks":
+    def transformed(self, matrix: np.ndarray, units: str | None = None) -> Landmarks:
         m = validate.matrix4("matrix", matrix)
         p = self.positions @ m[:3, :3].T + m[:3, 3]
-        return Landmarks(list(self.names), p, self.units if units is None else units, dict(self.meta))
+        return Landmarks(
+            list(self.names), p, self.units if units is None else units, dict(self.meta)
+        )
 
 
 def read_landmarks(path: str | os.PathLike) -> Landmarks:
@@ -91,8 +112,10 @@ def read_landmarks(path: str | os.PathLike) -> Landmarks:
     except OSError as e:
         raise InputError(describe_os_error(e, f"reading {path}")) from e
     except UnicodeDecodeError:
-        raise InputError(f"{path.name}: not a landmark file (not UTF-8 text; expected JSON like "
-                         '{"units": "mm", "landmarks": [{"name": ..., "position": [x, y, z]}]})') from None
+        raise InputError(
+            f"{path.name}: not a landmark file (not UTF-8 text; expected JSON like "
+            '{"units": "mm", "landmarks": [{"name": ..., "position": [x, y, z]}]})'
+        ) from None
     except json.JSONDecodeError as e:
         raise InputError(f"{path.name}: not valid JSON ({e})") from None
     try:
@@ -120,24 +143,35 @@ def landmarks_from_dict(doc) -> Landmarks:
         names.append(str(entry["name"]))
         positions.append(p)
     meta = {k: v for k, v in doc.items() if k not in ("landmarks", "units")}
-    return Landmarks(names, np.asarray(positions, np.float64).reshape(-1, 3),
-                     doc.get("units", UNKNOWN_UNITS), meta)
+    return Landmarks(
+        names,
+        np.asarray(positions, np.float64).reshape(-1, 3),
+        doc.get("units", UNKNOWN_UNITS),
+        meta,
+    )
 
 
 def landmarks_to_dict(lm: Landmarks) -> dict:
     doc = {"units": lm.units}
     doc.update({k: v for k, v in lm.meta.items() if k not in ("units", "landmarks")})
-    doc["landmarks"] = [{"name": n, "position": [round(float(x), 6) for x in p]}
-                        for n, p in zip(lm.names, lm.positions)]
+    doc["landmarks"] = [
+        {"name": n, "position": [round(float(x), 6) for x in p]}
+        for n, p in zip(lm.names, lm.positions)
+    ]
     return doc
 
 
 def write_landmarks(path: str | os.PathLike, lm: Landmarks) -> None:
     validate.instance("lm", lm, Landmarks)
-    write_atomic(Path(validate.path("path", path)), (json.dumps(landmarks_to_dict(lm), indent=1) + "\n").encode())
+    write_atomic(
+        Path(validate.path("path", path)),
+        (json.dumps(landmarks_to_dict(lm), indent=1) + "\n").encode(),
+    )
 
 
-def choose_frame(landmarks: Landmarks, surface_points: np.ndarray, frames: dict) -> tuple[str, float]:
+def choose_frame(
+    landmarks: Landmarks, surface_points: np.ndarray, frames: dict
+) -> tuple[str, float]:
     """Which of several candidate frames puts the landmarks on a scan.
 
     `frames` maps a name to a 4x4 matrix taking landmark-file coordinates into the scan's; the

@@ -4,6 +4,7 @@
 Polygons are triangulated on reading (quads along their shorter diagonal), so every mesh in the
 pipeline is a triangle mesh with float64 vertices and int32 faces.
 """
+
 from __future__ import annotations
 
 import bz2
@@ -23,10 +24,22 @@ from .outputs import write_atomic
 
 _COMPRESSION = {".gz": gzip.decompress, ".xz": lzma.decompress, ".bz2": bz2.decompress}
 _PLY_TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
-    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
-    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
 }
 
 
@@ -75,8 +88,10 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
     kind = (suffixes[:-1] if compression else suffixes)[-1:] or [""]
     kind = kind[0]
     if not kind:
-        raise InputError(f"{path}: the file name has no suffix to tell its format; Mimic reads "
-                         ".ply and .obj, optionally compressed as .gz, .xz or .bz2")
+        raise InputError(
+            f"{path}: the file name has no suffix to tell its format; Mimic reads "
+            ".ply and .obj, optionally compressed as .gz, .xz or .bz2"
+        )
     try:
         data = path.read_bytes()
     except OSError as e:
@@ -85,8 +100,9 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
         try:
             data = _COMPRESSION[compression](data)
         except (OSError, EOFError, lzma.LZMAError, zlib.error, ValueError) as e:
-            raise InputError(f"{path}: the {compression} compression is corrupt or truncated "
-                             f"({e})") from None
+            raise InputError(
+                f"{path}: the {compression} compression is corrupt or truncated " f"({e})"
+            ) from None
     meta = _read_meta(data)
     try:
         if kind == ".ply":
@@ -113,14 +129,14 @@ def _read_meta(data: bytes) -> dict:
     head = data[:4096].decode("ascii", "replace")
     meta = {}
     for line in head.splitlines():
-        if line.startswith("comment "):          # PLY
-            text = line[len("comment "):]
-        elif line.startswith("#"):               # OBJ
+        if line.startswith("comment "):  # PLY
+            text = line[len("comment ") :]
+        elif line.startswith("#"):  # OBJ
             text = line[1:].strip()
         else:
             text = ""
         if text.startswith(_META_TAG):
-            for pair in text[len(_META_TAG):].split():
+            for pair in text[len(_META_TAG) :].split():
                 key, _, value = pair.partition("=")
                 meta[key] = int(value) if value.isdigit() else value
         if line.startswith("end_header"):
@@ -131,8 +147,9 @@ def _read_meta(data: bytes) -> dict:
 def _meta_lines(mesh: Mesh) -> list[str]:
     if not mesh.meta:
         return []
-    return [_META_TAG + " " + " ".join(f"{k}={v}" for k, v in mesh.meta.items()
-                                       if " " not in str(v))]
+    return [
+        _META_TAG + " " + " ".join(f"{k}={v}" for k, v in mesh.meta.items() if " " not in str(v))
+    ]
 
 
 def write_mesh(path: str | os.PathLike, mesh: Mesh) -> None:
@@ -146,7 +163,9 @@ def write_mesh(path: str | os.PathLike, mesh: Mesh) -> None:
     elif kind == ".obj":
         payload = _obj_bytes(mesh)
     else:
-        raise InputError(f"{path.name}: can write .ply or .obj, not {kind or 'a file without suffix'}")
+        raise InputError(
+            f"{path.name}: can write .ply or .obj, not {kind or 'a file without suffix'}"
+        )
     write_atomic(path, payload)
 
 
@@ -185,8 +204,10 @@ def _split_quads(q: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     if len(q) == 0:
         return np.zeros((0, 3), np.int64)
     if q.min() < 0 or q.max() >= len(v):
-        raise InputError(f"a face refers to vertex {q.max() if q.max() >= len(v) else q.min()}, "
-                         f"outside [0, {len(v)})")
+        raise InputError(
+            f"a face refers to vertex {q.max() if q.max() >= len(v) else q.min()}, "
+            f"outside [0, {len(v)})"
+        )
     d02 = np.linalg.norm(v[q[:, 0]] - v[q[:, 2]], axis=1)
     d13 = np.linalg.norm(v[q[:, 1]] - v[q[:, 3]], axis=1)
     use02 = d02 <= d13
@@ -198,14 +219,15 @@ def _split_quads(q: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------------------------
 # PLY
 
+
 def _read_ply(data: bytes):
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
         raise InputError("not a PLY file (no 'ply' magic or no 'end_header')")
     body = end + len(b"end_header")
-    while body < len(data) and data[body:body + 1] in (b"\r", b" "):
+    while body < len(data) and data[body : body + 1] in (b"\r", b" "):
         body += 1
-    if data[body:body + 1] == b"\n":
+    if data[body : body + 1] == b"\n":
         body += 1
     fmt = None
     elements: list[tuple[str, int, list]] = []
@@ -278,7 +300,7 @@ def _read_ply_binary(buf: memoryview, elements, order: str):
             rec = np.frombuffer(buf, dtype, count, at)
             at += dtype.itemsize * count
             if name == "vertex":
-                vertices = _xyz(props, lambda c: rec[c])
+                vertices = _xyz(props, lambda c, rec=rec: rec[c])
             continue
         # An element with lists: first try "every list has the same length", then walk it.
         fixed = _fixed_list_records(buf, at, count, props, order)
@@ -297,8 +319,9 @@ def _read_ply_binary(buf: memoryview, elements, order: str):
 
 def _fixed_list_records(buf, at, count, props, order):
     if count == 0:
-        return np.zeros(0, np.dtype([(p[0], "i4", (3,)) if p[1] == "list" else (p[0], "i4")
-                                     for p in props])), 0
+        return np.zeros(
+            0, np.dtype([(p[0], "i4", (3,)) if p[1] == "list" else (p[0], "i4") for p in props])
+        ), 0
     fields, offset = [], at
     for name, kind, t, it in props:
         if kind == "scalar":
@@ -330,8 +353,11 @@ def _walk_records(buf, at, count, props, order):
         nonlocal at
         size = np.dtype(dtype).itemsize * n
         if n < 0 or at + size > len(buf):
-            raise InputError("the file ends inside an element (truncated?)" if n >= 0 else
-                             f"a list has a negative length ({n})")
+            raise InputError(
+                "the file ends inside an element (truncated?)"
+                if n >= 0
+                else f"a list has a negative length ({n})"
+            )
         out = np.frombuffer(buf, dtype, n, at)
         at += size
         return out
@@ -354,14 +380,16 @@ def _read_ply_ascii(body: bytes, elements):
     polygons: list = []
     row = 0
     for name, count, props in elements:
-        chunk = lines[row:row + count]
+        chunk = lines[row : row + count]
         if len(chunk) < count:
             raise InputError(f"the file ends inside the {name} element")
         row += count
         if name == "vertex":
             names = [p[0] for p in props]
-            table = np.array([ln.split()[:len(names)] for ln in chunk], np.float64).reshape(count, -1)
-            vertices = _xyz(props, lambda c: table[:, names.index(c)])
+            table = np.array([ln.split()[: len(names)] for ln in chunk], np.float64).reshape(
+                count, -1
+            )
+            vertices = _xyz(props, lambda c, t=table, n=names: t[:, n.index(c)])
         elif name == "face":
             key = _face_list_name(props)
             for ln in chunk:
@@ -373,18 +401,20 @@ def _read_ply_ascii(body: bytes, elements):
                         continue
                     n = int(tok[at])
                     if pname == key:
-                        polygons.append(np.array(tok[at + 1:at + 1 + n], np.int64))
+                        polygons.append(np.array(tok[at + 1 : at + 1 + n], np.int64))
                     at += 1 + n
     return vertices, polygons
 
 
 def _ply_bytes(mesh: Mesh) -> bytes:
-    header = ("ply\nformat binary_little_endian 1.0\ncomment written by Mimic\n"
-              + "".join(f"comment {line}\n" for line in _meta_lines(mesh))
-              + f"element vertex {mesh.num_vertices}\n"
-              "property double x\nproperty double y\nproperty double z\n"
-              f"element face {mesh.num_faces}\n"
-              "property list uchar int vertex_indices\nend_header\n").encode("ascii")
+    header = (
+        "ply\nformat binary_little_endian 1.0\ncomment written by Mimic\n"
+        + "".join(f"comment {line}\n" for line in _meta_lines(mesh))
+        + f"element vertex {mesh.num_vertices}\n"
+        "property double x\nproperty double y\nproperty double z\n"
+        f"element face {mesh.num_faces}\n"
+        "property list uchar int vertex_indices\nend_header\n"
+    ).encode("ascii")
     rec = np.zeros(mesh.num_faces, dtype=[("n", "u1"), ("i", "<i4", (3,))])
     rec["n"] = 3
     rec["i"] = mesh.faces
@@ -393,6 +423,7 @@ def _ply_bytes(mesh: Mesh) -> bytes:
 
 # ---------------------------------------------------------------------------------------------
 # OBJ
+
 
 def _read_obj(data: bytes):
     verts: list[list[str]] = []
@@ -428,8 +459,9 @@ def _read_with_meshio(path: Path, kind: str):
     try:
         import meshio  # optional: STL, OFF and the rest
     except ImportError:
-        raise InputError(f"can read .ply and .obj; {kind or 'no suffix'} needs meshio, which is not "
-                         "installed") from None
+        raise InputError(
+            f"can read .ply and .obj; {kind or 'no suffix'} needs meshio, which is not " "installed"
+        ) from None
     m = meshio.read(path)
     polys = [c.data for c in m.cells if c.type in ("triangle", "quad", "polygon")]
     return np.asarray(m.points, np.float64)[:, :3], (np.concatenate(polys) if polys else [])

@@ -19,6 +19,7 @@ every step. Each step is a small bound-constrained least-squares problem (K + 7 
 core solves it (fit_shape_model, native/include/mimic/shape_model_fit.h); this module reads and
 checks the model, sets the bounds and priors, and repairs folds in the result.
 """
+
 from __future__ import annotations
 
 import os
@@ -30,8 +31,8 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .landmarks import Landmarks
 from .errors import InputError
+from .landmarks import Landmarks
 
 MODEL_FORMAT = "mimic-morphable-model"
 #: A model's neutral (stored to 0.01 mm) must match its template's vertices within this (mm).
@@ -44,10 +45,10 @@ class MorphableModel:
     coefficient."""
 
     name: str
-    basis: np.ndarray                  #: (N, 3, K) float32
-    names: tuple                       #: (K,) component names
-    is_expression: np.ndarray          #: (K,) bool: an expression (else an identity mode)
-    neutral: np.ndarray                #: (N, 3) the shape the offsets are from (mm, 0.01 steps)
+    basis: np.ndarray  #: (N, 3, K) float32
+    names: tuple  #: (K,) component names
+    is_expression: np.ndarray  #: (K,) bool: an expression (else an identity mode)
+    neutral: np.ndarray  #: (N, 3) the shape the offsets are from (mm, 0.01 steps)
 
     @property
     def num_components(self) -> int:
@@ -64,20 +65,25 @@ class MorphableModel:
         return base + (self.basis.reshape(n * 3, -1) @ c.astype(np.float32)).reshape(n, 3)
 
 
-def load_model(path: str | os.PathLike, template_vertices: np.ndarray,
-               template_name: str = "given") -> MorphableModel:
+def load_model(
+    path: str | os.PathLike, template_vertices: np.ndarray, template_name: str = "given"
+) -> MorphableModel:
     """Reads a model file (see blend_files/build_model.py) and checks that it was built for these
     template vertices: as many, and its neutral their shape (a model of another head, or a
     template re-shaped after the model was made, is refused)."""
     model = _read_model(str(Path(path).resolve()))
     v = validate.points("template vertices", template_vertices)
     if len(v) != model.num_vertices:
-        raise InputError(f"morphable model {model.name!r} has {model.num_vertices} vertices, the "
-                         f"template {len(v)}")
+        raise InputError(
+            f"morphable model {model.name!r} has {model.num_vertices} vertices, the "
+            f"template {len(v)}"
+        )
     off = float(np.abs(model.neutral - v).max())
     if off > NEUTRAL_TOLERANCE_MM:
-        raise InputError(f"morphable model {model.name!r} was built for another shape than "
-                         f"template {template_name} (vertices differ by up to {off:.3g} mm)")
+        raise InputError(
+            f"morphable model {model.name!r} was built for another shape than "
+            f"template {template_name} (vertices differ by up to {off:.3g} mm)"
+        )
     return model
 
 
@@ -96,17 +102,20 @@ def _read_model(path: str) -> MorphableModel:
     if offsets.ndim != 3 or offsets.shape[1] != 3:
         raise InputError(f"{p}: offsets should be (vertices, 3, components), got {offsets.shape}")
     if not len(names) == len(kinds) == offsets.shape[2]:
-        raise InputError(f"{p}: {len(names)} names and {len(kinds)} kinds for "
-                         f"{offsets.shape[2]} components")
+        raise InputError(
+            f"{p}: {len(names)} names and {len(kinds)} kinds for " f"{offsets.shape[2]} components"
+        )
     unknown = set(str(k) for k in kinds) - {"identity", "expression"}
     if unknown:
         raise InputError(f"{p}: unknown component kinds {sorted(unknown)}")
     if neutral.shape != (offsets.shape[0], 3):
-        raise InputError(f"{p}: its neutral has {len(neutral)} vertices, its offsets "
-                         f"{offsets.shape[0]}")
+        raise InputError(
+            f"{p}: its neutral has {len(neutral)} vertices, its offsets " f"{offsets.shape[0]}"
+        )
     # float32: the model's 0.01 mm steps need no more, and it halves what each step reads.
-    return MorphableModel(name, offsets * np.float32(q), tuple(names), kinds == "expression",
-                          neutral)
+    return MorphableModel(
+        name, offsets * np.float32(q), tuple(names), kinds == "expression", neutral
+    )
 
 
 #: The prior's weight on each identity mode and on each expression, relative to one
@@ -116,36 +125,48 @@ PRIOR_WEIGHTS = {"identity": 1.0, "expression": 1.0}
 
 @dataclass
 class ModelFit:
-    vertices: np.ndarray            #: (N,3) the model's shape on the scan, template space, unfolded
-    coefficients: np.ndarray        #: (K,)
+    vertices: np.ndarray  #: (N,3) the model's shape on the scan, template space, unfolded
+    coefficients: np.ndarray  #: (K,)
     model: MorphableModel
-    rotation: np.ndarray            #: (3,3) turn after registration, about `centre`
-    translation: np.ndarray         #: (3,)
-    scale: float                    #: scale correction after registration, about `centre`
-    centre: np.ndarray              #: (3,)
-    orientation: float              #: +1 when the scan's triangles face outward, -1 inward
+    rotation: np.ndarray  #: (3,3) turn after registration, about `centre`
+    translation: np.ndarray  #: (3,)
+    scale: float  #: scale correction after registration, about `centre`
+    centre: np.ndarray  #: (3,)
+    orientation: float  #: +1 when the scan's triangles face outward, -1 inward
     folds_removed: int = 0
     iterations: list = field(default_factory=list)
 
     def as_dict(self) -> dict:
         c, m = self.coefficients, self.model
-        expressions = {n: round(float(x), 3) for n, x, e in zip(m.names, c, m.is_expression)
-                       if e and x > 0.005}
+        expressions = {
+            n: round(float(x), 3) for n, x, e in zip(m.names, c, m.is_expression) if e and x > 0.005
+        }
         angle = np.degrees(np.arccos(np.clip((np.trace(self.rotation) - 1) / 2, -1.0, 1.0)))
-        return {"model": m.name,
-                "identity": [round(float(x), 3) for x in c[~m.is_expression]],
-                "expressions": dict(sorted(expressions.items(), key=lambda kv: -kv[1])),
-                "pose_correction": {"angle_deg": float(angle),
-                                    "translation_mm": float(np.linalg.norm(self.translation)),
-                                    "scale": float(self.scale)},
-                "scan_orientation": "outward" if self.orientation > 0 else "inward (flipped)",
-                "folds_removed": self.folds_removed,
-                "iterations": list(self.iterations)}
+        return {
+            "model": m.name,
+            "identity": [round(float(x), 3) for x in c[~m.is_expression]],
+            "expressions": dict(sorted(expressions.items(), key=lambda kv: -kv[1])),
+            "pose_correction": {
+                "angle_deg": float(angle),
+                "translation_mm": float(np.linalg.norm(self.translation)),
+                "scale": float(self.scale),
+            },
+            "scan_orientation": "outward" if self.orientation > 0 else "inward (flipped)",
+            "folds_removed": self.folds_removed,
+            "iterations": list(self.iterations),
+        }
 
 
-def fit_model(model: MorphableModel, template, scan, targets: Landmarks, settings,
-              exclude=(), expressions_only: bool = False,
-              expression_scale: float = 1.0) -> ModelFit:
+def fit_model(
+    model: MorphableModel,
+    template,
+    scan,
+    targets: Landmarks,
+    settings,
+    exclude=(),
+    expressions_only: bool = False,
+    expression_scale: float = 1.0,
+) -> ModelFit:
     """Fits `model` (offsets from `template`'s vertices) to `scan` (a ScanSurface in template
     space) and the landmark `targets` (template space), by the core's fit_shape_model with
     `settings` (a core.ShapeModelFitOptions). (That the model is of this template was checked
@@ -166,13 +187,39 @@ def fit_model(model: MorphableModel, template, scan, targets: Landmarks, setting
         lower[~e] = upper[~e] = 0.0
     prior = np.where(e, PRIOR_WEIGHTS["expression"], PRIOR_WEIGHTS["identity"])
     corners, weights, positions = template.landmark_constraints(targets, exclude)
-    r = core.fit_shape_model(base, model.basis.reshape(model.num_vertices * 3, -1),
-                             np.where(e, float(expression_scale), 1.0), prior, lower, upper,
-                             template.faces, template.at(0).fitted, scan.bvh, corners, weights,
-                             positions, settings)
-    log = [{"matched": int(it.matched), "rms_plane_mm": float(it.rms_plane),
-            "landmark_rms_mm": float(it.landmark_rms), "step_mm": float(it.step)}
-           for it in r.iterations]
-    return ModelFit(np.asarray(r.vertices), np.asarray(r.coefficients), model,
-                    np.asarray(r.rotation), np.asarray(r.translation), float(r.scale),
-                    np.asarray(r.centre), float(r.orientation), 0, log)
+    r = core.fit_shape_model(
+        base,
+        model.basis.reshape(model.num_vertices * 3, -1),
+        np.where(e, float(expression_scale), 1.0),
+        prior,
+        lower,
+        upper,
+        template.faces,
+        template.at(0).fitted,
+        scan.bvh,
+        corners,
+        weights,
+        positions,
+        settings,
+    )
+    log = [
+        {
+            "matched": int(it.matched),
+            "rms_plane_mm": float(it.rms_plane),
+            "landmark_rms_mm": float(it.landmark_rms),
+            "step_mm": float(it.step),
+        }
+        for it in r.iterations
+    ]
+    return ModelFit(
+        np.asarray(r.vertices),
+        np.asarray(r.coefficients),
+        model,
+        np.asarray(r.rotation),
+        np.asarray(r.translation),
+        float(r.scale),
+        np.asarray(r.centre),
+        float(r.orientation),
+        0,
+        log,
+    )

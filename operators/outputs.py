@@ -9,13 +9,14 @@ file is left behind on failure.
 also an input (or another output), a folder, or a place that cannot be written to is refused
 then, with exit status 2, rather than after a minute of fitting.
 """
+
 from __future__ import annotations
 
 import io
 import os
 import tempfile
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Callable, Mapping
 
 from .errors import InputError, ResourceError, describe_os_error
 
@@ -23,7 +24,9 @@ from .errors import InputError, ResourceError, describe_os_error
 TEMP_PREFIX = ".mimic-tmp-"
 
 
-def write_atomic(path: str | os.PathLike, data: bytes | Callable[[io.BufferedWriter], None]) -> Path:
+def write_atomic(
+    path: str | os.PathLike, data: bytes | Callable[[io.BufferedWriter], None]
+) -> Path:
     """Writes `data` (bytes, or a function that writes to a binary file) to `path` atomically,
     creating its folder if needed. Raises ResourceError (nothing left behind) when the disk is
     full, the folder is not writable, or the memory runs out."""
@@ -61,8 +64,10 @@ def write_atomic(path: str | os.PathLike, data: bytes | Callable[[io.BufferedWri
     return path
 
 
-def check_outputs(outputs: Mapping[str, str | os.PathLike | None],
-                  inputs: Mapping[str, str | os.PathLike | None] = ()) -> dict[str, Path]:
+def check_outputs(
+    outputs: Mapping[str, str | os.PathLike | None],
+    inputs: Mapping[str, str | os.PathLike | None] = (),
+) -> dict[str, Path]:
     """Checks, before any work, that each named output (say ``{"--out": ..., "--report": ...}``)
     can be written: not a folder, not the same file as any input or as another output, and in a
     folder that exists or can be made and that this process may write to. Returns the outputs
@@ -77,13 +82,17 @@ def check_outputs(outputs: Mapping[str, str | os.PathLike | None],
             raise InputError(f"{name} {path} has no file name")
         key = _identity(path)
         if key in seen:
-            raise InputError(f"{name} and {seen[key]} are the same file ({path}); give each "
-                             "output its own name")
+            raise InputError(
+                f"{name} and {seen[key]} are the same file ({path}); give each "
+                "output its own name"
+            )
         seen[key] = name
         for in_name, in_path in ins.items():
             if _same_file(path, in_path):
-                raise InputError(f"{name} {path} is the input {in_name}: writing it would destroy "
-                                 "the input; give another output name")
+                raise InputError(
+                    f"{name} {path} is the input {in_name}: writing it would destroy "
+                    "the input; give another output name"
+                )
         folder = _nearest_existing(path.parent)
         if not folder.is_dir():
             raise InputError(f"{name} {path}: {folder} is not a folder")

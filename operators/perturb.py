@@ -1,5 +1,6 @@
 """Damaged copies of a scan, for testing how a fit copes: extra holes, outliers, reversed
 triangles, other units and poses. Deterministic for a given seed."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -37,8 +38,15 @@ def reverse_triangles(scan: Mesh) -> Mesh:
     return Mesh(scan.vertices, scan.faces[:, ::-1].copy())
 
 
-def simulated_picks(truth: np.ndarray, template, names, scan: Mesh, noise: float = 1.0,
-                    seed: int = 0, visible_within: float = 1.0):
+def simulated_picks(
+    truth: np.ndarray,
+    template,
+    names,
+    scan: Mesh,
+    noise: float = 1.0,
+    seed: int = 0,
+    visible_within: float = 1.0,
+):
     """Landmarks "as a person would pick them" on a scan whose truth is known: each named
     template landmark at its true position (`truth`, (N,3) template vertices in the scan frame),
     moved by Gaussian noise of `noise` (scan units) and snapped to the scan surface. The same
@@ -53,6 +61,8 @@ def simulated_picks(truth: np.ndarray, template, names, scan: Mesh, noise: float
     true_p = template.landmark_positions(names, truth)
     bvh = core.TriangleBvh(scan.vertices, scan.faces)
     seen = np.asarray(bvh.closest_points(true_p).distance) <= visible_within
-    picked = true_p + rng.normal(0.0, validate.scalar("noise", noise, nonnegative=True), true_p.shape)
+    picked = true_p + rng.normal(
+        0.0, validate.scalar("noise", noise, nonnegative=True), true_p.shape
+    )
     snapped = np.asarray(bvh.closest_points(picked[seen]).points)
     return Landmarks([n for n, s in zip(names, seen) if s], snapped, "mm")

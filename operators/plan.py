@@ -6,6 +6,7 @@ core.ShapeModelFitOptions, core.RejectionOptions), whose defaults live in the C+
 nowhere else. A method states only where it departs from them. The plan is written into the fit
 report, so that a report says what was run as well as what came out.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
@@ -49,33 +50,51 @@ class Method:
 
 METHODS = {
     "thesis": Method(
-        "thesis", "The thesis as written: plain Procrustes, an RBF warp with the "
+        "thesis",
+        "The thesis as written: plain Procrustes, an RBF warp with the "
         "sqrt(log10(r^2+1)) kernel on millimetres and an affine part, Loop subdivision, "
         "cylindrical projection, border smoothing (two averaging passes) and one Laplacian "
-        "smoothing (factor 0.5).", robust_registration=False, check_landmarks=False,
-        sparse="rbf", kernel="thesis", affine=True, dense="cylindrical"),
+        "smoothing (factor 0.5).",
+        robust_registration=False,
+        check_landmarks=False,
+        sparse="rbf",
+        kernel="thesis",
+        affine=True,
+        dense="cylindrical",
+    ),
     "nicp": Method(
-        "nicp", "Robust registration that names mis-picked landmarks, a biharmonic RBF warp "
+        "nicp",
+        "Robust registration that names mis-picked landmarks, a biharmonic RBF warp "
         "without linear extrapolation, non-rigid ICP with a stiffness schedule and rejection of "
         "bad matches, Loop subdivision, a snap along the scan's normals with smooth fill of "
-        "holes, and fold removal.", robust_registration=True, check_landmarks=True,
+        "holes, and fold removal.",
+        robust_registration=True,
+        check_landmarks=True,
         sparse="rbf",
         # From the person's own neutral the shape is already close: the ICP runs longer, down
         # to a looser stiffness, and the landmarks that moved hold harder (docs/fidelity.md).
-        icp_from_neutral={"stiffness": [100.0, 30.0, 10.0, 3.0, 1.0, 0.3],
-                          "iterations_per_stage": 12, "landmark_weight": 3.0}),
+        icp_from_neutral={
+            "stiffness": [100.0, 30.0, 10.0, 3.0, 1.0, 0.3],
+            "iterations_per_stage": 12,
+            "landmark_weight": 3.0,
+        },
+    ),
     "model": Method(
-        "model", "As nicp, but the template's morphable model (identity modes and expression "
+        "model",
+        "As nicp, but the template's morphable model (identity modes and expression "
         "shapes) is fitted to the landmarks and the scan's surface first, in place of the RBF "
         "warp, and the non-rigid ICP keeps that shape rather than the generic head's: the model "
         "knows where skin slides in a smile, which the surface cannot show. Fitting an "
         "expression from the person's fitted neutral, only the model's expressions are fitted, "
         "on the neutral's shape.",
-        robust_registration=True, check_landmarks=True, sparse="model",
+        robust_registration=True,
+        check_landmarks=True,
+        sparse="model",
         # The model's shape is close in shape and in correspondence: the ICP starts less stiff,
         # and the landmarks, whose picking error the model already averaged out, barely pull.
         icp={"stiffness": [10.0, 3.0, 1.0], "landmark_weight": 0.1},
-        icp_from_neutral={"stiffness": [10.0, 3.0, 1.0], "landmark_weight": 0.1}),
+        icp_from_neutral={"stiffness": [10.0, 3.0, 1.0], "landmark_weight": 0.1},
+    ),
 }
 DEFAULT_METHOD = "model"
 #: Below this many landmarks the consistency check is skipped: leave-one-out needs neighbours to
@@ -109,16 +128,31 @@ class FitPlan:
 
     def as_dict(self) -> dict:
         m = self.method
-        doc = {"method": m.name, "level": self.level, "from_neutral": self.from_neutral,
-               "stages": list(self.stages), "registration": dict(self.registration)}
+        doc = {
+            "method": m.name,
+            "level": self.level,
+            "from_neutral": self.from_neutral,
+            "stages": list(self.stages),
+            "registration": dict(self.registration),
+        }
         if self.runs("sparse"):
-            doc["sparse"] = ({"kind": "model", **self.model.as_dict()} if m.sparse == "model" else
-                             {"kind": "rbf", "kernel": m.kernel, "length_scale": m.length_scale,
-                              "regularization": m.regularization, "affine": m.affine})
+            doc["sparse"] = (
+                {"kind": "model", **self.model.as_dict()}
+                if m.sparse == "model"
+                else {
+                    "kind": "rbf",
+                    "kernel": m.kernel,
+                    "length_scale": m.length_scale,
+                    "regularization": m.regularization,
+                    "affine": m.affine,
+                }
+            )
         if self.runs("dense"):
-            doc["dense"] = ({"kind": "nicp", **_plain_options(self.icp)} if m.dense == "nicp" else
-                            {"kind": "cylindrical",
-                             "cylinder_max_distance_mm": m.cylinder_max_distance})
+            doc["dense"] = (
+                {"kind": "nicp", **_plain_options(self.icp)}
+                if m.dense == "nicp"
+                else {"kind": "cylindrical", "cylinder_max_distance_mm": m.cylinder_max_distance}
+            )
         if self.from_neutral:
             doc["landmark_motion_ramp_mm"] = list(self.landmark_motion_ramp)
         if self.runs("snap"):
@@ -145,18 +179,38 @@ def method_for(template, method: str | None) -> Method:
     return METHODS[method]
 
 
-def resolve_plan(template, *, method: str | None = None, level: int = 0,
-                 until: str = UNTIL[-1], from_neutral: bool = False, num_landmarks: int = 0,
-                 registration_landmarks=None, allow_reflection: bool = False, kernel=None,
-                 length_scale=None, regularization=None, icp=None, model=None,
-                 snap: bool = True, landmark_motion_ramp=None) -> FitPlan:
+def resolve_plan(
+    template,
+    *,
+    method: str | None = None,
+    level: int = 0,
+    until: str = UNTIL[-1],
+    from_neutral: bool = False,
+    num_landmarks: int = 0,
+    registration_landmarks=None,
+    allow_reflection: bool = False,
+    kernel=None,
+    length_scale=None,
+    regularization=None,
+    icp=None,
+    model=None,
+    snap: bool = True,
+    landmark_motion_ramp=None,
+) -> FitPlan:
     """The plan of a fit. `icp` and `model` replace the method's own settings (a
     core.NonrigidIcpOptions, a core.ShapeModelFitOptions); `kernel`, `length_scale` and
     `regularization` its warp's. From a neutral, `landmark_motion_ramp` (see
     FitOptions) says which landmark motions are picking noise."""
     m = method_for(template, method)
-    changes = {k: v for k, v in (("kernel", kernel), ("length_scale", length_scale),
-                                 ("regularization", regularization)) if v is not None}
+    changes = {
+        k: v
+        for k, v in (
+            ("kernel", kernel),
+            ("length_scale", length_scale),
+            ("regularization", regularization),
+        )
+        if v is not None
+    }
     m = replace(m, **changes)
     level = validate.integer("subdivisions", level, low=0, high=3)
     validate.choice("until", until, UNTIL)
@@ -173,22 +227,37 @@ def resolve_plan(template, *, method: str | None = None, level: int = 0,
     else:
         stages.append("refine")
     if m.sparse == "model" and "sparse" in stages and template.model_path is None:
-        raise InputError(f"template {template.name} has no morphable model: fit it with the "
-                         "nicp method (--method nicp), which needs none")
-    plan = FitPlan(m, level, bool(from_neutral), tuple(stages),
-                   {"landmarks": None if registration_landmarks is None else
-                    list(registration_landmarks), "robust": m.robust_registration,
-                    "allow_reflection": bool(allow_reflection),
-                    "check_landmarks": m.check_landmarks and num_landmarks >= MIN_LANDMARKS_TO_CHECK})
+        raise InputError(
+            f"template {template.name} has no morphable model: fit it with the "
+            "nicp method (--method nicp), which needs none"
+        )
+    plan = FitPlan(
+        m,
+        level,
+        bool(from_neutral),
+        tuple(stages),
+        {
+            "landmarks": None if registration_landmarks is None else list(registration_landmarks),
+            "robust": m.robust_registration,
+            "allow_reflection": bool(allow_reflection),
+            "check_landmarks": m.check_landmarks and num_landmarks >= MIN_LANDMARKS_TO_CHECK,
+        },
+    )
     if from_neutral:
         if landmark_motion_ramp is None:
             raise InputError("a fit from a neutral needs its landmark_motion_ramp")
         plan.landmark_motion_ramp = tuple(landmark_motion_ramp)
     if m.sparse == "model":
-        plan.model = validate.instance("model", model, core.ShapeModelFitOptions) \
-            if model is not None else core.ShapeModelFitOptions()
+        plan.model = (
+            validate.instance("model", model, core.ShapeModelFitOptions)
+            if model is not None
+            else core.ShapeModelFitOptions()
+        )
     if m.dense == "nicp":
-        plan.icp = (validate.instance("icp", icp, core.NonrigidIcpOptions) if icp is not None
-                    else core.NonrigidIcpOptions(**(m.icp_from_neutral if from_neutral else m.icp)))
+        plan.icp = (
+            validate.instance("icp", icp, core.NonrigidIcpOptions)
+            if icp is not None
+            else core.NonrigidIcpOptions(**(m.icp_from_neutral if from_neutral else m.icp))
+        )
         plan.rejection = plan.icp.rejection
     return plan

@@ -4,13 +4,14 @@ Pipeline functions take an optional ``progress`` callable, ``progress(stage, fra
 `fraction` in [0, 1] for the whole job. The command line draws a bar; Blender drives
 ``wm.progress_update``.
 """
+
 from __future__ import annotations
 
 import sys
 import time
-from typing import Callable, Optional
+from collections.abc import Callable
 
-ProgressCallback = Optional[Callable[[str, float], None]]
+ProgressCallback = Callable[[str, float], None] | None
 
 
 def report(progress: ProgressCallback, stage: str, fraction: float) -> None:

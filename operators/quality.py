@@ -1,5 +1,6 @@
 """How well a fitted head sits on its scan, without ground truth: surface distances both ways,
 the rejected matches and the folds. These go into the fit report and Blender's `fit_error`."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -8,8 +9,8 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .evaluate import error_stats
 from .errors import InputError
+from .evaluate import error_stats
 
 #: Distances beyond this (template mm) count as "no scan here" rather than as an error.
 SEARCH_RADIUS_MM = 20.0
@@ -19,9 +20,11 @@ SCAN_SAMPLES = 100_000
 
 @dataclass
 class FitQuality:
-    fit_to_scan: np.ndarray     #: (R,) template mm from each fitted vertex to the scan (inf: none near)
-    region: np.ndarray          #: (R,) the region the figures are taken over
-    scan_to_fit: np.ndarray     #: (S',) template mm from each scan vertex over the region to the fit
+    fit_to_scan: (
+        np.ndarray
+    )  #: (R,) template mm from each fitted vertex to the scan (inf: none near)
+    region: np.ndarray  #: (R,) the region the figures are taken over
+    scan_to_fit: np.ndarray  #: (S',) template mm from each scan vertex over the region to the fit
     flipped: int
     dense: dict | None
 
@@ -48,12 +51,19 @@ def _stats(d: np.ndarray) -> dict | None:
 def measure(result, region: str = "face") -> FitQuality:
     """Quality of a FitResult whose dense stage ran (it holds the scan's surface)."""
     from .fit import FitResult  # late: fit imports this module's neighbours
+
     validate.instance("result", result, FitResult)
     if result.scan_surface is None:
-        raise InputError("the fit has no dense stage, so there is no scan surface to measure "
-                         "against; fit with the dense stage (the default)")
+        raise InputError(
+            "the fit has no dense stage, so there is no scan surface to measure "
+            "against; fit with the dense stage (the default)"
+        )
     t = result.template
-    mask = t.at(result.level).region(region) if region in t.regions else np.ones(len(result.vertices), bool)
+    mask = (
+        t.at(result.level).region(region)
+        if region in t.regions
+        else np.ones(len(result.vertices), bool)
+    )
     fit_to_scan = result.scan_surface.distances(result.vertices, SEARCH_RADIUS_MM)
     # Scan to fit: every scan vertex whose closest point on the fit lies on a triangle of the
     # region (all three corners in it), and not on the fit's edge (where the scan goes on beyond
@@ -68,8 +78,13 @@ def measure(result, region: str = "face") -> FitQuality:
     in_region[ok] = mask[result.faces[tri[ok]]].all(axis=1)
     scan_to_fit = np.asarray(hits.distance)[in_region]
     flipped = core.count_flipped_triangles(t.at(result.level).rest, result.vertices, result.faces)
-    return FitQuality(fit_to_scan, mask, scan_to_fit, int(flipped),
-                      None if result.dense is None else result.dense.as_dict())
+    return FitQuality(
+        fit_to_scan,
+        mask,
+        scan_to_fit,
+        int(flipped),
+        None if result.dense is None else result.dense.as_dict(),
+    )
 
 
 def error_colours(distances: np.ndarray, full_scale_mm: float = 2.0) -> np.ndarray:

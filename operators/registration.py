@@ -5,6 +5,7 @@ down-weighted to zero and named, instead of tilting the whole head.
 The scan may be in any units: the similarity's scale is the number of template millimetres per
 scan unit, and is reported with the unit it is closest to.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -13,9 +14,9 @@ import numpy as np
 
 from . import validate
 from ._native import core
-from .landmarks import UNKNOWN_UNITS, UNITS_TO_MM, Landmarks, nearest_units
-from .template import Template
 from .errors import InputError
+from .landmarks import UNITS_TO_MM, UNKNOWN_UNITS, Landmarks, nearest_units
+from .template import Template
 
 #: A landmark is an outlier when its registration residual exceeds this many robust standard
 #: deviations of all residuals and at least this many millimetres. People differ from the
@@ -41,7 +42,8 @@ class Registration:
 
     @property
     def scale(self) -> float:
-        """Template millimetres per scan unit (includes the person's size relative to the template)."""
+        """Template millimetres per scan unit (includes the person's size relative to the
+        template)."""
         return float(self.transform.scale)
 
     @property
@@ -68,7 +70,9 @@ class Registration:
         return np.asarray(self.transform.apply(validate.points("points", points, min_rows=0)))
 
     def to_scan(self, points: np.ndarray) -> np.ndarray:
-        return np.asarray(self.transform.inverse().apply(validate.points("points", points, min_rows=0)))
+        return np.asarray(
+            self.transform.inverse().apply(validate.points("points", points, min_rows=0))
+        )
 
     def as_dict(self) -> dict:
         return {
@@ -81,9 +85,13 @@ class Registration:
             "reflected": self.reflected,
             "robust": self.robust,
             "landmarks_used": list(self.names),
-            "rms_mm": float(np.sqrt(np.average(self.residuals ** 2, weights=np.maximum(self.weights, 1e-12)))),
-            "outliers": [{"name": n, "residual_mm": float(self.residuals[self.names.index(n)])}
-                         for n in self.outliers],
+            "rms_mm": float(
+                np.sqrt(np.average(self.residuals**2, weights=np.maximum(self.weights, 1e-12)))
+            ),
+            "outliers": [
+                {"name": n, "residual_mm": float(self.residuals[self.names.index(n)])}
+                for n in self.outliers
+            ],
             "warnings": list(self.warnings),
         }
 
@@ -116,58 +124,97 @@ def planarity(points: np.ndarray) -> float:
     return float(s[-1] / s[0]) if len(s) == 3 and s[0] > 0 else 0.0
 
 
-def register(scan_landmarks: Landmarks, template: Template, *, names=None, robust: bool = True,
-             allow_scale: bool = True, allow_reflection: bool = False, weights=None,
-             outlier_sigmas: float = OUTLIER_SIGMAS, min_outlier_mm: float = MIN_OUTLIER_MM
-             ) -> Registration:
+def register(
+    scan_landmarks: Landmarks,
+    template: Template,
+    *,
+    names=None,
+    robust: bool = True,
+    allow_scale: bool = True,
+    allow_reflection: bool = False,
+    weights=None,
+    outlier_sigmas: float = OUTLIER_SIGMAS,
+    min_outlier_mm: float = MIN_OUTLIER_MM,
+) -> Registration:
     """Similarity from the scan's landmarks to the template's.
 
     `names` restricts the landmarks used (default: every landmark in the file); `weights` gives
     each used landmark a prior weight. With `robust`, Tukey-reweighted Procrustes names outliers.
     """
     if not isinstance(scan_landmarks, Landmarks):
-        raise InputError(f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}")
+        raise InputError(
+            f"`scan_landmarks` should be Landmarks, got {type(scan_landmarks).__name__}"
+        )
     validate.instance("template", template, Template)
     used = match_landmarks(scan_landmarks, template, names)
     if len(used) < MIN_LANDMARKS:
-        raise InputError(f"registration needs at least {MIN_LANDMARKS} landmarks that are not all "
-                         f"in one plane, got {len(used)}" + (f" ({', '.join(used)})" if used else "")
-                         + ": three fix a pose only up to a mirror and nothing else; place more, "
-                         "spread over the face")
+        raise InputError(
+            f"registration needs at least {MIN_LANDMARKS} landmarks that are not all "
+            f"in one plane, got {len(used)}"
+            + (f" ({', '.join(used)})" if used else "")
+            + ": three fix a pose only up to a mirror and nothing else; place more, "
+            "spread over the face"
+        )
     source = scan_landmarks.subset(used).positions
     depth = planarity(source)
     if depth < MIN_DEPTH_RATIO:
-        raise InputError(f"the {len(used)} landmarks lie nearly in one plane (their spread out of "
-                         f"it is {100 * depth:.1f}% of their width, at least "
-                         f"{100 * MIN_DEPTH_RATIO:.0f}% is needed), so they do not fix the head's "
-                         "pose and shape in depth; add one off that plane, such as the nose tip "
-                         "(ibug68_30)")
+        raise InputError(
+            f"the {len(used)} landmarks lie nearly in one plane (their spread out of "
+            f"it is {100 * depth:.1f}% of their width, at least "
+            f"{100 * MIN_DEPTH_RATIO:.0f}% is needed), so they do not fix the head's "
+            "pose and shape in depth; add one off that plane, such as the nose tip "
+            "(ibug68_30)"
+        )
     target = template.landmark_positions(used)
-    w = None if weights is None else validate.vector("weights", weights, len(used), nonnegative=True)
+    w = (
+        None
+        if weights is None
+        else validate.vector("weights", weights, len(used), nonnegative=True)
+    )
     try:
         if robust:
-            r = core.robust_procrustes(source, target, w, allow_scale=allow_scale,
-                                       allow_reflection=allow_reflection,
-                                       outlier_sigmas=validate.scalar("outlier_sigmas", outlier_sigmas, positive=True),
-                                       min_outlier_distance=validate.scalar("min_outlier_mm", min_outlier_mm, nonnegative=True),
-                                       min_scale=0.05)
+            r = core.robust_procrustes(
+                source,
+                target,
+                w,
+                allow_scale=allow_scale,
+                allow_reflection=allow_reflection,
+                outlier_sigmas=validate.scalar("outlier_sigmas", outlier_sigmas, positive=True),
+                min_outlier_distance=validate.scalar(
+                    "min_outlier_mm", min_outlier_mm, nonnegative=True
+                ),
+                min_scale=0.05,
+            )
             fitted_w, outliers = np.asarray(r.weights), [used[i] for i in r.outliers]
         else:
-            r = core.procrustes(source, target, w, allow_scale=allow_scale,
-                                allow_reflection=allow_reflection)
+            r = core.procrustes(
+                source, target, w, allow_scale=allow_scale, allow_reflection=allow_reflection
+            )
             fitted_w, outliers = (np.ones(len(used)) if w is None else w), []
     except ValueError as e:
         msg = str(e)
         if "collinear" in msg:
-            raise InputError(f"the {len(used)} landmarks are collinear (or coincide), so the head's "
-                             f"rotation is undetermined: {', '.join(used)}") from None
+            raise InputError(
+                f"the {len(used)} landmarks are collinear (or coincide), so the head's "
+                f"rotation is undetermined: {', '.join(used)}"
+            ) from None
         raise InputError(f"registration: {msg}") from None
-    reg = Registration(r.transform, used, np.asarray(r.residuals), fitted_w, outliers,
-                       scan_landmarks.units, robust, bool(r.reflected))
+    reg = Registration(
+        r.transform,
+        used,
+        np.asarray(r.residuals),
+        fitted_w,
+        outliers,
+        scan_landmarks.units,
+        robust,
+        bool(r.reflected),
+    )
     if scan_landmarks.units != UNKNOWN_UNITS:
         declared = UNITS_TO_MM[scan_landmarks.units]
         if not 0.6 < reg.scale / declared < 1.6:
-            reg.warnings.append(f"the landmark file says {scan_landmarks.units}, but the head "
-                                f"measures as {reg.detected_units} ({reg.scale:.4g} mm per unit); "
-                                "the fit uses the measured scale")
+            reg.warnings.append(
+                f"the landmark file says {scan_landmarks.units}, but the head "
+                f"measures as {reg.detected_units} ({reg.scale:.4g} mm per unit); "
+                "the fit uses the measured scale"
+            )
     return reg

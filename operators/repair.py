@@ -4,6 +4,7 @@ taken out here, whichever stage made it (the morphable model's shape, the ICP, t
 The core does the work (native/include/mimic/fold_repair.h); this module decides what each fold
 is measured against and which repair to try, and reports what changed.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -29,8 +30,9 @@ def repair_folds(vertices: np.ndarray, reference) -> Repair:
     """Folds of `vertices` against `reference` (a TemplateLevel at their level: its rest shape
     and connectivity) taken out, changing only the vertices around them."""
     uf = core.unfold(vertices, reference.rest, reference.topology)
-    return Repair(np.asarray(uf.vertices), int(uf.folded_before), int(uf.folded_after),
-                  int(np.sum(uf.moved)))
+    return Repair(
+        np.asarray(uf.vertices), int(uf.folded_before), int(uf.folded_after), int(np.sum(uf.moved))
+    )
 
 
 def repair_after_snap(unsnapped: np.ndarray, snapped: np.ndarray, reference, clock) -> Repair:
@@ -40,7 +42,13 @@ def repair_after_snap(unsnapped: np.ndarray, snapped: np.ndarray, reference, clo
     first = clock("unfold", repair_folds, snapped, reference)
     if first.folded_after == 0:
         return first
-    kept = clock("snap_folds", core.keep_unfolded_at_folds, unsnapped, snapped, reference.rest,
-                 reference.topology)
+    kept = clock(
+        "snap_folds",
+        core.keep_unfolded_at_folds,
+        unsnapped,
+        snapped,
+        reference.rest,
+        reference.topology,
+    )
     again = clock("unfold", repair_folds, np.asarray(kept), reference)
     return again if again.folded_after < first.folded_after else first

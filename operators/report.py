@@ -1,23 +1,32 @@
 """The fit report: JSON that records what a fit did and how well, for people and for scripts."""
+
 from __future__ import annotations
 
 import json
 import os
 import platform
+import time
 from pathlib import Path
 
 import numpy as np
 
-import time
-
 from ._native import core
-from .outputs import write_atomic
 from .fit import FitResult
+from .outputs import write_atomic
 from .quality import measure
 
 
-def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, landmarks_path=None,
-               output_path=None, timings_ms: dict | None = None, quality=None) -> dict:
+def fit_report(
+    result: FitResult,
+    *,
+    frame: str,
+    scan=None,
+    scan_path=None,
+    landmarks_path=None,
+    output_path=None,
+    timings_ms: dict | None = None,
+    quality=None,
+) -> dict:
     """A JSON-ready dict. `timings_ms` adds stages timed outside fit() (file reading, writing);
     `quality`, the fit's quality.measure if the caller has it already."""
     reg = result.registration
@@ -37,22 +46,34 @@ def fit_report(result: FitResult, *, frame: str, scan=None, scan_path=None, land
         "plan": result.plan.as_dict(),
         "stages": list(result.stages),
         "frame": frame,
-        "output_units": "mm" if frame == "template" else (
-            reg.declared_units if reg.declared_units != "unknown" else reg.detected_units),
-        "scan": {"path": None if scan_path is None else str(scan_path),
-                 "vertices": None if scan is None else scan.num_vertices,
-                 "faces": None if scan is None else scan.num_faces},
+        "output_units": "mm"
+        if frame == "template"
+        else (reg.declared_units if reg.declared_units != "unknown" else reg.detected_units),
+        "scan": {
+            "path": None if scan_path is None else str(scan_path),
+            "vertices": None if scan is None else scan.num_vertices,
+            "faces": None if scan is None else scan.num_faces,
+        },
         "landmarks_path": None if landmarks_path is None else str(landmarks_path),
         "landmarks_used": list(result.scan_landmarks.names),
-        "output": {"path": None if output_path is None else str(output_path),
-                   "vertices": int(len(result.vertices)), "faces": int(len(result.faces)),
-                   "subdivision_level": result.level},
-        "template": {"name": result.template.name, "vertices": result.template.num_vertices,
-                     "path": None if result.template.path is None else str(result.template.path)},
+        "output": {
+            "path": None if output_path is None else str(output_path),
+            "vertices": int(len(result.vertices)),
+            "faces": int(len(result.faces)),
+            "subdivision_level": result.level,
+        },
+        "template": {
+            "name": result.template.name,
+            "vertices": result.template.num_vertices,
+            "path": None if result.template.path is None else str(result.template.path),
+        },
         "registration": reg.as_dict(),
-        "landmark_check": None if result.landmark_check is None else {
+        "landmark_check": None
+        if result.landmark_check is None
+        else {
             "inconsistent": list(result.landmark_check.inconsistent),
-            "threshold_mm": result.landmark_check.threshold_mm},
+            "threshold_mm": result.landmark_check.threshold_mm,
+        },
         "sparse": None if result.sparse is None else result.sparse.as_dict(),
         "model": None if result.model_fit is None else result.model_fit.as_dict(),
         "dense": None if result.dense is None else result.dense.as_dict(),

@@ -12,6 +12,7 @@ A template is a folder with ``template.json`` and a mesh file::
 Landmarks sit on a vertex or at barycentric coordinates on a triangle of the (triangulated) mesh.
 Regions are vertex sets, given as half-open index ranges or as explicit vertex lists.
 """
+
 from __future__ import annotations
 
 import json
@@ -24,10 +25,10 @@ import numpy as np
 
 from . import validate
 from ._native import core
+from .errors import InputError
 from .landmarks import UNITS_TO_MM, canonical_units
 from .mesh_io import read_mesh
 from .morphable import load_model
-from .errors import InputError
 
 TEMPLATES_DIR = Path(__file__).resolve().parent.parent / "templates"
 DEFAULT_TEMPLATE = "ict_skin"
@@ -65,18 +66,25 @@ class Template:
         n = len(self.landmark_names)
         self.landmark_corners = np.asarray(self.landmark_corners, np.int64).reshape(n, 3)
         self.landmark_weights = np.asarray(self.landmark_weights, np.float64).reshape(n, 3)
-        if n and (self.landmark_corners.min() < 0 or self.landmark_corners.max() >= len(self.vertices)):
-            raise InputError(f"template {self.name}: a landmark refers to a vertex outside the mesh")
+        if n and (
+            self.landmark_corners.min() < 0 or self.landmark_corners.max() >= len(self.vertices)
+        ):
+            raise InputError(
+                f"template {self.name}: a landmark refers to a vertex outside the mesh"
+            )
         for region, m in self.regions.items():
             self.regions[region] = validate.mask(f"region {region!r}", m, len(self.vertices))
         if self.mirror is not None:
             m = np.asarray(self.mirror, np.int64)
             if m.shape != (len(self.vertices),) or m.min() < 0 or m.max() >= len(self.vertices):
-                raise InputError(f"template {self.name}: the mirror map needs one vertex index per "
-                                 "vertex")
+                raise InputError(
+                    f"template {self.name}: the mirror map needs one vertex index per " "vertex"
+                )
             if not np.array_equal(m[m], np.arange(len(m))):
-                raise InputError(f"template {self.name}: the mirror map is not an involution "
-                                 "(mirror[mirror[i]] != i)")
+                raise InputError(
+                    f"template {self.name}: the mirror map is not an involution "
+                    "(mirror[mirror[i]] != i)"
+                )
             self.mirror = m
         self._levels: dict[int, TemplateLevel] = {}
         #: per level, what the copies of Template.with_shape share (see TemplateLevel)
@@ -107,20 +115,24 @@ class Template:
         (Landmarks in template space), less those in `exclude`: the core's soft landmark terms."""
         names = [n for n in targets.names if n not in set(exclude)]
         rows = self.landmark_rows(names)
-        return (np.ascontiguousarray(self.landmark_corners[rows], np.int32),
-                np.ascontiguousarray(self.landmark_weights[rows]),
-                targets.subset(names).positions)
+        return (
+            np.ascontiguousarray(self.landmark_corners[rows], np.int32),
+            np.ascontiguousarray(self.landmark_weights[rows]),
+            targets.subset(names).positions,
+        )
 
     def morphable_model(self):
         """The template's MorphableModel (loaded once), or a clear error if it has none."""
         if self.model_path is None:
-            raise InputError(f"template {self.name} has no morphable model: fit it with the "
-                             "nicp method (--method nicp), which needs none")
+            raise InputError(
+                f"template {self.name} has no morphable model: fit it with the "
+                "nicp method (--method nicp), which needs none"
+            )
         if self._model is None:
             self._model = load_model(self.model_path, self.vertices, self.name)
         return self._model
 
-    def at(self, level: int) -> "TemplateLevel":
+    def at(self, level: int) -> TemplateLevel:
         """The template refined `level` (0-3) times, made once: see TemplateLevel."""
         level = validate.integer("subdivisions", level, low=0, high=MAX_LEVEL)
         if level not in self._levels:
@@ -128,16 +140,26 @@ class Template:
             self._levels[level] = TemplateLevel(self, level, shared)
         return self._levels[level]
 
-    def with_shape(self, vertices: np.ndarray, name: str | None = None) -> "Template":
+    def with_shape(self, vertices: np.ndarray, name: str | None = None) -> Template:
         """The same template (topology, landmarks, regions, mirror map) in another shape, such as
         a person's fitted neutral, to fit that person's expressions from. What depends on the
         topology alone (stencils, connectivity, regions, the fitted region, the mirror map) is
         shared with this template; the rest shapes are the new shape's own."""
         v = validate.points("vertices", vertices, rows=self.num_vertices)
-        other = Template(name or self.name, v, self.faces, list(self.landmark_names),
-                         self.landmark_corners, self.landmark_weights, dict(self.regions),
-                         dict(self.landmark_sets), dict(self.landmark_info), self.path,
-                         self.mirror, dict(self.region_info))
+        other = Template(
+            name or self.name,
+            v,
+            self.faces,
+            list(self.landmark_names),
+            self.landmark_corners,
+            self.landmark_weights,
+            dict(self.regions),
+            dict(self.landmark_sets),
+            dict(self.landmark_info),
+            self.path,
+            self.mirror,
+            dict(self.region_info),
+        )
         # (model_path stays None: a model is of one shape.) The fitted region comes from the
         # generic head, not the person's shape.
         if "fitted" not in self.regions:
@@ -182,8 +204,9 @@ class TemplateLevel:
     def subdivision(self):
         """The native LoopSubdivision from level 0 to this level."""
         t = self.template
-        return self._once("subdivision", lambda: core.LoopSubdivision(t.num_vertices, t.faces,
-                                                                      self.level))
+        return self._once(
+            "subdivision", lambda: core.LoopSubdivision(t.num_vertices, t.faces, self.level)
+        )
 
     @property
     def faces(self) -> np.ndarray:
@@ -223,8 +246,10 @@ class TemplateLevel:
         in, or when one is)."""
         t = self.template
         if name not in t.regions:
-            raise InputError(f"template {t.name} has no region {name!r}; it has "
-                             f"{', '.join(sorted(t.regions)) or 'none'}")
+            raise InputError(
+                f"template {t.name} has no region {name!r}; it has "
+                f"{', '.join(sorted(t.regions)) or 'none'}"
+            )
         if self.level == 0:
             return t.regions[name]
         return self._once(("region", name), lambda: self._refine_mask(t.regions[name]))
@@ -248,6 +273,7 @@ class TemplateLevel:
             rest = self.rest
             idx, _ = core.KdTree(rest).nearest(rest * np.array([-1.0, 1.0, 1.0]))
             return np.asarray(idx, np.int64)
+
         return self._once("mirror", make)
 
     def extension(self, names, distance: float):
@@ -262,18 +288,22 @@ class TemplateLevel:
             d = np.asarray(core.distance_from_region(self.topology, self.rest, region, distance))
             band = ~region & np.isfinite(d)
             return core.HarmonicExtension(self.topology, band), ~region & ~band
+
         return self._once(("extension", names, distance), make)
 
     def prepare(self) -> None:
         """Builds everything a fit at this level needs (stencils, topology, rest shape, fitted
         region). The native parts release the GIL, so a thread can do this while a fit runs."""
-        self.topology
-        self.rest
-        self.fitted
+        _ = self.topology, self.rest, self.fitted
 
 
-def scanner_visible(vertices: np.ndarray, faces: np.ndarray, *, max_angle_deg: float = 120.0,
-                    max_azimuth_deg: float = 110.0) -> np.ndarray:
+def scanner_visible(
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    *,
+    max_angle_deg: float = 120.0,
+    max_azimuth_deg: float = 110.0,
+) -> np.ndarray:
     """Vertices of a head (template space: +Y up, face toward +Z) that a cylindrical scanner in
     front of it sees: within `max_azimuth_deg` of straight ahead around the vertical axis
     through the head's bounding-box centre, the horizontal ray from the vertex away from that
@@ -295,19 +325,24 @@ def scanner_visible(vertices: np.ndarray, faces: np.ndarray, *, max_angle_deg: f
     return escapes & facing & (azimuth <= max_azimuth_deg) & (length[:, 0] > 0)
 
 
-def template_of(recorded: dict, template: "Template | None" = None,
-                default: str = DEFAULT_TEMPLATE) -> "Template":
+def template_of(
+    recorded: dict, template: Template | None = None, default: str = DEFAULT_TEMPLATE
+) -> Template:
     """The one template some fitted heads were made with. `recorded` maps each head's name to
     the template recorded on it (None where nothing is). A clear error when they disagree with
     each other, or with `template` when one is given; `default` when nothing is recorded."""
     recorded = {name: t for name, t in recorded.items() if t}
     kinds = set(recorded.values())
     if len(kinds) > 1:
-        raise InputError("the heads were fitted to different templates: " +
-                         ", ".join(f"{n} on {t}" for n, t in recorded.items()))
+        raise InputError(
+            "the heads were fitted to different templates: "
+            + ", ".join(f"{n} on {t}" for n, t in recorded.items())
+        )
     if template is not None and kinds and template.name not in kinds:
-        raise InputError(f"{', '.join(recorded)} were fitted to {kinds.pop()}, not to "
-                         f"template {template.name}")
+        raise InputError(
+            f"{', '.join(recorded)} were fitted to {kinds.pop()}, not to "
+            f"template {template.name}"
+        )
     return template or load_template(kinds.pop() if kinds else default)
 
 
@@ -327,8 +362,10 @@ def as_template(value, name: str = "template") -> Template:
         return value
     if isinstance(value, (str, os.PathLike)):
         return load_template(value)
-    raise InputError(f"`{name}` should be a Template, a template's name or path, or None; got "
-                     f"{type(value).__name__}")
+    raise InputError(
+        f"`{name}` should be a Template, a template's name or path, or None; got "
+        f"{type(value).__name__}"
+    )
 
 
 def available_templates() -> list[str]:
@@ -344,8 +381,10 @@ def _resolve(name_or_path) -> Path:
     shipped = TEMPLATES_DIR / str(name_or_path) / "template.json"
     if shipped.is_file():
         return shipped.resolve()
-    raise InputError(f"no template {str(name_or_path)!r}: not a template file or folder, and not "
-                     f"one of the shipped templates ({', '.join(available_templates()) or 'none'})")
+    raise InputError(
+        f"no template {str(name_or_path)!r}: not a template file or folder, and not "
+        f"one of the shipped templates ({', '.join(available_templates()) or 'none'})"
+    )
 
 
 @lru_cache(maxsize=8)
@@ -363,7 +402,7 @@ def _load_cached(path: str) -> Template:
 
 def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Template:
     if doc.get("format") != "mimic-template":
-        raise InputError("not a Mimic template (\"format\" should be \"mimic-template\")")
+        raise InputError('not a Mimic template ("format" should be "mimic-template")')
     units = canonical_units(doc.get("units", "mm"))
     if units not in UNITS_TO_MM:
         raise InputError("a template must declare its units")
@@ -384,14 +423,18 @@ def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Tem
         elif "triangle" in entry and "barycentric" in entry:
             t = int(entry["triangle"])
             if not 0 <= t < len(mesh.faces):
-                raise InputError(f"landmark {name!r}: triangle {t} is outside [0, {len(mesh.faces)})")
+                raise InputError(
+                    f"landmark {name!r}: triangle {t} is outside [0, {len(mesh.faces)})"
+                )
             b = np.asarray(entry["barycentric"], np.float64)
             if b.shape != (3,) or not np.all(np.isfinite(b)) or abs(b.sum() - 1.0) > 1e-6:
                 raise InputError(f"landmark {name!r}: barycentric should be 3 numbers summing to 1")
             corners.append(mesh.faces[t].tolist())
             weights.append(b.tolist())
         else:
-            raise InputError(f"landmark {name!r} needs a 'vertex', or a 'triangle' and 'barycentric'")
+            raise InputError(
+                f"landmark {name!r} needs a 'vertex', or a 'triangle' and 'barycentric'"
+            )
         names.append(name)
         info[name] = {k2: v2 for k2, v2 in entry.items() if k2 not in ("name",)}
     regions, region_info = {}, {}
@@ -411,11 +454,24 @@ def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Tem
     for set_name, members in sets.items():
         unknown = [m for m in members if m not in names]
         if unknown:
-            raise InputError(f"landmark set {set_name!r} names unknown landmarks {', '.join(unknown)}")
+            raise InputError(
+                f"landmark set {set_name!r} names unknown landmarks {', '.join(unknown)}"
+            )
     model = doc.get("model")
     if model is not None and not (folder / model).is_file():
         raise InputError(f"its morphable model {model!r} is missing from {folder}")
-    return Template(doc.get("name", folder.name), vertices, mesh.faces, names,
-                    np.asarray(corners, np.int64).reshape(-1, 3),
-                    np.asarray(weights, np.float64).reshape(-1, 3), regions, sets, info, path,
-                    doc.get("mirror"), region_info, None if model is None else folder / model)
+    return Template(
+        doc.get("name", folder.name),
+        vertices,
+        mesh.faces,
+        names,
+        np.asarray(corners, np.int64).reshape(-1, 3),
+        np.asarray(weights, np.float64).reshape(-1, 3),
+        regions,
+        sets,
+        info,
+        path,
+        doc.get("mirror"),
+        region_info,
+        None if model is None else folder / model,
+    )

@@ -11,6 +11,7 @@ inside Blender the core keeps OpenMP's default. ``OMP_NUM_THREADS``, when set, i
 
 This module must not import numpy or the core: it runs before they load.
 """
+
 from __future__ import annotations
 
 import os

@@ -4,14 +4,15 @@ handed float64 / int32 C-contiguous arrays (anything else would be copied again 
 Every check raises ``ValueError`` whose message names the argument and says what it got, e.g.
 ``ValueError("`faces` should have shape (F,3), shape is (10, 4)")``.
 """
+
 from __future__ import annotations
 
 import math
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
-from .errors import InputError
 
+from .errors import InputError
 
 #: The largest coordinate the core handles (its kMaxCoordinate): far beyond any scan in any unit.
 MAX_COORDINATE = 1e9
@@ -25,15 +26,20 @@ def points(name: str, value, *, rows: int | None = None, min_rows: int = 1) -> n
     if rows is not None and a.shape[0] != rows:
         raise InputError(f"`{name}` should have {rows} rows, it has {a.shape[0]}")
     if a.shape[0] < min_rows:
-        raise InputError(f"`{name}` is empty" if a.shape[0] == 0 else
-                         f"`{name}` needs at least {min_rows} rows, it has {a.shape[0]}")
+        raise InputError(
+            f"`{name}` is empty"
+            if a.shape[0] == 0
+            else f"`{name}` needs at least {min_rows} rows, it has {a.shape[0]}"
+        )
     _finite(name, a)
     big = np.abs(a) > MAX_COORDINATE
     if big.any():
         row = int(np.argwhere(big)[0][0])
-        raise InputError(f"`{name}` has a coordinate of {a[row][big[row]][0]:.3g} at row {row}, "
-                         f"beyond the +-{MAX_COORDINATE:.0e} Mimic handles: a stray point, or "
-                         "a wrong unit")
+        raise InputError(
+            f"`{name}` has a coordinate of {a[row][big[row]][0]:.3g} at row {row}, "
+            f"beyond the +-{MAX_COORDINATE:.0e} Mimic handles: a stray point, or "
+            "a wrong unit"
+        )
     return a
 
 
@@ -83,8 +89,15 @@ def matrix4(name: str, value) -> np.ndarray:
     return a
 
 
-def scalar(name: str, value, *, positive: bool = False, nonnegative: bool = False,
-           low: float | None = None, high: float | None = None) -> float:
+def scalar(
+    name: str,
+    value,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+) -> float:
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -137,14 +150,16 @@ def numbers(name: str, value, *, ndim: int) -> np.ndarray:
 def instance(name: str, value, cls, what: str | None = None):
     """`value` itself if it is a `cls`; else InputError naming the argument and what it got."""
     if not isinstance(value, cls):
-        raise InputError(f"`{name}` should be {what or ('a ' + cls.__name__)}, got "
-                         f"{type(value).__name__}")
+        raise InputError(
+            f"`{name}` should be {what or ('a ' + cls.__name__)}, got " f"{type(value).__name__}"
+        )
     return value
 
 
 def path(name: str, value):
     """A path-like `value` (str or os.PathLike); else InputError naming the argument."""
     import os
+
     if isinstance(value, (str, os.PathLike)) and str(value):
         return value
     raise InputError(f"`{name}` should be a file path, got {value!r}")
@@ -162,7 +177,9 @@ def _array(name: str, value, dtype) -> np.ndarray:
     try:
         return np.ascontiguousarray(value, dtype)
     except (TypeError, ValueError) as e:
-        raise InputError(f"`{name}` could not be read as {np.dtype(dtype).name} numbers: {e}") from None
+        raise InputError(
+            f"`{name}` could not be read as {np.dtype(dtype).name} numbers: {e}"
+        ) from None
 
 
 def _finite(name: str, a: np.ndarray) -> None:
@@ -170,4 +187,6 @@ def _finite(name: str, a: np.ndarray) -> None:
     if bad.any():
         where = np.argwhere(bad)[0]
         at = f"row {where[0]}" if a.ndim == 2 else f"index {where[0]}"
-        raise InputError(f"`{name}` contains NaN or infinity ({int(bad.sum())} values, first at {at})")
+        raise InputError(
+            f"`{name}` contains NaN or infinity ({int(bad.sum())} values, first at {at})"
+        )

@@ -11,6 +11,7 @@ and what to do.
 The command line, the batch and the Blender add-on all call ``judge`` on the same report, so
 they give the same verdict (the command line's exit status 3, Blender's WARNING).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -41,12 +42,16 @@ NEUTRAL_EXPRESSION_STRENGTH = 0.5
 class Verdict:
     ok: bool
     problems: list[str] = field(default_factory=list)  #: what is wrong, and what to do
-    figures: dict = field(default_factory=dict)         #: the figures the tests looked at
-    summary: str = ""                                   #: one line for a person
+    figures: dict = field(default_factory=dict)  #: the figures the tests looked at
+    summary: str = ""  #: one line for a person
 
     def as_dict(self) -> dict:
-        return {"ok": self.ok, "summary": self.summary, "problems": list(self.problems),
-                "figures": dict(self.figures)}
+        return {
+            "ok": self.ok,
+            "summary": self.summary,
+            "problems": list(self.problems),
+            "figures": dict(self.figures),
+        }
 
 
 def judge(report: dict, *, expression: str | None = None) -> Verdict:
@@ -55,8 +60,14 @@ def judge(report: dict, *, expression: str | None = None) -> Verdict:
     problems: list[str] = []
     figures: dict = {}
     landmarks = report.get("landmarks") or []
-    final = np.array([row["final_mm"] for row in landmarks
-                      if not row.get("outlier") and row.get("final_mm") is not None], float)
+    final = np.array(
+        [
+            row["final_mm"]
+            for row in landmarks
+            if not row.get("outlier") and row.get("final_mm") is not None
+        ],
+        float,
+    )
     used = len(report.get("landmarks_used") or [])
     figures["landmarks"] = used
     if len(final):
@@ -66,7 +77,8 @@ def judge(report: dict, *, expression: str | None = None) -> Verdict:
             problems.append(
                 f"the fitted head lies {figures['landmark_median_mm']:.1f} mm (median) from the "
                 f"{len(final)} landmarks, more than {LANDMARK_MEDIAN_MM:g} mm: check the picks "
-                "(or place more, spread over the face), and that the scan is this person's face")
+                "(or place more, spread over the face), and that the scan is this person's face"
+            )
 
     q = report.get("quality")
     if q:
@@ -76,18 +88,24 @@ def judge(report: dict, *, expression: str | None = None) -> Verdict:
         covered = covered_n / max(1, covered_n + missing)
         figures["face_covered"] = covered
         if covered < MIN_FACE_COVERED:
-            problems.append(f"only {100 * covered:.0f}% of the face found the scan under it: the "
-                            "scan does not show this face, or the landmarks place it elsewhere")
+            problems.append(
+                f"only {100 * covered:.0f}% of the face found the scan under it: the "
+                "scan does not show this face, or the landmarks place it elsewhere"
+            )
         s2f = q.get("scan_to_fit")
         if s2f:
             figures["scan_to_fit_median_mm"] = s2f["median"]
             if s2f["median"] > SCAN_TO_FIT_MEDIAN_MM:
-                problems.append(f"the scan lies {s2f['median']:.1f} mm (median) from the fitted "
-                                f"face, more than {SCAN_TO_FIT_MEDIAN_MM:g} mm: the head did not "
-                                "reach the scan's shape")
+                problems.append(
+                    f"the scan lies {s2f['median']:.1f} mm (median) from the fitted "
+                    f"face, more than {SCAN_TO_FIT_MEDIAN_MM:g} mm: the head did not "
+                    "reach the scan's shape"
+                )
         elif covered_n:
-            problems.append("no part of the scan lies over the fitted face: the scan is not a "
-                            "face, or the landmarks are not on it")
+            problems.append(
+                "no part of the scan lies over the fitted face: the scan is not a "
+                "face, or the landmarks are not on it"
+            )
         f2s = q.get("fit_to_scan")
         if f2s:
             # The median, not a high percentile: the face's vertices over the scan's holes
@@ -95,8 +113,10 @@ def judge(report: dict, *, expression: str | None = None) -> Verdict:
             figures["fit_to_scan_median_mm"] = f2s["median"]
             figures["fit_to_scan_p95_mm"] = f2s["p95"]
             if f2s["median"] > FIT_TO_SCAN_MEDIAN_MM:
-                problems.append(f"the fitted face lies {f2s['median']:.1f} mm (median) off the "
-                                f"scan, more than {FIT_TO_SCAN_MEDIAN_MM:g} mm")
+                problems.append(
+                    f"the fitted face lies {f2s['median']:.1f} mm (median) off the "
+                    f"scan, more than {FIT_TO_SCAN_MEDIAN_MM:g} mm"
+                )
         flipped = int(q.get("flipped_triangles", 0))
         faces = int(out.get("faces") or 0)
         figures["flipped_triangles"] = flipped
@@ -109,21 +129,26 @@ def judge(report: dict, *, expression: str | None = None) -> Verdict:
         figures["size_vs_template"] = size
         lo, hi = SIZE_RANGE
         if not lo <= size <= hi:
-            problems.append(f"the head comes out {size:.2f} times the template's size, outside "
-                            f"[{lo:g}, {hi:g}]: the landmarks' unit or placement is wrong")
+            problems.append(
+                f"the head comes out {size:.2f} times the template's size, outside "
+                f"[{lo:g}, {hi:g}]: the landmarks' unit or placement is wrong"
+            )
     for w in reg.get("warnings") or []:
         figures.setdefault("registration_warnings", []).append(w)
 
     model = report.get("model") or {}
     if expression == "neutral" and model.get("expressions"):
-        strong = sorted(k for k, v in model["expressions"].items()
-                        if v >= NEUTRAL_EXPRESSION_STRENGTH)
+        strong = sorted(
+            k for k, v in model["expressions"].items() if v >= NEUTRAL_EXPRESSION_STRENGTH
+        )
         figures["neutral_expressions_at_half"] = len(strong)
         if len(strong) >= NEUTRAL_EXPRESSIONS_LIMIT:
-            problems.append(f"on what is said to be a neutral face the model needed {len(strong)} "
-                            f"expression shapes at half strength or more ({', '.join(strong[:5])}, "
-                            "...): the head's pose or the landmarks are wrong, or the face is not "
-                            "neutral")
+            problems.append(
+                f"on what is said to be a neutral face the model needed {len(strong)} "
+                f"expression shapes at half strength or more ({', '.join(strong[:5])}, "
+                "...): the head's pose or the landmarks are wrong, or the face is not "
+                "neutral"
+            )
 
     ok = not problems
     parts = []
@@ -134,9 +159,12 @@ def judge(report: dict, *, expression: str | None = None) -> Verdict:
     if "landmark_median_mm" in figures:
         parts.append(f"{used} landmarks, median {figures['landmark_median_mm']:.2f} mm")
     figures_text = "; ".join(parts)
-    summary = (f"fitted well: {figures_text}" if ok else
-               f"fitted, but badly: {problems[0]}" + (f" (and {len(problems) - 1} more)"
-                                                      if len(problems) > 1 else ""))
+    summary = (
+        f"fitted well: {figures_text}"
+        if ok
+        else f"fitted, but badly: {problems[0]}"
+        + (f" (and {len(problems) - 1} more)" if len(problems) > 1 else "")
+    )
     return Verdict(ok, problems, figures, summary)
 
 
@@ -146,6 +174,7 @@ def _size_ratio(report: dict) -> float | None:
     template). None where the unit is unknown."""
     reg = report.get("registration") or {}
     from .landmarks import UNITS_TO_MM
+
     units = reg.get("declared_units")
     if units in UNITS_TO_MM and reg.get("scale_mm_per_scan_unit"):
         return UNITS_TO_MM[units] / reg["scale_mm_per_scan_unit"]

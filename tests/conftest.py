@@ -1,5 +1,6 @@
 """Shared set-up for the Python test tiers: the assembled add-on on sys.path, and the data the
 repository ships."""
+
 import os
 import sys
 from pathlib import Path
@@ -23,12 +24,14 @@ def run_blender(*args, timeout=300):
     """`blender -b --factory-startup -noaudio ARGS`, captured, whatever its exit status (the
     tests look at it)."""
     from mimic.operators.background import run_blender as run
+
     return run(*args, timeout=timeout, check=False, exit_code=False)
 
 
 @pytest.fixture(scope="session")
 def template():
     from mimic.operators import load_template
+
     return load_template()
 
 
@@ -37,7 +40,9 @@ class ScanData:
 
     def __init__(self, name):
         import numpy as np
-        from mimic.operators import read_landmarks, read_mesh
+
+        from mimic.operators import read_landmarks
+
         self.name = name
         self.mesh_path = SCANS / f"{name}.ply.xz"
         self.landmarks_path = SCANS / f"{name}_landmarks.json"
@@ -51,6 +56,7 @@ class ScanData:
     def mesh(self):
         if self._mesh is None:
             from mimic.operators import read_mesh
+
             self._mesh = read_mesh(self.mesh_path)
         return self._mesh
 
@@ -61,10 +67,12 @@ _cache = {}
 @pytest.fixture(scope="session")
 def scan_data():
     """scan_data("S1_neutral") -> ScanData, loaded once per session."""
+
     def load(name):
         if name not in _cache:
             _cache[name] = ScanData(name)
         return _cache[name]
+
     return load
 
 
@@ -86,7 +94,9 @@ def fitted(scan_data, template):
             if from_neutral:
                 neutral = get(name.split("_")[0] + "_neutral", method).vertices_in("scan")
             s = scan_data(name)
-            _fits[key] = fit(s.mesh, s.landmarks, template, FitOptions(method=method, neutral=neutral))
+            _fits[key] = fit(
+                s.mesh, s.landmarks, template, FitOptions(method=method, neutral=neutral)
+            )
         return _fits[key]
-    return get
 
+    return get

@@ -1,5 +1,6 @@
 """What the render scripts share inside Blender: a Workbench scene, a triangle mesh object with
 a vertex colour, and an orthographic camera facing the image plane."""
+
 import math
 
 import bpy

@@ -3,18 +3,21 @@
 Imports the fitted heads of the shipped people (HEADS_DIR/<person>_<expression>.ply, from
 `mimic fit`), adds each person's smiles to their neutral as shape keys, exchanges every smile
 between every two people, animates the first person's big smile, and saves the scene."""
+
 import os
 import sys
 
 import addon_utils
 import bpy
 
-heads_dir, out_path = (os.path.abspath(p) for p in sys.argv[sys.argv.index("--") + 1:][:2])
+heads_dir, out_path = (os.path.abspath(p) for p in sys.argv[sys.argv.index("--") + 1 :][:2])
 if addon_utils.enable("mimic", default_set=True) is None:
     sys.exit("demo: the Mimic add-on did not enable")
 bpy.ops.wm.read_homefile(use_empty=True)
 files = sorted(f for f in os.listdir(heads_dir) if f.endswith(".ply"))
-if bpy.ops.mimic.import_head(directory=heads_dir, files=[{"name": f} for f in files]) != {"FINISHED"}:
+if bpy.ops.mimic.import_head(directory=heads_dir, files=[{"name": f} for f in files]) != {
+    "FINISHED"
+}:
     sys.exit("demo: importing the heads failed")
 from mimic.blender_mesh import select_only  # noqa: E402 (the add-on, enabled above)
 

@@ -2,13 +2,16 @@
 
 Brings the scan into Blender, runs the add-on's "Fit Template to Scan" on it, and saves the
 scene: the scan and the fitted head on top of it."""
+
 import os
 import sys
 
 import addon_utils
 import bpy
 
-scan_path, landmarks_path, out_path = (os.path.abspath(p) for p in sys.argv[sys.argv.index("--") + 1:][:3])
+scan_path, landmarks_path, out_path = (
+    os.path.abspath(p) for p in sys.argv[sys.argv.index("--") + 1 :][:3]
+)
 if addon_utils.enable("mimic", default_set=True) is None:
     sys.exit("demo: the Mimic add-on did not enable")
 import mimic  # noqa: E402  (the add-on, now enabled)

@@ -9,6 +9,7 @@ the legend (the orientation colour wheel of fig. 4.6, the length scale in mm, th
 The heads are rendered by Blender in the background (Workbench, tools/render_sheets.py), once
 for all sheets; the titles and legends are drawn around the renders with matplotlib.
 """
+
 import argparse
 import json
 import os
@@ -23,16 +24,28 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", str(ROOT / "build")))
 from mimic.operators import load_template, read_mesh  # noqa: E402
-from mimic.operators.analysis import (MUSCLES, QUADRANT_COLOURS, STILL_COLOUR,  # noqa: E402
-                                      analyse_heads, head_pose, length_colours, length_scale,
-                                      maps, orientation_colours)
+from mimic.operators.analysis import (
+    MUSCLES,
+    QUADRANT_COLOURS,
+    STILL_COLOUR,  # noqa: E402
+    analyse_heads,
+    head_pose,
+    length_colours,
+    length_scale,
+    maps,
+    orientation_colours,
+)
 from mimic.operators.background import run_blender  # noqa: E402
 from mimic.operators.cli import person_and_expression  # noqa: E402
 
 VIEWS = ("front", "left", "right")
-KINDS = [("quadrants", "quadrants"), ("orientation", "orientation"),
-         ("length_absolute", "absolute length"), ("length_vertical", "vertical length"),
-         ("length_horizontal", "horizontal length")]
+KINDS = [
+    ("quadrants", "quadrants"),
+    ("orientation", "orientation"),
+    ("length_absolute", "absolute length"),
+    ("length_vertical", "vertical length"),
+    ("length_horizontal", "horizontal length"),
+]
 PLANE_NAMES = {"xy": "front plane (x, y)", "yz": "side plane (z, y)"}
 
 
@@ -48,13 +61,21 @@ def find_heads(folder: Path):
 
 def compose(render: Path, out: Path, people, expressions, title, legend, scale_mm):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     image = plt.imread(render)
     h, w = image.shape[:2]
     fig = plt.figure(figsize=(w / 100 + 1.2, h / 100 + 1.9), dpi=100)
-    ax = fig.add_axes([1.0 / (w / 100 + 1.2), 1.3 / (h / 100 + 1.9), w / 100 / (w / 100 + 1.2),
-                       h / 100 / (h / 100 + 1.9)])
+    ax = fig.add_axes(
+        [
+            1.0 / (w / 100 + 1.2),
+            1.3 / (h / 100 + 1.9),
+            w / 100 / (w / 100 + 1.2),
+            h / 100 / (h / 100 + 1.9),
+        ]
+    )
     ax.imshow(image)
     ax.set_axis_off()
     cols = len(expressions) * len(VIEWS)
@@ -66,12 +87,18 @@ def compose(render: Path, out: Path, people, expressions, title, legend, scale_m
         ax.text(-10, (r + 0.5) * h / len(people), person, ha="right", va="center", fontsize=11)
     fig.suptitle(title, fontsize=11, y=0.995)
     # The legend, bottom left.
-    lg = fig.add_axes([0.03, 0.06, 0.16, 0.9 / (h / 100 + 1.9)],
-                      projection="polar" if legend == "wheel" else None)
+    lg = fig.add_axes(
+        [0.03, 0.06, 0.16, 0.9 / (h / 100 + 1.9)], projection="polar" if legend == "wheel" else None
+    )
     if legend == "wheel":
         theta = np.radians(np.arange(0, 360, 2))
-        lg.bar(theta, np.ones_like(theta), width=np.radians(2.2), color=orientation_colours(
-            np.degrees(theta)), bottom=0.4)
+        lg.bar(
+            theta,
+            np.ones_like(theta),
+            width=np.radians(2.2),
+            color=orientation_colours(np.degrees(theta)),
+            bottom=0.4,
+        )
         lg.set_yticklabels([])
         lg.set_xticks(np.radians([0, 90, 180, 270]))
         lg.tick_params(labelsize=7, pad=-2)
@@ -101,8 +128,11 @@ def main():
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--length-scale-mm", type=float)
     ap.add_argument("--no-muscles", action="store_true")
-    ap.add_argument("--only", help="comma-separated sheet names (face_quadrants_xy, "
-                                   "zygomaticus_major_orientation_xy, ...)")
+    ap.add_argument(
+        "--only",
+        help="comma-separated sheet names (face_quadrants_xy, "
+        "zygomaticus_major_orientation_xy, ...)",
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
     template = load_template()
@@ -117,8 +147,9 @@ def main():
         neutrals[person] = v
         for e in expressions:
             if e in heads[person]:
-                analyses[person, e] = analyse_heads(n.vertices, read_mesh(heads[person][e]).vertices,
-                                                    template, neutral_meta=n.meta)
+                analyses[person, e] = analyse_heads(
+                    n.vertices, read_mesh(heads[person][e]).vertices, template, neutral_meta=n.meta
+                )
     scale = length_scale(list(analyses.values()), args.length_scale_mm)
     level = next(iter(analyses.values())).level
     face = template.at(level).region("analysis")
@@ -129,16 +160,18 @@ def main():
         tmp = Path(tmp)
         np.save(tmp / "faces.npy", faces)
         spec = {"meshes": [], "panels": [], "sheets": [], "cell_width": 260}
-        for r, person in enumerate(people):
+        for person in people:
             np.save(tmp / f"{person}.npy", neutrals[person])
-            spec["meshes"].append({"vertices": str(tmp / f"{person}.npy"),
-                                   "faces": str(tmp / "faces.npy")})
+            spec["meshes"].append(
+                {"vertices": str(tmp / f"{person}.npy"), "faces": str(tmp / "faces.npy")}
+            )
         cells = []
         for r, person in enumerate(people):
             for c, e in enumerate(expressions):
                 for k, view in enumerate(VIEWS):
-                    spec["panels"].append({"mesh": r, "view": view, "row": r,
-                                           "col": c * len(VIEWS) + k})
+                    spec["panels"].append(
+                        {"mesh": r, "view": view, "row": r, "col": c * len(VIEWS) + k}
+                    )
                     cells.append((person, e))
         grey = np.tile(STILL_COLOUR * 1.3, (len(face), 1))
         sheets = []
@@ -146,7 +179,9 @@ def main():
         for region, muscle in regions:
             for key, name in KINDS:
                 for plane in ("xy", "yz"):
-                    if muscle and (plane == "yz" or key in ("length_vertical", "length_horizontal")):
+                    if muscle and (
+                        plane == "yz" or key in ("length_vertical", "length_horizontal")
+                    ):
                         continue  # per muscle: quadrants, orientation and length, front plane
                     colour_key = f"colour_{key}_{plane}"
                     stem = f"{region}_{key}_{plane}"
@@ -162,23 +197,52 @@ def main():
                         np.save(p, rgb)
                         paths.append(str(p))
                     spec["sheets"].append({"out": str(tmp / f"{stem}.png"), "colours": paths})
-                    legend = "wheel" if key == "orientation" else (
-                        "quadrants" if key == "quadrants" else "bar")
+                    legend = (
+                        "wheel"
+                        if key == "orientation"
+                        else ("quadrants" if key == "quadrants" else "bar")
+                    )
                     where = "the face" if muscle is None else muscle.replace("_", " ")
-                    sheets.append((stem, f"{name.capitalize()} of the motion on the "
-                                   f"{PLANE_NAMES[plane]}, {where}", legend))
+                    sheets.append(
+                        (
+                            stem,
+                            f"{name.capitalize()} of the motion on the "
+                            f"{PLANE_NAMES[plane]}, {where}",
+                            legend,
+                        )
+                    )
         (tmp / "spec.json").write_text(json.dumps(spec))
         t1 = time.perf_counter()
         run_blender("--python", HERE / "render_sheets.py", "--", tmp / "spec.json")
         t2 = time.perf_counter()
         for stem, title, legend in sheets:
-            compose(tmp / f"{stem}.png", args.out / f"{stem}.png", people, expressions, title,
-                    legend, scale)
+            compose(
+                tmp / f"{stem}.png",
+                args.out / f"{stem}.png",
+                people,
+                expressions,
+                title,
+                legend,
+                scale,
+            )
     t3 = time.perf_counter()
-    print(json.dumps({"sheets": len(sheets), "people": len(people), "expressions": len(expressions),
-                      "views": len(VIEWS), "length_scale_mm": scale,
-                      "seconds": {"analysis": round(t1 - t0, 2), "render": round(t2 - t1, 2),
-                                  "compose": round(t3 - t2, 2), "total": round(t3 - t0, 2)}}))
+    print(
+        json.dumps(
+            {
+                "sheets": len(sheets),
+                "people": len(people),
+                "expressions": len(expressions),
+                "views": len(VIEWS),
+                "length_scale_mm": scale,
+                "seconds": {
+                    "analysis": round(t1 - t0, 2),
+                    "render": round(t2 - t1, 2),
+                    "compose": round(t3 - t2, 2),
+                    "total": round(t3 - t0, 2),
+                },
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

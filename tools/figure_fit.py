@@ -6,6 +6,7 @@
 The colours are those of Blender's `fit_error` attribute: blue on the scan, through green and
 yellow, red at 2 mm and beyond, grey where there is no scan within 20 mm.
 """
+
 import argparse
 import json
 import os
@@ -16,7 +17,14 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
-from mimic.operators import Mesh, fit, load_template, read_landmarks, read_mesh, write_mesh  # noqa: E402
+from mimic.operators import (  # noqa: E402
+    Mesh,
+    fit,
+    load_template,
+    read_landmarks,
+    read_mesh,
+    write_mesh,
+)
 from mimic.operators.background import run_blender  # noqa: E402
 from mimic.operators.quality import error_colours, measure  # noqa: E402
 
@@ -30,9 +38,14 @@ def main():
     ap.add_argument("--subdivisions", type=int, default=1)
     args = ap.parse_args()
     from mimic.operators import FitOptions
+
     scan = read_mesh(args.scan)
-    result = fit(scan, read_landmarks(args.landmarks), load_template(),
-                 FitOptions(subdivisions=args.subdivisions))
+    result = fit(
+        scan,
+        read_landmarks(args.landmarks),
+        load_template(),
+        FitOptions(subdivisions=args.subdivisions),
+    )
     q = measure(result)
     with tempfile.TemporaryDirectory() as tmp:
         # Everything in template space (mm, +Y up) so that the panels share one scale.
@@ -40,12 +53,19 @@ def main():
         write_mesh(os.path.join(tmp, "fit.ply"), Mesh(result.vertices, result.faces))
         np.save(os.path.join(tmp, "error.npy"), error_colours(q.fit_to_scan))
         med = q.as_dict()["fit_to_scan"]["median"]
-        panels = [{"mesh": os.path.join(tmp, "scan.ply"), "title": "scan"},
-                  {"mesh": os.path.join(tmp, "fit.ply"), "title": "fitted template",
-                   "colour": [0.72, 0.78, 0.86, 1.0]},
-                  {"mesh": os.path.join(tmp, "fit.ply"),
-                   "title": f"fit_error: median {med:.3f} mm, red at 2 mm",
-                   "colours": os.path.join(tmp, "error.npy")}]
+        panels = [
+            {"mesh": os.path.join(tmp, "scan.ply"), "title": "scan"},
+            {
+                "mesh": os.path.join(tmp, "fit.ply"),
+                "title": "fitted template",
+                "colour": [0.72, 0.78, 0.86, 1.0],
+            },
+            {
+                "mesh": os.path.join(tmp, "fit.ply"),
+                "title": f"fit_error: median {med:.3f} mm, red at 2 mm",
+                "colours": os.path.join(tmp, "error.npy"),
+            },
+        ]
         spec = {"panels": panels, "view": args.view, "width": 1800, "height": 800}
         spec_path = os.path.join(tmp, "spec.json")
         json.dump(spec, open(spec_path, "w"))

@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """Figures of a template: its regions coloured (front and side) and its landmarks with names.
 
-    tools/figure_template.py [TEMPLATE] --out-dir docs
+tools/figure_template.py [TEMPLATE] --out-dir docs
 """
+
 import argparse
 import json
 import os
@@ -18,9 +19,12 @@ from mimic.operators.background import run_blender  # noqa: E402
 
 # Muscles first (they are drawn over the broader regions), each L/R pair one colour.
 PALETTE = {
-    "orbicularis_oris": (0.85, 0.2, 0.2), "zygomaticus_major": (0.95, 0.6, 0.1),
-    "zygomaticus_minor": (0.95, 0.85, 0.2), "masseter": (0.55, 0.25, 0.7),
-    "depressor_anguli_oris": (0.2, 0.55, 0.9), "orbicularis_oculi": (0.2, 0.7, 0.4),
+    "orbicularis_oris": (0.85, 0.2, 0.2),
+    "zygomaticus_major": (0.95, 0.6, 0.1),
+    "zygomaticus_minor": (0.95, 0.85, 0.2),
+    "masseter": (0.55, 0.25, 0.7),
+    "depressor_anguli_oris": (0.2, 0.55, 0.9),
+    "orbicularis_oculi": (0.2, 0.7, 0.4),
     "frontalis": (0.6, 0.75, 0.95),
 }
 BASE = (0.88, 0.76, 0.68)
@@ -38,14 +42,25 @@ def render(spec, out):
 def label_landmarks(t, mesh_path, out):
     """Landmarks as dots, rendered by Blender; names drawn over the image by matplotlib."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     pts = t.landmark_positions()
     with tempfile.TemporaryDirectory() as tmp:
         raw = os.path.join(tmp, "dots.png")
-        render({"panels": [{"mesh": mesh_path, "title": "", "points": pts.tolist(),
-                            "point_radius": 0.004}],
-                "view": "front", "width": 2000, "height": 2000, "crop_to_face": True}, raw)
+        render(
+            {
+                "panels": [
+                    {"mesh": mesh_path, "title": "", "points": pts.tolist(), "point_radius": 0.004}
+                ],
+                "view": "front",
+                "width": 2000,
+                "height": 2000,
+                "crop_to_face": True,
+            },
+            raw,
+        )
         image = plt.imread(raw)
         where = json.load(open(raw + ".json"))["points"]
     h, w = image.shape[:2]
@@ -57,10 +72,21 @@ def label_landmarks(t, mesh_path, out):
         name = t.landmark_names[p["index"]].replace("ibug68_", "")
         x, y = p["xy"][0] * w, (1.0 - p["xy"][1]) * h
         ibug = name.isdigit()
-        ax.annotate(name, (x, y), xytext=(3, 3) if ibug else (4, -9), textcoords="offset points",
-                    fontsize=6.5 if ibug else 5.2, color="#1a237e" if ibug else "#004d40")
-    fig.text(0.01, 0.005, "iBUG-68 points by number (dark blue); Mimic's 60 further feature "
-             "points by name (green); 128 in all", fontsize=9)
+        ax.annotate(
+            name,
+            (x, y),
+            xytext=(3, 3) if ibug else (4, -9),
+            textcoords="offset points",
+            fontsize=6.5 if ibug else 5.2,
+            color="#1a237e" if ibug else "#004d40",
+        )
+    fig.text(
+        0.01,
+        0.005,
+        "iBUG-68 points by number (dark blue); Mimic's 60 further feature "
+        "points by name (green); 128 in all",
+        fontsize=9,
+    )
     fig.savefig(out, dpi=150, pil_kwargs={"optimize": True})
     plt.close(fig)
 
@@ -80,14 +106,25 @@ def main():
                 rgba[t.regions[muscle + side]] = colour + (1.0,)
         colours = os.path.join(tmp, "muscles.npy")
         np.save(colours, rgba)
-        legend = ("red orbicularis oris, orange zygomaticus major, yellow zygomaticus minor, purple "
-                  "masseter, blue depressor anguli oris, green orbicularis oculi, light blue "
-                  "frontalis (each split left and right)")
+        legend = (
+            "red orbicularis oris, orange zygomaticus major, yellow zygomaticus minor, purple "
+            "masseter, blue depressor anguli oris, green orbicularis oculi, light blue "
+            "frontalis (each split left and right)"
+        )
         views = ["front", "three_quarter", "side"]
-        render({"panels": [{"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours}
-                           for v in views],
-                "views": views, "width": 2100, "height": 1000, "caption": legend},
-               os.path.join(args.out_dir, "template_regions.png"))
+        render(
+            {
+                "panels": [
+                    {"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours}
+                    for v in views
+                ],
+                "views": views,
+                "width": 2100,
+                "height": 1000,
+                "caption": legend,
+            },
+            os.path.join(args.out_dir, "template_regions.png"),
+        )
         # The structural regions: what takes data, where it meets the generic head, the
         # analysis mask and the rigid parts.
         rgba = np.tile((0.55, 0.55, 0.58, 1.0), (t.num_vertices, 1))
@@ -97,15 +134,28 @@ def main():
         rgba[t.regions["rigid"]] = (0.3, 0.7, 0.65, 1.0)
         colours = os.path.join(tmp, "structure.npy")
         np.save(colours, rgba)
-        legend = ("orange: analysis mask (fitted); beige: rest of the fitted region; pink: border "
-                  "ring; teal: rigid (forehead, nose bridge, ears); grey: outside the fitted region")
-        render({"panels": [{"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours}
-                           for v in views],
-                "views": views, "width": 2100, "height": 1000, "caption": legend},
-               os.path.join(args.out_dir, "template_structure.png"))
+        legend = (
+            "orange: analysis mask (fitted); beige: rest of the fitted region; pink: border "
+            "ring; teal: rigid (forehead, nose bridge, ears); grey: outside the fitted region"
+        )
+        render(
+            {
+                "panels": [
+                    {"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours}
+                    for v in views
+                ],
+                "views": views,
+                "width": 2100,
+                "height": 1000,
+                "caption": legend,
+            },
+            os.path.join(args.out_dir, "template_structure.png"),
+        )
         label_landmarks(t, mesh_path, os.path.join(args.out_dir, "template_landmarks.png"))
-    print("wrote template_regions.png, template_structure.png and template_landmarks.png in",
-          args.out_dir)
+    print(
+        "wrote template_regions.png, template_structure.png and template_landmarks.png in",
+        args.out_dir,
+    )
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ then similarity ICP of the face), fitted by non-rigid ICP, and its landmarks are
 fitted head and snapped to the scan. Look at them (tools/render_views.py) before trusting them.
 This is how data/lee_perry_smith/LeePerrySmith_landmarks.json was made.
 """
+
 import argparse
 import os
 import sys
@@ -57,14 +58,24 @@ def main():
     opts.iterations_per_stage = 4
     opts.bending_weights = np.where(template.at(0).fitted, 1.0, 1000.0)
     empty = np.zeros((0, 3))
-    fit = template.nonrigid_icp().fit(x, x, surface.bvh, np.zeros((0, 3), np.int32), empty, empty,
-                                      template.at(0).fitted, opts)
+    fit = template.nonrigid_icp().fit(
+        x, x, surface.bvh, np.zeros((0, 3), np.int32), empty, empty, template.at(0).fitted, opts
+    )
     on_fit = template.landmark_positions(vertices=np.asarray(fit.vertices))
     snapped = np.asarray(surface.bvh.closest_points(on_fit).points)
     positions = (snapped - t) / s  # back to the scan's own frame and units
-    write_landmarks(args.out, Landmarks(template.landmark_names, positions, args.units,
-                                        {"source": os.path.basename(args.scan),
-                                         "placed_by": "tools/place_landmarks.py, then checked"}))
+    write_landmarks(
+        args.out,
+        Landmarks(
+            template.landmark_names,
+            positions,
+            args.units,
+            {
+                "source": os.path.basename(args.scan),
+                "placed_by": "tools/place_landmarks.py, then checked",
+            },
+        ),
+    )
     print(f"{args.out}: {len(positions)} landmarks; scale guess {s:.4g} mm per unit")
 
 

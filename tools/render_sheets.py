@@ -9,6 +9,7 @@ SPEC.json: {"meshes": [{"vertices": "v.npy", "faces": "f.npy"}, ...] (template a
             "sheets": [{"out": "a.png", "colours": ["c0.npy", ...] (one (N,3) per panel)}, ...],
             "cell_width": pixels per column}
 """
+
 import json
 import math
 import os
@@ -55,8 +56,9 @@ def main():
         v, f = meshes[p["mesh"]]
         w = to_blender(v, YAW[p["view"]])
         w -= (w.min(axis=0) + w.max(axis=0)) / 2
-        at = np.array([(p["col"] - (cols - 1) / 2) * cell_w, 0.0,
-                       -(p["row"] - (rows - 1) / 2) * cell_h])
+        at = np.array(
+            [(p["col"] - (cols - 1) / 2) * cell_w, 0.0, -(p["row"] - (rows - 1) / 2) * cell_h]
+        )
         objects.append(mesh_object(f"panel{k}", w + at, f))
     need_w, need_h = cols * cell_w, rows * cell_h
     # The image has the grid's own proportions, so that cell (row, col) is exactly the image's

@@ -49,8 +49,8 @@ double median_ms(F&& f, int runs) {
   for (int r = 0; r < runs; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     f();
-    t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                    .count());
+    t.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(t.begin(), t.end());
   return t[t.size() / 2];
@@ -188,17 +188,14 @@ int main(int argc, char** argv) {
   // Closest points: cold (no hint) and with the hints a fit gives (each query's distance found
   // before, as the snap after a dense fit has).
   Eigen::VectorXd ours_d, embree_d, embree_hinted_d;
-  const double ours_build = median_ms(
-      [&] { mimic::TriangleBvh(vertices, triangles).prepare(true, false); }, runs);
+  const double ours_build =
+      median_ms([&] { mimic::TriangleBvh(vertices, triangles).prepare(true, false); }, runs);
   mimic::TriangleBvh bvh(vertices, triangles);
   bvh.prepare(true, false);
   const double ours_query = median_ms([&] { ours_d = bvh.closest_points(queries).distance; }, runs);
   const Eigen::VectorXd hints = ours_d;
   const double ours_hinted = median_ms(
-      [&] {
-        bvh.closest_points(queries, std::numeric_limits<double>::infinity(), hints);
-      },
-      runs);
+      [&] { bvh.closest_points(queries, std::numeric_limits<double>::infinity(), hints); }, runs);
   EmbreeScene embree;
   const double embree_build = median_ms([&] { embree.build(vertices, triangles); }, runs);
   const double embree_query = median_ms(
@@ -213,8 +210,8 @@ int main(int argc, char** argv) {
   std::vector<bool> vb_hash, vb_sort;
   const double hash_ms = median_ms(
       [&] { mimic::find_boundary(vertices.rows(), triangles, bits_hash, vb_hash); }, runs);
-  const double sort_ms = median_ms(
-      [&] { boundary_by_sorting(vertices.rows(), triangles, bits_sort, vb_sort); }, runs);
+  const double sort_ms =
+      median_ms([&] { boundary_by_sorting(vertices.rows(), triangles, bits_sort, vb_sort); }, runs);
   const bool same_boundary = bits_hash == bits_sort && vb_hash == vb_sort;
 
   std::printf(

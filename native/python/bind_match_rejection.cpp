@@ -15,7 +15,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 }  // namespace
 
 void bind_match_rejection(py::module_& m) {
-  OptionsClass<RejectionOptions>(m, "RejectionOptions", "Which matches of a vertex on a scan to refuse.")
+  OptionsClass<RejectionOptions>(m, "RejectionOptions",
+                                 "Which matches of a vertex on a scan to refuse.")
       .field("max_distance", &RejectionOptions::max_distance, "farther matches are rejected")
       .field("max_normal_angle_deg", &RejectionOptions::max_normal_angle_deg,
              "larger angles between the normals are rejected")

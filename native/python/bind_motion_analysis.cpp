@@ -54,8 +54,8 @@ void bind_motion_analysis(py::module_& m) {
       .def_readonly("motion_3d", &RegionStatistics::motion_3d);
   m.def("region_statistics", &region_statistics, py::arg("analysis"), py::arg("region"),
         py::call_guard<py::gil_scoped_release>());
-  m.def("motion_symmetry", &motion_symmetry, py::arg("motion"), py::arg("mirror"),
-        py::arg("left"), py::call_guard<py::gil_scoped_release>());
+  m.def("motion_symmetry", &motion_symmetry, py::arg("motion"), py::arg("mirror"), py::arg("left"),
+        py::call_guard<py::gil_scoped_release>());
 }
 
 }  // namespace mimic::python

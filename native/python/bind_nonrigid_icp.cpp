@@ -57,8 +57,10 @@ void bind_nonrigid_icp(py::module_& m) {
              const TriangleBvh& scan, const TrianglesRef& corners, const PointsRef& weights,
              const PointsRef& targets, const Mask& candidates, const NonrigidIcpOptions& options) {
             py::gil_scoped_release release;
-            return icp.fit(initial, reference, scan, LandmarkConstraints{Eigen::MatrixXi(corners), Points(weights), Points(targets)},
-                           candidates, options);
+            return icp.fit(
+                initial, reference, scan,
+                LandmarkConstraints{Eigen::MatrixXi(corners), Points(weights), Points(targets)},
+                candidates, options);
           },
           py::arg("initial"), py::arg("reference"), py::arg("scan"), py::arg("landmark_corners"),
           py::arg("landmark_weights"), py::arg("landmark_targets"), py::arg("candidates"),

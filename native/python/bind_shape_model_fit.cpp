@@ -10,8 +10,8 @@ namespace py = pybind11;
 namespace mimic::python {
 
 void bind_shape_model_fit(py::module_& m) {
-  OptionsClass<ShapeModelFitOptions>(m, "ShapeModelFitOptions",
-                                     "The morphable-model fit's settings; the defaults are the core's.")
+  OptionsClass<ShapeModelFitOptions>(
+      m, "ShapeModelFitOptions", "The morphable-model fit's settings; the defaults are the core's.")
       .field("iterations", &ShapeModelFitOptions::iterations, "Gauss-Newton steps at most")
       .field("landmark_weight", &ShapeModelFitOptions::landmark_weight,
              "per landmark coordinate, against one point-to-plane match")
@@ -49,13 +49,15 @@ void bind_shape_model_fit(py::module_& m) {
          const TrianglesRef& corners, const PointsRef& weights, const PointsRef& targets,
          const ShapeModelFitOptions& options) {
         py::gil_scoped_release release;
-        return fit_shape_model(base, basis, column_scale, prior, lower, upper, triangles, fitted,
-                               scan, LandmarkConstraints{Eigen::MatrixXi(corners), Points(weights), Points(targets)}, options);
+        return fit_shape_model(
+            base, basis, column_scale, prior, lower, upper, triangles, fitted, scan,
+            LandmarkConstraints{Eigen::MatrixXi(corners), Points(weights), Points(targets)},
+            options);
       },
       py::arg("base"), py::arg("basis"), py::arg("column_scale"), py::arg("prior"),
-      py::arg("lower"), py::arg("upper"), py::arg("triangles"), py::arg("fitted"),
-      py::arg("scan"), py::arg("landmark_corners"), py::arg("landmark_weights"),
-      py::arg("landmark_targets"), py::arg("options"));
+      py::arg("lower"), py::arg("upper"), py::arg("triangles"), py::arg("fitted"), py::arg("scan"),
+      py::arg("landmark_corners"), py::arg("landmark_weights"), py::arg("landmark_targets"),
+      py::arg("options"));
   m.def("bounded_least_squares", &bounded_least_squares, py::arg("h"), py::arg("g"),
         py::arg("lower"), py::arg("upper"));
 }

@@ -85,8 +85,8 @@ class OptionsClass {
     cls_.def("__repr__", [fields, name](const py::object& self) {
       std::string out = name + "(";
       for (size_t i = 0; i < fields.size(); ++i) {
-        out += (i ? ", " : "") + fields[i] + "=" +
-               std::string(py::repr(self.attr(fields[i].c_str())));
+        out +=
+            (i ? ", " : "") + fields[i] + "=" + std::string(py::repr(self.attr(fields[i].c_str())));
       }
       return out + ")";
     });

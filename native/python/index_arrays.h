@@ -88,7 +88,7 @@ class IndexArrayCaster
     const char kind = dtype_kind(a);
     if (kind != 'i' && kind != 'u') {
       throw mimic::InvalidInput("vertex indices should be integers, dtype is " +
-                            std::string(py::str(a.dtype())));
+                                std::string(py::str(a.dtype())));
     }
     const int columns = Cols == Eigen::Dynamic ? -1 : Cols;
     const bool shape_ok =
@@ -104,7 +104,7 @@ class IndexArrayCaster
       const auto high = a.attr("max")().cast<long long>();
       if (low < INT_MIN || high > INT_MAX) {
         throw mimic::InvalidInput("vertex index " + std::to_string(low < INT_MIN ? low : high) +
-                              " does not fit in 32 bits");
+                                  " does not fit in 32 bits");
       }
     }
     const Eigen::Index rows = a.ndim() == 2 ? a.shape(0) : 0;
@@ -124,7 +124,7 @@ class PointsCaster : public HeldArray<mimic::Points> {
     const char kind = dtype_kind(a);
     if (kind != 'f' && kind != 'i' && kind != 'u') {
       throw mimic::InvalidInput("points should be real numbers, dtype is " +
-                            std::string(py::str(a.dtype())));
+                                std::string(py::str(a.dtype())));
     }
     const bool empty_vector = a.ndim() == 1 && a.size() == 0;
     if (!(a.ndim() == 2 && a.shape(1) == 3) && !empty_vector) {

@@ -25,7 +25,6 @@ Eigen::Matrix3d triangle_frame(const Eigen::Vector3d& a, const Eigen::Vector3d& 
   return m;
 }
 
-
 }  // namespace
 
 struct DeformationTransfer::Factor {
@@ -111,7 +110,8 @@ Points DeformationTransfer::transfer(const PointsRef& source_neutral,
                                      const PointsRef& source_expression, double intensity) const {
   const std::string where = "DeformationTransfer::transfer";
   detail::require_same_rows(target_, source_neutral, where, "the target and the source neutral");
-  detail::require_same_rows(target_, source_expression, where, "the target and the source expression");
+  detail::require_same_rows(target_, source_expression, where,
+                            "the target and the source expression");
   detail::require_finite(source_neutral, where, "source neutral");
   detail::require_finite(source_expression, where, "source expression");
   if (!std::isfinite(intensity)) throw InvalidInput(where + ": intensity must be finite");

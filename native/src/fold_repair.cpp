@@ -30,7 +30,6 @@ Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef
   return flipped;
 }
 
-
 namespace {
 
 // The triangles of `x` turned over against the reference's face normals: their count, with their
@@ -129,7 +128,6 @@ UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
   out.folded_after = best_folds;
   return out;
 }
-
 
 // Each vertex's triangles, CSR.
 struct Incidence {
@@ -242,8 +240,8 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
 }
 
 Points keep_unfolded_at_folds(const PointsRef& before, const PointsRef& after,
-                              const PointsRef& reference, const MeshTopology& topology,
-                              int rings, int rounds) {
+                              const PointsRef& reference, const MeshTopology& topology, int rings,
+                              int rounds) {
   const std::string where = __func__;
   const Eigen::Index n = topology.num_vertices();
   if (before.rows() != n || after.rows() != n || reference.rows() != n) {

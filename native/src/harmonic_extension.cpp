@@ -49,7 +49,8 @@ HarmonicExtension::HarmonicExtension(const MeshTopology& topology, const Mask& b
   if (m == 0) return;
   factor_->ldlt.compute(lhs);
   if (factor_->ldlt.info() != Eigen::Success || !(factor_->ldlt.vectorD().array() > 0.0).all()) {
-    throw InvalidInput(where + ": a part of the band touches nothing outside it, so there is "
+    throw InvalidInput(where +
+                       ": a part of the band touches nothing outside it, so there is "
                        "nothing to interpolate it from");
   }
 }
@@ -66,7 +67,8 @@ Eigen::MatrixXd HarmonicExtension::apply(const Eigen::Ref<const Eigen::MatrixXd>
   Eigen::MatrixXd out = values;
   if (unknowns_.empty()) return out;
   const Eigen::MatrixXd x = factor_->ldlt.solve(rhs_ * values);
-  for (size_t i = 0; i < unknowns_.size(); ++i) out.row(unknowns_[i]) = x.row(static_cast<Eigen::Index>(i));
+  for (size_t i = 0; i < unknowns_.size(); ++i)
+    out.row(unknowns_[i]) = x.row(static_cast<Eigen::Index>(i));
   return out;
 }
 

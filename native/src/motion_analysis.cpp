@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <array>
-#include <utility>
 #include <cmath>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mimic/errors.h"
@@ -73,11 +73,13 @@ double percentile(std::vector<double>& values, double q) {
   std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(lo), values.end());
   const double a = values[lo];
   if (hi == lo) return a;
-  const double b = *std::min_element(values.begin() + static_cast<std::ptrdiff_t>(hi), values.end());
+  const double b =
+      *std::min_element(values.begin() + static_cast<std::ptrdiff_t>(hi), values.end());
   return a + (b - a) * (at - static_cast<double>(lo));
 }
 
-LengthStatistics statistics_of(const Eigen::VectorXd& values, const std::vector<Eigen::Index>& rows) {
+LengthStatistics statistics_of(const Eigen::VectorXd& values,
+                               const std::vector<Eigen::Index>& rows) {
   LengthStatistics s;
   if (rows.empty()) return s;
   std::vector<double> v(rows.size());

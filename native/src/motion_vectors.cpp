@@ -23,7 +23,6 @@ std::pair<Points, Points> rows_in(const PointsRef& moving, const PointsRef& fixe
   return {a, b};
 }
 
-
 }  // namespace
 
 SimilarityTransform align_on_region(const PointsRef& moving, const PointsRef& fixed,

@@ -1,5 +1,5 @@
 """Fixtures of the Blender tier: a clean scene before each test, and shipped scans as objects."""
-import json
+
 import sys
 from pathlib import Path
 
@@ -37,6 +37,7 @@ def scan_object(name, convert_y_up=False, matrix=None):
     OBJ importer converts a Y-up file), made active and selected."""
     import mimic
     from mimic import blender_mesh
+
     mesh = mimic.operators.read_mesh(SCANS / f"{name}.ply.xz")
     v = blender_mesh.y_up_to_z_up(mesh.vertices) if convert_y_up else mesh.vertices
     obj = blender_mesh.new_mesh_object(name, v, mesh.faces, bpy.context.scene.collection)
@@ -53,6 +54,7 @@ def landmarks_path(name):
 
 def mesh_vertices(obj):
     from mimic.blender_mesh import coordinates
+
     return coordinates(obj.data.vertices)
 
 
@@ -61,6 +63,10 @@ def scene_state():
     return {
         "objects": sorted(o.name for o in bpy.data.objects),
         "meshes": sorted(m.name for m in bpy.data.meshes),
-        "vertices": {o.name: mesh_vertices(o).tobytes() for o in bpy.data.objects if o.type == "MESH"},
-        "active": bpy.context.view_layer.objects.active.name if bpy.context.view_layer.objects.active else None,
+        "vertices": {
+            o.name: mesh_vertices(o).tobytes() for o in bpy.data.objects if o.type == "MESH"
+        },
+        "active": bpy.context.view_layer.objects.active.name
+        if bpy.context.view_layer.objects.active
+        else None,
     }

@@ -9,15 +9,16 @@ The same file runs under the bpy module (``python tests/blender/run_in_blender.p
 window (Blender started without -b, e.g. under Xvfb), it waits for the event loop and runs the
 tests marked ``window`` (undo needs a window) inside that window's context.
 """
+
 import os
 import sys
 from pathlib import Path
 
-import bpy
 import addon_utils
+import bpy
 
 HERE = Path(__file__).resolve().parent
-argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]
 
 
 def _fail(message):
@@ -29,8 +30,10 @@ def _enable_addon():
     errors = []
     mod = addon_utils.enable("mimic", default_set=True, handle_error=lambda e: errors.append(e))
     if mod is None or errors or not hasattr(bpy.types.Scene, "mimic"):
-        _fail(f"the Mimic add-on did not enable ({errors[0] if errors else 'not found'}); "
-              f"scripts path {bpy.utils.script_path_user()}")
+        _fail(
+            f"the Mimic add-on did not enable ({errors[0] if errors else 'not found'}); "
+            f"scripts path {bpy.utils.script_path_user()}"
+        )
     if not hasattr(mod, "operators") or not hasattr(mod.operators, "_native"):
         _fail("the add-on enabled but its native module did not load")
     return mod
@@ -38,14 +41,18 @@ def _enable_addon():
 
 def _run_pytest(extra):
     import pytest
+
     sys.path.insert(0, str(HERE))
     return pytest.main([str(HERE), "-p", "no:cacheprovider", *extra, *argv])
 
 
 def main():
     mod = _enable_addon()
-    print(f"run_in_blender: Blender {bpy.app.version_string}, Python {sys.version.split()[0]}, "
-          f"add-on {mod.__file__}", flush=True)
+    print(
+        f"run_in_blender: Blender {bpy.app.version_string}, Python {sys.version.split()[0]}, "
+        f"add-on {mod.__file__}",
+        flush=True,
+    )
     windowed = not bpy.app.background and bpy.context.window_manager.windows
     if not windowed:
         sys.exit(_run_pytest(["-m", "not window"]))

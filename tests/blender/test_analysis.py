@@ -1,12 +1,12 @@
 """The Analysis panel's operators in Blender: a fitted smile analysed into colour attributes on
 its neutral, as the command line computes them; a muscle shown alone; the motion as arrows; a
 failure that leaves the scene as it was."""
+
 import json
 
 import bpy
 import numpy as np
 import pytest
-
 from conftest import SCANS, landmarks_path, scene_state
 
 MAPS = ("quadrants", "orientation", "length_absolute", "length_vertical", "length_horizontal")
@@ -15,10 +15,18 @@ MAPS = ("quadrants", "orientation", "length_absolute", "length_vertical", "lengt
 @pytest.fixture(scope="module")
 def head_files(tmp_path_factory):
     from mimic.operators.cli import main
+
     out = tmp_path_factory.mktemp("heads")
     for name in ("S1_neutral", "S1_big_smile"):
-        args = ["fit", str(SCANS / f"{name}.ply.xz"), "-l", landmarks_path(name), "-o",
-                str(out / f"{name}.ply"), "-q"]
+        args = [
+            "fit",
+            str(SCANS / f"{name}.ply.xz"),
+            "-l",
+            landmarks_path(name),
+            "-o",
+            str(out / f"{name}.ply"),
+            "-q",
+        ]
         if name != "S1_neutral":
             args += ["--neutral", str(out / "S1_neutral.ply")]
         assert main(args) == 0
@@ -30,6 +38,7 @@ def _heads(head_files):
     assert bpy.ops.mimic.import_head(directory=str(head_files), files=files) == {"FINISHED"}
     neutral, smile = bpy.data.objects["S1_neutral"], bpy.data.objects["S1_big_smile"]
     from mimic.blender_mesh import select_only
+
     select_only(bpy.context, neutral, smile)
     return neutral, smile
 
@@ -53,6 +62,7 @@ def test_an_analysis_colours_the_neutral_as_the_command_line_computes(head_files
     # The same colours as the pipeline's maps, from the files (float32 in Blender).
     from mimic.operators import read_mesh
     from mimic.operators.analysis import analyse_heads, length_scale, maps
+
     n, s = read_mesh(head_files / "S1_neutral.ply"), read_mesh(head_files / "S1_big_smile.ply")
     a = analyse_heads(n.vertices, s.vertices, neutral_meta=n.meta)
     want = maps(a, length_scale([a]))
@@ -73,6 +83,7 @@ def test_one_muscle_alone_and_its_symmetry(head_files):
     assert 0.5 < record["symmetry"] < 1.0
     # The left zygomaticus pulls up and out: Q1 on the front plane; everything outside grey.
     from mimic.operators import load_template
+
     t = load_template()
     rgba = _colours(neutral, "mimic_quadrants_xy")
     outside = ~t.regions["zygomaticus_major_L"] & ~t.regions["zygomaticus_major_R"]
@@ -96,6 +107,7 @@ def test_a_failed_analysis_leaves_the_scene_as_it_was(head_files):
     bpy.ops.mesh.primitive_uv_sphere_add()
     sphere = bpy.context.active_object
     from mimic.blender_mesh import select_only
+
     select_only(bpy.context, neutral, sphere)
     before = scene_state()
     with pytest.raises(RuntimeError, match="Sphere has 482 vertices and S1_neutral 11248"):

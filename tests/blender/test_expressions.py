@@ -1,12 +1,12 @@
 """Expressions as shape keys in Blender, end to end: heads fitted on the command line are
 imported, a person's smile becomes a shape key, it is cloned onto another person and matches the
 command line's clone, survives a save and reload, animates, and failures leave nothing behind."""
+
 import json
 
 import bpy
 import numpy as np
 import pytest
-
 from conftest import SCANS, landmarks_path, mesh_vertices, scan_object, scene_state
 
 HEADS = ("S1_neutral", "S1_big_smile", "S2_neutral", "S2_small_smile")
@@ -16,11 +16,21 @@ HEADS = ("S1_neutral", "S1_big_smile", "S2_neutral", "S2_small_smile")
 def head_files(tmp_path_factory):
     """The heads, fitted by `mimic fit` (expressions from the person's fitted neutral)."""
     from mimic.operators.cli import main
+
     out = tmp_path_factory.mktemp("heads")
     for name in HEADS:
         person, expression = name.split("_", 1)
-        args = ["fit", str(SCANS / f"{name}.ply.xz"), "-l", landmarks_path(name), "-o",
-                str(out / f"{name}.ply"), "--frame", "scan", "-q"]
+        args = [
+            "fit",
+            str(SCANS / f"{name}.ply.xz"),
+            "-l",
+            landmarks_path(name),
+            "-o",
+            str(out / f"{name}.ply"),
+            "--frame",
+            "scan",
+            "-q",
+        ]
         if expression != "neutral":
             args += ["--neutral", str(out / f"{person}_neutral.ply")]
         assert main(args) == 0
@@ -35,21 +45,25 @@ def _import(head_files, *names):
 
 def _select(active, *others):
     from mimic.blender_mesh import select_only
+
     select_only(bpy.context, active, *others)
 
 
 def _key(obj, name):
     from mimic.blender_mesh import coordinates
+
     return coordinates(obj.data.shape_keys.key_blocks[name].data)
 
 
 def _z_up(points):
     from mimic.blender_mesh import y_up_to_z_up
+
     return y_up_to_z_up(points)
 
 
 def test_import_keeps_the_heads_and_their_template(head_files):
     from mimic.operators import read_mesh
+
     n, e = _import(head_files, "S1_neutral", "S1_big_smile")
     assert n["mimic_template"] == "ict_skin" and len(n.data.vertices) == 11248
     expected = _z_up(read_mesh(head_files / "S1_neutral.ply").vertices)
@@ -59,6 +73,7 @@ def test_import_keeps_the_heads_and_their_template(head_files):
 
 def test_shape_key_clone_matches_the_command_line_and_survives_a_reload(head_files, tmp_path):
     from mimic.operators import cli, motion_vectors, read_mesh
+
     s1, s1_smile, s2 = _import(head_files, "S1_neutral", "S1_big_smile", "S2_neutral")
     # 1. The smile as a shape key of S1, stabilised, at value 0.
     _select(s1, s1_smile)
@@ -76,10 +91,22 @@ def test_shape_key_clone_matches_the_command_line_and_survives_a_reload(head_fil
     cloned = _key(s2, "big_smile from S1")
     # 3. The same as the command line's clone of the fitted files, within 1e-4 mm.
     out = tmp_path / "clone.ply"
-    assert cli.main(["clone", "--source-neutral", str(head_files / "S1_neutral.ply"),
-                     "--source-expression", str(head_files / "S1_big_smile.ply"),
-                     "--target-neutral", str(head_files / "S2_neutral.ply"),
-                     "--out", str(out)]) == 0
+    assert (
+        cli.main(
+            [
+                "clone",
+                "--source-neutral",
+                str(head_files / "S1_neutral.ply"),
+                "--source-expression",
+                str(head_files / "S1_big_smile.ply"),
+                "--target-neutral",
+                str(head_files / "S2_neutral.ply"),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     expected = _z_up(read_mesh(out).vertices)
     assert np.abs(cloned - expected).max() < 1e-4
     assert np.linalg.norm(cloned - mesh_vertices(s2), axis=1).max() > 8.0  # it smiles
@@ -90,7 +117,10 @@ def test_shape_key_clone_matches_the_command_line_and_survives_a_reload(head_fil
     s2 = bpy.data.objects["S2_neutral"]
     assert s2.data.shape_keys.key_blocks.keys() == ["Basis", "big_smile from S1"]
     assert np.array_equal(_key(s2, "big_smile from S1"), cloned)
-    assert bpy.data.objects["S1_neutral"].data.shape_keys.key_blocks.keys() == ["Basis", "big_smile"]
+    assert bpy.data.objects["S1_neutral"].data.shape_keys.key_blocks.keys() == [
+        "Basis",
+        "big_smile",
+    ]
 
 
 def test_a_keyframed_key_moves_the_face(head_files):
@@ -106,6 +136,7 @@ def test_a_keyframed_key_moves_the_face(head_files):
     def evaluated():
         scene.frame_set(scene.frame_current)
         from mimic.blender_mesh import coordinates
+
         evaluated_s1 = s1.evaluated_get(bpy.context.evaluated_depsgraph_get())
         co = coordinates(evaluated_s1.to_mesh().vertices)
         evaluated_s1.to_mesh_clear()
@@ -173,6 +204,7 @@ def test_failures_leave_the_heads_as_they_were(head_files):
 
 def test_fit_from_the_neutral_in_blender(head_files):
     from mimic.operators import read_mesh
+
     (neutral,) = _import(head_files, "S1_neutral")
     scan = scan_object("S1_big_smile")
     settings = bpy.context.scene.mimic
@@ -183,15 +215,24 @@ def test_fit_from_the_neutral_in_blender(head_files):
     info = json.loads(fitted["mimic_fit"])
     assert info["from_neutral"] == "S1_neutral"
     # S1's big smile is mouthSmile 1.0 on each side: the model finds it on the neutral.
-    assert min(info["model"]["expressions"]["mouthSmile_L"],
-               info["model"]["expressions"]["mouthSmile_R"]) > 0.8
+    assert (
+        min(
+            info["model"]["expressions"]["mouthSmile_L"],
+            info["model"]["expressions"]["mouthSmile_R"],
+        )
+        > 0.8
+    )
     assert fitted["mimic_person"] == "S1"
     # The pipeline's fit from the neutral as Blender holds it (float32, turned Z up: the fit does
     # not depend on the neutral's frame, but rounding to float32 alone moves it by up to 0.3 mm
     # here and there, where a match is accepted or rejected differently).
     from mimic.operators import FitOptions, fit, read_landmarks
-    expected = fit(read_mesh(SCANS / "S1_big_smile.ply.xz"), read_landmarks(landmarks_path("S1_big_smile")),
-                   options=FitOptions(neutral=mesh_vertices(neutral))).vertices_in("scan")
+
+    expected = fit(
+        read_mesh(SCANS / "S1_big_smile.ply.xz"),
+        read_landmarks(landmarks_path("S1_big_smile")),
+        options=FitOptions(neutral=mesh_vertices(neutral)),
+    ).vertices_in("scan")
     assert np.abs(mesh_vertices(fitted) - expected).max() < 1e-4
     cli = read_mesh(head_files / "S1_big_smile.ply").vertices
     assert np.median(np.linalg.norm(mesh_vertices(fitted) - cli, axis=1)) < 0.02
@@ -221,7 +262,10 @@ def test_undo_takes_the_shape_keys_back(head_files):
     cloned = _key(bpy.data.objects["S2_neutral"], "big_smile from S1")
     bpy.ops.ed.undo()
     assert bpy.data.objects["S2_neutral"].data.shape_keys is None
-    assert bpy.data.objects["S1_neutral"].data.shape_keys.key_blocks.keys() == ["Basis", "big_smile"]
+    assert bpy.data.objects["S1_neutral"].data.shape_keys.key_blocks.keys() == [
+        "Basis",
+        "big_smile",
+    ]
     bpy.ops.ed.undo()
     assert bpy.data.objects["S1_neutral"].data.shape_keys is None
     assert "mimic_shape_keys" not in bpy.data.objects["S1_neutral"]

@@ -1,12 +1,12 @@
 """The "Fit template to scan" operator in Blender, against the pipeline it wraps."""
+
 import json
 
 import bpy
 import numpy as np
 import pytest
-from mathutils import Matrix
-
 from conftest import SCANS, landmarks_path, mesh_vertices, scan_object, scene_state
+from mathutils import Matrix
 
 
 def test_addon_registers_its_operator_panel_and_settings():
@@ -17,7 +17,9 @@ def test_addon_registers_its_operator_panel_and_settings():
 
 
 def test_fit_creates_the_head_over_the_scan(mimic_addon):
-    matrix = Matrix.Translation((0.3, -0.2, 1.0)) @ Matrix.Rotation(0.4, 4, "Z") @ Matrix.Scale(0.001, 4)
+    matrix = (
+        Matrix.Translation((0.3, -0.2, 1.0)) @ Matrix.Rotation(0.4, 4, "Z") @ Matrix.Scale(0.001, 4)
+    )
     scan = scan_object("S2_neutral", matrix=matrix)
     bpy.context.scene.mimic.landmarks_path = landmarks_path("S2_neutral")
     assert bpy.ops.mimic.fit_template() == {"FINISHED"}
@@ -75,6 +77,7 @@ def test_a_scan_converted_to_z_up_is_recognised(mimic_addon):
     # The fitted face sits on the scan: the template's nose-tip vertex is near the picked nose tip
     # (Loop subdivision moves it slightly off the landmark it interpolated).
     from mimic.blender_mesh import y_up_to_z_up
+
     lm = mimic_addon.operators.read_landmarks(landmarks_path("S3_small_smile"))
     nose = y_up_to_z_up(lm.positions[[30]])[0]
     tip = mimic_addon.operators.load_template().landmark_corners[30, 0]

@@ -1,12 +1,12 @@
 """The generic head in Blender, landmark files as empties on a scan, and the placement session."""
+
 import json
 
 import bpy
 import numpy as np
 import pytest
+from conftest import landmarks_path, mesh_vertices, scan_object, scene_state
 from mathutils import Vector
-
-from conftest import SCANS, landmarks_path, mesh_vertices, scan_object, scene_state
 
 
 def test_add_generic_head():
@@ -18,6 +18,7 @@ def test_add_generic_head():
     assert {"face", "fitted", "zygomaticus_major_L", "masseter_R", "rigid"} <= set(groups)
     count = sum(1 for v in head.data.vertices for g in v.groups if g.group == groups["masseter_R"])
     import mimic
+
     t = mimic.operators.load_template()
     assert count == int(t.regions["masseter_R"].sum())
     assert set(groups) == set(t.regions)  # the shipped .blend is rebuilt with the template
@@ -70,7 +71,10 @@ def test_fitting_from_the_scans_empties_matches_the_file():
     bpy.context.scene.mimic.landmark_source = "AUTO"
     assert bpy.ops.mimic.fit_template() == {"FINISHED"}
     from_empties = mesh_vertices(bpy.data.objects["S3_neutral fitted.001"])
-    assert json.loads(bpy.data.objects["S3_neutral fitted.001"]["mimic_fit"])["landmark_axes"] == "empties"
+    assert (
+        json.loads(bpy.data.objects["S3_neutral fitted.001"]["mimic_fit"])["landmark_axes"]
+        == "empties"
+    )
     # The empties hold float32 positions: the fits agree to that precision, except where a match
     # or two tip over a rejection threshold.
     d = np.linalg.norm(from_empties - from_file, axis=1)
@@ -79,10 +83,12 @@ def test_fitting_from_the_scans_empties_matches_the_file():
 
 def test_placement_session_snaps_names_steps_and_cancels():
     from mimic.placement import PlacementSession
+
     scan = scan_object("S1_neutral")
     scan.location = (10.0, 0.0, 0.0)  # the ray is in world space, the landmark in the scan's
     bpy.context.view_layer.update()
     import mimic
+
     t = mimic.operators.load_template()
     names = t.landmark_sets["registration13"]
     s = PlacementSession(scan, names, {n: t.landmark_info[n]["anatomy"] for n in names})

@@ -1,7 +1,7 @@
 """Undo needs a window: these run under Xvfb (see run_in_blender.py), not with -b."""
+
 import bpy
 import pytest
-
 from conftest import landmarks_path, scan_object, scene_state
 
 

@@ -19,6 +19,7 @@ as text) in the crash folder and starts the next batch after it.
 It prints a table per entry point (calls, returned, each exception type, crashes, hangs, the
 slowest call) and exits 1 if anything crashed or hung.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -41,12 +42,13 @@ ROOT = HERE.parents[1]
 # ---------------------------------------------------------------------------------------------
 # Valid cases
 
+
 def grid(rng, m=None):
     """An m x m grid of vertices on a gently curved sheet, two triangles per cell: a surface
     with a boundary, like a scan."""
     m = m or int(rng.integers(3, 7))
     u, v = np.meshgrid(np.linspace(-1, 1, m), np.linspace(-1, 1, m))
-    z = 0.2 * (u ** 2 + v ** 2) + 0.01 * rng.standard_normal(u.shape)
+    z = 0.2 * (u**2 + v**2) + 0.01 * rng.standard_normal(u.shape)
     vertices = np.stack([u.ravel(), v.ravel(), z.ravel()], 1) * 10.0
     tris = []
     for i in range(m - 1):
@@ -58,6 +60,7 @@ def grid(rng, m=None):
 
 # ---------------------------------------------------------------------------------------------
 # Spoilers: each takes a valid argument and returns a bad (or awkward) one.
+
 
 def spoil_points(rng, a):
     a = np.array(a, np.float64)
@@ -103,9 +106,9 @@ def spoil_indices(rng, t, n):
     elif k == 2 and f:
         t[rng.integers(f), rng.integers(3)] = -1
     elif k == 3 and f:
-        t[rng.integers(f), rng.integers(3)] = rng.choice([2 ** 31 - 1, 10 ** 9, -2 ** 31])
+        t[rng.integers(f), rng.integers(3)] = rng.choice([2**31 - 1, 10**9, -(2**31)])
     elif k == 4 and f:
-        t[rng.integers(f), rng.integers(3)] = 2 ** 32 + int(rng.integers(3))  # wraps in int32
+        t[rng.integers(f), rng.integers(3)] = 2**32 + int(rng.integers(3))  # wraps in int32
     elif k == 5:
         return t.astype(np.float64) + rng.choice([0.0, 0.5])
     elif k == 6:
@@ -122,7 +125,7 @@ def spoil_indices(rng, t, n):
 
 
 def spoil_count(rng, x):
-    return int(rng.choice([0, -1, 1, 2, 2 ** 31 - 1, -2 ** 31, 10 ** 6, 10 ** 4, x]))
+    return int(rng.choice([0, -1, 1, 2, 2**31 - 1, -(2**31), 10**6, 10**4, x]))
 
 
 def spoil_scalar(rng, x):
@@ -153,6 +156,7 @@ def maybe(rng, p, spoil, value, *args):
 # One generator per entry point: (name, build(rng, core) -> callable with no arguments). The
 # callable holds its arguments so that a crash report can print them.
 
+
 def _scan(core, rng):
     v, t = grid(rng, 6)
     return core.TriangleBvh(v, t), v, t
@@ -175,30 +179,40 @@ def entries(core):
         def call():
             tr = core.SimilarityTransform(s, r, x)
             tr.apply(pts), tr.inverse().matrix()
+
         return call
 
     def e_procrustes(rng):
         a = rng.standard_normal((int(rng.integers(1, 8)), 3))
         b = maybe(rng, P, spoil_points, a @ np.diag([1, -1, 1]) + 1)
         a = maybe(rng, P, spoil_points, a)
-        w = maybe(rng, 0.5, lambda r, x: x[: int(r.integers(0, len(x) + 2))] * r.choice([1, -1, np.nan]),
-                  np.ones(len(a) if hasattr(a, "__len__") else 1))
+        w = maybe(
+            rng,
+            0.5,
+            lambda r, x: x[: int(r.integers(0, len(x) + 2))] * r.choice([1, -1, np.nan]),
+            np.ones(len(a) if hasattr(a, "__len__") else 1),
+        )
         robust = rng.random() < 0.5
         its = maybe(rng, P, spoil_count, 30)
         c = maybe(rng, P, spoil_scalar, 4.685)
 
         def call():
             if robust:
-                core.robust_procrustes(a, b, w, True, bool(rng.random() < 0.2), c, 4.0, 0.0, 1e-9, its)
+                core.robust_procrustes(
+                    a, b, w, True, bool(rng.random() < 0.2), c, 4.0, 0.0, 1e-9, its
+                )
             else:
                 core.procrustes(a, b, w, True, False)
+
         return call
 
     def e_rbf(rng):
         c = rng.standard_normal((int(rng.integers(1, 10)), 3)) * 10
         d = maybe(rng, P, spoil_points, rng.standard_normal(c.shape))
         c = maybe(rng, P, spoil_points, c)
-        kernel = str(rng.choice(core.rbf_kernel_names() + ["nope"])) if rng.random() < 0.3 else "thesis"
+        kernel = (
+            str(rng.choice(core.rbf_kernel_names() + ["nope"])) if rng.random() < 0.3 else "thesis"
+        )
         ls = maybe(rng, P, spoil_scalar, 1.0)
         reg = maybe(rng, P, spoil_scalar, 0.0)
         q = maybe(rng, P, spoil_points, rng.standard_normal((6, 3)))
@@ -207,6 +221,7 @@ def entries(core):
             w = core.RbfWarp(c, d, kernel, ls, reg, bool(rng.random() < 0.5))
             w.apply(q), w.displacement(q), w.leave_one_out_errors()
             core.rbf_kernel_value(kernel, float(ls), float(ls))
+
         return call
 
     def e_loop(rng):
@@ -218,6 +233,7 @@ def entries(core):
         def call():
             loop = core.LoopSubdivision(n, bt, level)
             loop.refine(x), loop.refine_linear(np.ones((len(v), 2)))
+
         return call
 
     def e_kdtree(rng):
@@ -230,7 +246,12 @@ def entries(core):
 
         def call():
             tree = core.KdTree(pts, leaf)
-            tree.nearest(q), tree.knn(q, k), tree.radius(np.zeros(3) if rng.random() < 0.8 else np.full(3, np.nan), r)
+            (
+                tree.nearest(q),
+                tree.knn(q, k),
+                tree.radius(np.zeros(3) if rng.random() < 0.8 else np.full(3, np.nan), r),
+            )
+
         return call
 
     def e_topology(rng):
@@ -250,6 +271,7 @@ def entries(core):
             core.border_smooth(bv, topo, region, its, width)
             core.laplacian_smooth(bv, topo, factor, its, region)
             core.taubin_smooth(bv, topo, factor, -0.53, its)
+
         return call
 
     def e_normals(rng):
@@ -260,6 +282,7 @@ def entries(core):
             core.face_normals(bv, bt)
             core.vertex_normals(bv, bt)
             core.count_flipped_triangles(bv, other, bt)
+
         return call
 
     def e_bvh(rng):
@@ -267,7 +290,12 @@ def entries(core):
         q = maybe(rng, P, spoil_points, rng.standard_normal((7, 3)) * 10)
         d = maybe(rng, P, spoil_points, np.tile([0, 0, 1.0], (7, 1)))
         md = maybe(rng, P, spoil_scalar, np.inf)
-        hints = maybe(rng, 0.2, lambda r, x: x[: int(r.integers(0, 9))] * r.choice([1, -1, np.nan]), np.ones(7))
+        hints = maybe(
+            rng,
+            0.2,
+            lambda r, x: x[: int(r.integers(0, 9))] * r.choice([1, -1, np.nan]),
+            np.ones(7),
+        )
         axis = maybe(rng, P, spoil_points, np.array([[0, 1.0, 0]]))
 
         def call():
@@ -278,6 +306,7 @@ def entries(core):
             a = np.ravel(axis) if isinstance(axis, np.ndarray) else axis
             core.cylindrical_projection(bvh, q, np.zeros(3), a, md)
             core.normal_projection(bvh, q, d, md)
+
         return call
 
     def e_matches(rng):
@@ -286,9 +315,11 @@ def entries(core):
         hits = bvh.closest_points(maybe(rng, P, spoil_points, q) if rng.random() < 0.2 else q)
         normals = maybe(rng, P, spoil_points, bvh.vertex_normals)
         md = maybe(rng, P, spoil_scalar, 2.0)
-        opts = core.RejectionOptions(max_distance=maybe(rng, P, spoil_scalar, 5.0),
-                                     max_normal_angle_deg=maybe(rng, P, spoil_scalar, 60.0),
-                                     reject_boundary=bool(rng.random() < 0.5))
+        opts = core.RejectionOptions(
+            max_distance=maybe(rng, P, spoil_scalar, 5.0),
+            max_normal_angle_deg=maybe(rng, P, spoil_scalar, 60.0),
+            reject_boundary=bool(rng.random() < 0.5),
+        )
         cand = maybe(rng, P, spoil_mask, np.ones(len(v), bool))
         topo_tris = maybe(rng, 0.2, spoil_indices, t, len(v))
         passes = maybe(rng, P, spoil_count, 30)
@@ -299,6 +330,7 @@ def entries(core):
             core.reject_matches(hits, normals, o, opts, cand)
             topo = core.MeshTopology(len(v), topo_tris)
             core.snap_to_surface(verts, topo, bvh, o, opts, cand, passes)
+
         return call
 
     def e_unfold(rng):
@@ -314,6 +346,7 @@ def entries(core):
             topo = core.MeshTopology(len(v), t)
             core.unfold(after, before, topo, rounds)
             core.keep_unfolded_at_folds(before, after, v, topo, rings, rounds)
+
         return call
 
     def e_harmonic(rng):
@@ -325,6 +358,7 @@ def entries(core):
             topo = core.MeshTopology(len(v), t)
             h = core.HarmonicExtension(topo, band)
             h.apply(values)
+
         return call
 
     def e_icp(rng):
@@ -354,6 +388,7 @@ def entries(core):
         def call():
             icp = core.NonrigidIcp(n, tris)
             icp.fit(init, ref, bvh, corners, weights, targets, cand, o)
+
         return call
 
     def e_model(rng):
@@ -362,27 +397,44 @@ def entries(core):
         k = int(rng.integers(0, 4))
         basis = rng.standard_normal((3 * len(v), k)).astype(np.float32)
         if rng.random() < P and k:
-            basis = [basis[:-1], basis.astype(np.float64), np.full_like(basis, np.nan),
-                     basis[:, :0]][int(rng.integers(4))]
-        vec = lambda x: maybe(rng, P, lambda r, a: a[: int(r.integers(0, len(a) + 2))] * r.choice([1, np.nan]), x)  # noqa: E731
+            basis = [
+                basis[:-1],
+                basis.astype(np.float64),
+                np.full_like(basis, np.nan),
+                basis[:, :0],
+            ][int(rng.integers(4))]
+        vec = lambda x: maybe(
+            rng, P, lambda r, a: a[: int(r.integers(0, len(a) + 2))] * r.choice([1, np.nan]), x
+        )  # noqa: E731
         o = core.ShapeModelFitOptions()
         o.iterations = maybe(rng, P, spoil_count, 2)
-        args = (maybe(rng, P, spoil_points, v), basis, vec(np.ones(k)), vec(np.ones(k)),
-                vec(-np.ones(k)), vec(np.ones(k)), maybe(rng, P, spoil_indices, t, len(v)),
-                maybe(rng, P, spoil_mask, np.ones(len(v), bool)), bvh,
-                maybe(rng, P, spoil_indices, np.array([[0, 1, 2]], np.int32), len(v)),
-                np.array([[1.0, 0, 0]]), v[:1])
+        args = (
+            maybe(rng, P, spoil_points, v),
+            basis,
+            vec(np.ones(k)),
+            vec(np.ones(k)),
+            vec(-np.ones(k)),
+            vec(np.ones(k)),
+            maybe(rng, P, spoil_indices, t, len(v)),
+            maybe(rng, P, spoil_mask, np.ones(len(v), bool)),
+            bvh,
+            maybe(rng, P, spoil_indices, np.array([[0, 1, 2]], np.int32), len(v)),
+            np.array([[1.0, 0, 0]]),
+            v[:1],
+        )
         h = maybe(rng, P, spoil_points, np.eye(3))
         g = maybe(rng, P, lambda r, a: a[: int(r.integers(0, 4))], np.ones(3))
 
         def call():
             try:
-                core.bounded_least_squares(h, np.ravel(g) if isinstance(g, np.ndarray) else g,
-                                           -np.ones(3), np.ones(3))
+                core.bounded_least_squares(
+                    h, np.ravel(g) if isinstance(g, np.ndarray) else g, -np.ones(3), np.ones(3)
+                )
             except (ValueError, TypeError):
                 pass
             core.bounded_least_squares(np.zeros((0, 0)), np.zeros(0), np.zeros(0), np.zeros(0))
             core.fit_shape_model(*args, o)
+
         return call
 
     def e_expression(rng):
@@ -398,10 +450,17 @@ def entries(core):
             core.align_on_region(nv, ev, region, bool(rng.random() < 0.5))
             core.motion_vectors(nv, ev, region, bool(rng.random() < 0.5))
             topo = core.MeshTopology(len(v), t)
-            core.clone_thesis(nv, ev - v if isinstance(ev, np.ndarray) and ev.shape == v.shape else ev,
-                              ev, topo, intensity, 0.5)
+            core.clone_thesis(
+                nv,
+                ev - v if isinstance(ev, np.ndarray) and ev.shape == v.shape else ev,
+                ev,
+                topo,
+                intensity,
+                0.5,
+            )
             dt = core.DeformationTransfer(nv, tris, region, w, 0.0)
             dt.transfer(v, ev, intensity)
+
         return call
 
     def e_analysis(rng):
@@ -411,14 +470,18 @@ def entries(core):
         region = maybe(rng, P, spoil_mask, v[:, 0] > 0)
         mirror = np.arange(len(v))[::-1].copy()
         if rng.random() < P:
-            mirror = maybe(rng, 1.0, spoil_indices, mirror[:, None].repeat(3, 1), len(v))[:, 0] \
-                if rng.random() < 0.5 else mirror[: int(rng.integers(0, len(v)))]
+            mirror = (
+                maybe(rng, 1.0, spoil_indices, mirror[:, None].repeat(3, 1), len(v))[:, 0]
+                if rng.random() < 0.5
+                else mirror[: int(rng.integers(0, len(v)))]
+            )
 
         def call():
             o = core.MotionAnalysisOptions(*opts)
             a = core.analyse_motion(motion, o)
             core.region_statistics(a, region)
             core.motion_symmetry(motion, np.asarray(mirror), region)
+
         return call
 
     return {name[2:]: fn for name, fn in locals().items() if name.startswith("e_")}
@@ -427,12 +490,14 @@ def entries(core):
 # ---------------------------------------------------------------------------------------------
 # The child: runs calls [start, stop) of one seed, writing each case's number before it runs.
 
+
 def child(seed: int, start: int, stop: int, progress: str) -> None:
     """Runs calls [start, stop) of `seed`. Before each call it writes "i entry" to `progress`,
     after it "i entry outcome seconds", line-buffered, so that the parent knows every outcome
     and, when the child dies, the call that killed it."""
     sys.path.insert(0, str(Path(os.environ.get("MIMIC_BUILD_DIR", ROOT / "build"))))
     from mimic import _core as core
+
     table = entries(core)
     names = sorted(table)
     with open(progress, "a", buffering=1) as log:
@@ -454,6 +519,7 @@ def describe(seed: int, i: int) -> str:
     """The arguments of call i of `seed`, as text, for a crash report."""
     sys.path.insert(0, str(Path(os.environ.get("MIMIC_BUILD_DIR", ROOT / "build"))))
     from mimic import _core as core
+
     rng = np.random.default_rng([seed, i])
     names = sorted(entries(core))
     name = names[int(rng.integers(len(names)))]
@@ -468,8 +534,11 @@ def describe(seed: int, i: int) -> str:
             continue
         if var in ("core", "rng"):
             continue
-        if hasattr(value, "__class__") and type(value).__module__.endswith("_core") and \
-                not callable(value):
+        if (
+            hasattr(value, "__class__")
+            and type(value).__module__.endswith("_core")
+            and not callable(value)
+        ):
             fields = {k: getattr(value, k) for k in dir(value) if not k.startswith("_")}
             value = f"{type(value).__name__}({fields})"
         parts.append(f"{var} = {value if isinstance(value, str) else repr(value)}")
@@ -478,6 +547,7 @@ def describe(seed: int, i: int) -> str:
 
 # ---------------------------------------------------------------------------------------------
 # The parent: batches in child processes, crashes and hangs recorded.
+
 
 def run_batch(seed, start, stop, hang_seconds, crash_dir):
     """Runs calls [start, stop); returns (counts, slowest, problems) where problems lists
@@ -490,9 +560,12 @@ def run_batch(seed, start, stop, hang_seconds, crash_dir):
         while start < stop:
             open(progress, "w").close()
             env = dict(os.environ, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
-            p = subprocess.Popen([sys.executable, __file__, "--child", str(seed), str(start),
-                                  str(stop), progress], env=env,
-                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+            p = subprocess.Popen(
+                [sys.executable, __file__, "--child", str(seed), str(start), str(stop), progress],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE,
+            )
             size, last_change, kind = -1, time.monotonic(), None
             while True:
                 try:
@@ -529,7 +602,8 @@ def run_batch(seed, start, stop, hang_seconds, crash_dir):
             crash_dir.mkdir(parents=True, exist_ok=True)
             (crash_dir / f"{kind.split()[0]}-seed{seed}-call{i}.txt").write_text(
                 f"{kind}\npython3 {Path(__file__).name} --replay {seed} {i}\n\n"
-                f"{describe(seed, i)}\n\nstderr:\n{stderr[-4000:]}\n")
+                f"{describe(seed, i)}\n\nstderr:\n{stderr[-4000:]}\n"
+            )
             start = i + 1
     return counts, slowest, problems
 
@@ -544,8 +618,13 @@ def main(argv=None) -> int:
     ap.add_argument("--crash-dir", type=Path, default=HERE / "crashes")
     ap.add_argument("--json", type=Path, help="also write the table here")
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
-    ap.add_argument("--replay", nargs=2, type=int, metavar=("SEED", "CALL"),
-                    help="print call CALL of SEED and run it in this process")
+    ap.add_argument(
+        "--replay",
+        nargs=2,
+        type=int,
+        metavar=("SEED", "CALL"),
+        help="print call CALL of SEED and run it in this process",
+    )
     args = ap.parse_args(argv)
     if args.child:
         seed, start, stop, progress = args.child
@@ -558,8 +637,10 @@ def main(argv=None) -> int:
         return 0
 
     t0 = time.monotonic()
-    batches = [(args.seed, s, min(s + args.batch, args.calls), args.hang_seconds, args.crash_dir)
-               for s in range(0, args.calls, args.batch)]
+    batches = [
+        (args.seed, s, min(s + args.batch, args.calls), args.hang_seconds, args.crash_dir)
+        for s in range(0, args.calls, args.batch)
+    ]
     if args.jobs > 1:
         with mp.Pool(args.jobs) as pool:
             parts = pool.starmap(run_batch, batches)
@@ -580,22 +661,33 @@ def main(argv=None) -> int:
     print("|---" * (len(cols) + 3) + "|")
     for name in sorted(counts):
         c = counts[name]
-        print(f"| {name} | {sum(c.values())} | " + " | ".join(str(c.get(k, 0)) for k in cols)
-              + f" | {slowest.get(name, 0):.3f} |")
+        print(
+            f"| {name} | {sum(c.values())} | "
+            + " | ".join(str(c.get(k, 0)) for k in cols)
+            + f" | {slowest.get(name, 0):.3f} |"
+        )
     total = Counter()
     for c in counts.values():
         total.update(c)
-    print(f"| all | {sum(total.values())} | " + " | ".join(str(total.get(k, 0)) for k in cols)
-          + f" | {max(slowest.values(), default=0):.3f} |")
+    print(
+        f"| all | {sum(total.values())} | "
+        + " | ".join(str(total.get(k, 0)) for k in cols)
+        + f" | {max(slowest.values(), default=0):.3f} |"
+    )
     crashes = sum(1 for k, _, _ in problems if k.startswith("crash"))
     hangs = sum(1 for k, _, _ in problems if k == "hang")
-    print(f"{sum(total.values())} calls in {time.monotonic() - t0:.0f} s (seed {args.seed}): "
-          f"{crashes} crashes, {hangs} hangs (over {args.hang_seconds:g} s)")
+    print(
+        f"{sum(total.values())} calls in {time.monotonic() - t0:.0f} s (seed {args.seed}): "
+        f"{crashes} crashes, {hangs} hangs (over {args.hang_seconds:g} s)"
+    )
     for kind, i, name in problems:
         print(f"  {kind}: {name}, call {i}; replay: {Path(__file__).name} --replay {args.seed} {i}")
     if args.json:
-        args.json.write_text(json.dumps({"counts": counts, "slowest": slowest,
-                                         "crashes": crashes, "hangs": hangs}, indent=1))
+        args.json.write_text(
+            json.dumps(
+                {"counts": counts, "slowest": slowest, "crashes": crashes, "hangs": hangs}, indent=1
+            )
+        )
     return 1 if problems else 0
 
 

@@ -3,8 +3,8 @@
 #include <cmath>
 
 #include "fixtures.h"
-#include "mimic/errors.h"
 #include "mimic/clone_thesis.h"
+#include "mimic/errors.h"
 #include "mimic/mesh_topology.h"
 
 namespace mimic {

@@ -5,8 +5,8 @@
 #include <limits>
 
 #include "fixtures.h"
-#include "mimic/errors.h"
 #include "mimic/deformation_transfer.h"
+#include "mimic/errors.h"
 
 namespace mimic {
 namespace {

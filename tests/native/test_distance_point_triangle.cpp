@@ -3,8 +3,8 @@
 #include <cmath>
 
 #include "fixtures.h"
-#include "mimic/errors.h"
 #include "mimic/distance_point_triangle.h"
+#include "mimic/errors.h"
 
 namespace mimic {
 namespace {

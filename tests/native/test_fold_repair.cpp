@@ -50,13 +50,13 @@ TEST(FoldRepair, KeepUnfoldedAtFoldsGoesBackOnlyAroundTheFold) {
   const MeshTopology t(v.rows(), f);
   const Points before = v;
   Points after = v;
-  after.col(2).setConstant(0.5);                 // the snap lifted everything ...
-  after.row(4 * 9 + 4) << 5.5, 5.5, 0.5;         // ... and dragged the centre across its ring
+  after.col(2).setConstant(0.5);          // the snap lifted everything ...
+  after.row(4 * 9 + 4) << 5.5, 5.5, 0.5;  // ... and dragged the centre across its ring
   ASSERT_GT(count_flipped_triangles(v, after, f), 0);
   const Points kept = keep_unfolded_at_folds(before, after, v, t);
   EXPECT_EQ(count_flipped_triangles(v, kept, f), 0);
   EXPECT_TRUE((kept.row(4 * 9 + 4) - before.row(4 * 9 + 4)).isZero());  // back on the fold
-  EXPECT_TRUE((kept.row(0) - after.row(0)).isZero());                    // far away: snapped
+  EXPECT_TRUE((kept.row(0) - after.row(0)).isZero());                   // far away: snapped
   // In between, a fade: the fold's direct neighbour is mostly back, not a step.
   EXPECT_GT(kept(4 * 9 + 3, 2), 0.0);
   EXPECT_LT(kept(4 * 9 + 3, 2), 0.5);

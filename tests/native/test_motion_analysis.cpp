@@ -50,8 +50,8 @@ TEST(MotionAnalysis, TheOverlapIsThreeDegreesEachSide) {
     const double r = degrees * kPi / 180.0;
     return std::array<double, 3>{std::cos(r), std::sin(r), 0.0};
   };
-  const MotionAnalysis a = analyse_motion(rows({at(45), at(88), at(92.5), at(86), at(357.5),
-                                                at(93.5), at(225)}));
+  const MotionAnalysis a =
+      analyse_motion(rows({at(45), at(88), at(92.5), at(86), at(357.5), at(93.5), at(225)}));
   const Eigen::VectorXi& bits = a.front.quadrant_bits;
   EXPECT_EQ(bits[0], Q1);
   EXPECT_EQ(bits[1], Q1 | Q2);
@@ -165,8 +165,11 @@ TEST(MotionAnalysis, RefusesBadInput) {
   nan(1, 1) = std::nan("");
   expect_refused([&] { analyse_motion(nan); }, {"analyse_motion", "motion contains NaN"});
   expect_refused([&] { analyse_motion(Points::Zero(2, 3), {-1.0, 3.0}); }, {"min_motion_mm"});
-  expect_refused([&] { analyse_motion(Points::Zero(2, 3), {0.5, 60.0}); },
-                 {"quadrant_overlap_deg must lie in [0, 45)"});
+  expect_refused(
+      [&] {
+        analyse_motion(Points::Zero(2, 3), {0.5, 60.0});
+      },
+      {"quadrant_overlap_deg must lie in [0, 45)"});
   const MotionAnalysis a = analyse_motion(Points::Zero(2, 3));
   expect_refused([&] { region_statistics(a, Mask::Constant(3, true)); },
                  {"region has 3 entries for 2 vertices"});

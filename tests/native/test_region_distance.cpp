@@ -5,8 +5,8 @@
 
 #include "fixtures.h"
 #include "mimic/errors.h"
-#include "mimic/region_distance.h"
 #include "mimic/mesh_topology.h"
+#include "mimic/region_distance.h"
 
 namespace mimic {
 namespace {

@@ -4,8 +4,8 @@
 
 #include "fixtures.h"
 #include "mimic/errors.h"
-#include "mimic/smoothing.h"
 #include "mimic/mesh_topology.h"
+#include "mimic/smoothing.h"
 
 namespace mimic {
 namespace {

@@ -5,8 +5,8 @@
 
 #include "fixtures.h"
 #include "mimic/errors.h"
-#include "mimic/snap_to_surface.h"
 #include "mimic/mesh_topology.h"
+#include "mimic/snap_to_surface.h"
 #include "mimic/triangle_bvh.h"
 
 namespace mimic {

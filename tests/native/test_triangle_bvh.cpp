@@ -8,8 +8,8 @@
 #include <string>
 
 #include "fixtures.h"
-#include "mimic/errors.h"
 #include "mimic/distance_point_triangle.h"
+#include "mimic/errors.h"
 #include "mimic/triangle_bvh.h"
 
 namespace mimic {

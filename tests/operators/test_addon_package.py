@@ -1,13 +1,14 @@
 """The add-on package itself, without Blender: it imports in plain Python, and refuses to register
 with a plain message when the native module is missing or the Python is wrong."""
+
 import shutil
 import subprocess
 import sys
 
 import pytest
+from conftest import BUILD
 
 import mimic
-from conftest import BUILD
 
 
 def test_package_imports_without_bpy():
@@ -18,13 +19,18 @@ def test_package_imports_without_bpy():
 
 def test_wrong_python_is_refused_plainly(monkeypatch):
     monkeypatch.setattr(mimic, "REQUIRED_PYTHON", (3, 10))
-    with pytest.raises(RuntimeError, match=r"built for Python 3.10, but this Blender runs Python 3.11"):
+    with pytest.raises(
+        RuntimeError, match=r"built for Python 3.10, but this Blender runs Python 3.11"
+    ):
         mimic._check_runtime()
 
 
 def test_missing_native_module_is_refused_plainly(tmp_path):
-    shutil.copytree(BUILD / "mimic", tmp_path / "mimic",
-                    ignore=shutil.ignore_patterns("_core*.so", "__pycache__"))
+    shutil.copytree(
+        BUILD / "mimic",
+        tmp_path / "mimic",
+        ignore=shutil.ignore_patterns("_core*.so", "__pycache__"),
+    )
     code = "import mimic; mimic._check_runtime()"
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode != 0

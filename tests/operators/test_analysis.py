@@ -1,6 +1,7 @@
 """The analysis of chapter 4: the core against an independent NumPy computation on real motion,
 the statistics of fitted smiles against those of the true motion of the shipped people, exact
 properties (pose, mirror symmetry, no motion), bad input, and the command line."""
+
 import csv
 import importlib.util
 import json
@@ -9,12 +10,18 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import ROOT, SCANS
+
 from mimic.operators import Mesh, write_mesh
-from mimic.operators.analysis import (MUSCLES, analyse_expression, analyse_heads,
-                                      analyse_motion_of, analysis_doc, head_pose,
-                                      orientation_colours)
+from mimic.operators.analysis import (
+    MUSCLES,
+    analyse_expression,
+    analyse_heads,
+    analyse_motion_of,
+    analysis_doc,
+    head_pose,
+    orientation_colours,
+)
 
 TRUTH = np.load(SCANS / "expression_truth.npz")
 MIMIC = str(ROOT / "mimic")
@@ -44,12 +51,19 @@ def numpy_analysis(motion, min_motion=0.5, overlap=3.0):
         bits = np.zeros(len(h), int)
         for k in range(4):
             lo, hi = 90 * k - overlap, 90 * (k + 1) + overlap
-            inside = ((angle >= lo) & (angle <= hi)) | ((angle - 360 >= lo) & (angle - 360 <= hi)) \
+            inside = (
+                ((angle >= lo) & (angle <= hi))
+                | ((angle - 360 >= lo) & (angle - 360 <= hi))
                 | ((angle + 360 >= lo) & (angle + 360 <= hi))
+            )
             bits |= inside.astype(int) << k
         bits |= 1 << (exact - 1)
-        out[plane] = dict(length=length, angle=np.where(moving, angle, np.nan),
-                          quadrant=np.where(moving, exact, 0), bits=np.where(moving, bits, 0))
+        out[plane] = dict(
+            length=length,
+            angle=np.where(moving, angle, np.nan),
+            quadrant=np.where(moving, exact, 0),
+            bits=np.where(moving, bits, 0),
+        )
     return out
 
 
@@ -83,8 +97,12 @@ def test_the_core_agrees_with_numpy_on_a_real_smile(template):
 def agreement(template, fitted, person, expression):
     neutral = fitted(f"{person}_neutral")
     smile = fitted(f"{person}_{expression}", from_neutral=True)
-    got = analyse_heads(neutral.vertices_in("scan"), smile.vertices_in("scan"), template,
-                        neutral_meta=neutral.mesh("scan").meta)
+    got = analyse_heads(
+        neutral.vertices_in("scan"),
+        smile.vertices_in("scan"),
+        template,
+        neutral_meta=neutral.mesh("scan").meta,
+    )
     want = analyse_expression(true_motion(person, expression), template)
     checks = []
     for region, w in want.statistics.items():
@@ -121,7 +139,9 @@ def test_directions_do_not_depend_on_the_head_pose(template, fitted):
     n, s = neutral.vertices_in("scan"), smile.vertices_in("scan")
     a = analyse_heads(n, s, template, neutral_meta={"mm_per_unit": 1})
     angle = np.radians(35)
-    turn = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    turn = np.array(
+        [[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]]
+    )
     moved = lambda x: x @ turn.T + [40.0, -7.0, 300.0]  # noqa: E731
     b = analyse_heads(moved(n), moved(s), template, neutral_meta={"units": "mm"})
     mv = s - n
@@ -190,9 +210,11 @@ def test_bad_input_is_refused(template):
 
 # --- the command line -----------------------------------------------------------------------
 
+
 def run(*args):
-    return subprocess.run([sys.executable, MIMIC, *map(str, args)], capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, MIMIC, *map(str, args)], capture_output=True, text=True, timeout=300
+    )
 
 
 @pytest.fixture(scope="module")
@@ -201,15 +223,25 @@ def heads(tmp_path_factory, fitted):
     for person in ("S1", "S2"):
         n = fitted(f"{person}_neutral")
         write_mesh(folder / f"{person}_neutral.ply", n.mesh("scan"))
-        write_mesh(folder / f"{person}_big_smile.ply",
-                   fitted(f"{person}_big_smile", from_neutral=True).mesh("scan"))
+        write_mesh(
+            folder / f"{person}_big_smile.ply",
+            fitted(f"{person}_big_smile", from_neutral=True).mesh("scan"),
+        )
     return folder
 
 
 def test_analyse_one_expression(heads, tmp_path):
     out = tmp_path / "a"
-    r = run("analyse", "--neutral", heads / "S1_neutral.ply", "--expression",
-            heads / "S1_big_smile.ply", "--out", out, "--no-figures")
+    r = run(
+        "analyse",
+        "--neutral",
+        heads / "S1_neutral.ply",
+        "--expression",
+        heads / "S1_big_smile.ply",
+        "--out",
+        out,
+        "--no-figures",
+    )
     assert r.returncode == 0, r.stderr
     doc = json.loads((out / "analysis.json").read_text())
     assert doc["template"] == "ict_skin" and doc["min_motion_mm"] == 0.5
@@ -231,7 +263,8 @@ def test_analyse_one_expression(heads, tmp_path):
     rows = list(csv.reader((out / "muscles.csv").open()))
     assert rows[0] == ["person", "expression", "region", "plane", "statistic", "value"]
     assert ["S1", "big_smile", "zygomaticus_major", "xy", "quadrant_Q1"] == rows[
-        next(i for i, r in enumerate(rows) if r[2:5] == ["zygomaticus_major", "xy", "quadrant_Q1"])][:5]
+        next(i for i, r in enumerate(rows) if r[2:5] == ["zygomaticus_major", "xy", "quadrant_Q1"])
+    ][:5]
 
 
 def test_analyse_a_folder_of_people_compares_them(heads, tmp_path):
@@ -255,16 +288,41 @@ def test_analyse_a_folder_of_people_compares_them(heads, tmp_path):
 
 def test_analyse_refuses_bad_input(heads, tmp_path, template):
     other = tmp_path / "other.ply"
-    write_mesh(other, Mesh(template.vertices[:468] * 1.0, np.zeros((0, 3), int),
-                           {"template": "mediapipe_face"}))
-    r = run("analyse", "--neutral", heads / "S1_neutral.ply", "--expression", other, "-o",
-            tmp_path / "x")
+    write_mesh(
+        other,
+        Mesh(template.vertices[:468] * 1.0, np.zeros((0, 3), int), {"template": "mediapipe_face"}),
+    )
+    r = run(
+        "analyse",
+        "--neutral",
+        heads / "S1_neutral.ply",
+        "--expression",
+        other,
+        "-o",
+        tmp_path / "x",
+    )
     assert r.returncode == 2 and "different templates" in r.stderr
-    r = run("analyse", "--neutral", heads / "S1_neutral.ply", "--expression",
-            heads / "S1_big_smile.ply", "-o", tmp_path / "y", "--regions", "cheekbone")
+    r = run(
+        "analyse",
+        "--neutral",
+        heads / "S1_neutral.ply",
+        "--expression",
+        heads / "S1_big_smile.ply",
+        "-o",
+        tmp_path / "y",
+        "--regions",
+        "cheekbone",
+    )
     assert r.returncode == 2 and "does not analyse: cheekbone" in r.stderr
-    r = run("analyse", "--neutral", heads / "S1_neutral.ply", "--expression",
-            heads / "S1_big_smile.ply", "-o", "/proc/mimic")
+    r = run(
+        "analyse",
+        "--neutral",
+        heads / "S1_neutral.ply",
+        "--expression",
+        heads / "S1_big_smile.ply",
+        "-o",
+        "/proc/mimic",
+    )
     assert r.returncode == 2 and "not writable" in r.stderr
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
@@ -272,16 +330,36 @@ def test_analyse_refuses_bad_input(heads, tmp_path, template):
 def test_analyse_motion_vectors_from_the_expression_command(heads, tmp_path):
     """`./mimic expression`'s motion vectors analyse as the two heads do."""
     mv = tmp_path / "S1_big_smile.npz"
-    assert run("expression", "--neutral", heads / "S1_neutral.ply", "--expression",
-               heads / "S1_big_smile.ply", "-o", mv).returncode == 0
-    for name, args in (("heads", ["--expression", heads / "S1_big_smile.ply"]),
-                       ("motion", ["--motion", mv])):
-        r = run("analyse", "--neutral", heads / "S1_neutral.ply", *args, "-o", tmp_path / name,
-                "--no-figures")
+    assert (
+        run(
+            "expression",
+            "--neutral",
+            heads / "S1_neutral.ply",
+            "--expression",
+            heads / "S1_big_smile.ply",
+            "-o",
+            mv,
+        ).returncode
+        == 0
+    )
+    for name, args in (
+        ("heads", ["--expression", heads / "S1_big_smile.ply"]),
+        ("motion", ["--motion", mv]),
+    ):
+        r = run(
+            "analyse",
+            "--neutral",
+            heads / "S1_neutral.ply",
+            *args,
+            "-o",
+            tmp_path / name,
+            "--no-figures",
+        )
         assert r.returncode == 0, r.stderr
     a = json.loads((tmp_path / "heads" / "analysis.json").read_text())["regions"]
     b = json.loads((tmp_path / "motion" / "analysis.json").read_text())["regions"]
     for region in ("analysis", "orbicularis_oris_L"):
         assert a[region]["xy"]["quadrants"] == pytest.approx(b[region]["xy"]["quadrants"], abs=1e-9)
         assert a[region]["yz"]["length_mm"]["absolute"]["mean"] == pytest.approx(
-            b[region]["yz"]["length_mm"]["absolute"]["mean"], rel=1e-9)
+            b[region]["yz"]["length_mm"]["absolute"]["mean"], rel=1e-9
+        )

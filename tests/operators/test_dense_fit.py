@@ -1,5 +1,6 @@
 """The dense fit against the truth of the shipped scans: the pass marks of the fidelity table,
 the thesis method as the baseline, and robustness to damaged scans."""
+
 import numpy as np
 import pytest
 
@@ -22,20 +23,24 @@ def _fit(fitted, scan_data):
             r = fitted(name, method)
             _fidelity[name, method] = (r, fidelity(r, scan_data(name).truth))
         return _fidelity[name, method]
+
     return get
 
 
 def _figures(f):
-    return {"scanned_median": f["scanned"]["correspondence"]["median"],
-            "scanned_p95": f["scanned"]["correspondence"]["p95"],
-            "surface_median": f["scanned"]["surface_distance"]["median"],
-            "all_p95": f["all"]["correspondence"]["p95"]}
+    return {
+        "scanned_median": f["scanned"]["correspondence"]["median"],
+        "scanned_p95": f["scanned"]["correspondence"]["p95"],
+        "surface_median": f["scanned"]["surface_distance"]["median"],
+        "all_p95": f["all"]["correspondence"]["p95"],
+    }
 
 
 # The big smiles are the hardest for a free-form fit (the most skin slides), and S2's are the
 # asymmetric ones.
-@pytest.mark.parametrize("name", ["S1_big_smile", "S2_big_smile", "S3_big_smile", "S2_small_smile",
-                                  "S1_neutral"])
+@pytest.mark.parametrize(
+    "name", ["S1_big_smile", "S2_big_smile", "S3_big_smile", "S2_small_smile", "S1_neutral"]
+)
 def test_default_method_meets_the_pass_marks(_fit, name):
     assert DEFAULT_METHOD == "model"
     r, f = _fit(name)
@@ -127,14 +132,17 @@ def test_every_method_fits_subdivided_heads(scan_data, template, method, level):
     face = template.at(level).region("face")
     d = r.scan_surface.distances(r.vertices[face], 20.0)
     assert np.median(d) < (0.2 if method == "thesis" else 0.01)
-    e = np.linalg.norm(r.vertices_in("scan")[:template.num_vertices] - s.truth, axis=1)
-    assert np.median(e[template.regions["face"]]) < {"model": 0.6, "nicp": 1.5, "thesis": 2.2}[method]
+    e = np.linalg.norm(r.vertices_in("scan")[: template.num_vertices] - s.truth, axis=1)
+    assert (
+        np.median(e[template.regions["face"]]) < {"model": 0.6, "nicp": 1.5, "thesis": 2.2}[method]
+    )
     if method != "thesis":  # (the thesis's method, as written, folds 559-863 triangles)
         assert core.count_flipped_triangles(template.at(level).rest, r.vertices, r.faces) == 0
 
 
-@pytest.mark.parametrize("name, level", [("S2_big_smile", 2), ("S2_small_smile", 1),
-                                         ("S1_neutral", 2)])
+@pytest.mark.parametrize(
+    "name, level", [("S2_big_smile", 2), ("S2_small_smile", 1), ("S1_neutral", 2)]
+)
 def test_refined_heads_do_not_fold(scan_data, template, name, level):
     # The ICP folds a smile's mouth corner a little at level 0; refined as it was, that fold
     # became 114 folded triangles on S2's big smile at level 2 and 38 on its small smile at
@@ -151,8 +159,11 @@ def test_refined_heads_do_not_fold(scan_data, template, name, level):
 def test_a_point_cloud_is_refused_for_the_dense_stage(scan_data, template):
     s = scan_data("S1_neutral")
     cloud = Mesh(s.mesh.vertices, np.zeros((0, 3), np.int32))
-    with pytest.raises(ValueError, match="no triangles: dense fitting and the morphable model "
-                                         "need a surface.*--method nicp --until sparse"):
+    with pytest.raises(
+        ValueError,
+        match="no triangles: dense fitting and the morphable model "
+        "need a surface.*--method nicp --until sparse",
+    ):
         fit(cloud, s.landmarks, template)
     with pytest.raises(ValueError, match="no triangles"):
         fit(cloud, s.landmarks, template, FitOptions(until="sparse"))
@@ -170,8 +181,11 @@ def test_a_scan_in_metres_fits_the_same(_fit, scan_data, template):
 
 def test_the_scanned_split_is_truth_within_a_millimetre_of_the_scan():
     from mimic.operators.evaluate import scanned_mask
-    square = Mesh(np.array([[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0]], float),
-                  np.array([[0, 1, 2], [0, 2, 3]], np.int32))
+
+    square = Mesh(
+        np.array([[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0]], float),
+        np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+    )
     truth = np.array([[5, 5, 0.5], [5, 5, -0.99], [5, 5, 1.5], [30, 5, 0]], float)
     assert scanned_mask(square, truth).tolist() == [True, True, False, False]
     assert scanned_mask(square, truth, within=2.0).tolist() == [True, True, True, False]

@@ -1,13 +1,13 @@
 """Expressions against the shipped truth: motion vectors of each person's smiles, stabilised on
 the still parts of the head, and smiles cloned onto other people; exact properties on small
 transformations of real fits; bad input; the command line."""
-import json
+
 import sys
 
 import numpy as np
 import pytest
-
 from conftest import SCANS, run_blender
+
 from mimic import _core
 from mimic.operators import Mesh, read_mesh, write_mesh
 from mimic.operators.evaluate import scanned_mask
@@ -34,23 +34,32 @@ def _rotation(axis, degrees):
 
 
 def _heads(fitted, person, expression):
-    return (fitted(f"{person}_neutral").vertices_in("scan"),
-            fitted(f"{person}_{expression}", from_neutral=True).vertices_in("scan"))
+    return (
+        fitted(f"{person}_neutral").vertices_in("scan"),
+        fitted(f"{person}_{expression}", from_neutral=True).vertices_in("scan"),
+    )
 
 
-@pytest.mark.parametrize("person,expression", [("S1", "big_smile"), ("S2", "small_smile"),
-                                               ("S3", "big_smile")])
+@pytest.mark.parametrize(
+    "person,expression", [("S1", "big_smile"), ("S2", "small_smile"), ("S3", "big_smile")]
+)
 def test_motion_vectors_meet_the_pass_marks(fitted, scan_data, template, person, expression):
     neutral, smile = _heads(fitted, person, expression)
     mv = motion_vectors(neutral, smile, template)
     true = TRUTH[f"{person}_{expression}_mv"].astype(np.float64)
-    m = template.regions["face"] & _scanned(scan_data, f"{person}_neutral") & \
-        _scanned(scan_data, f"{person}_{expression}")
+    m = (
+        template.regions["face"]
+        & _scanned(scan_data, f"{person}_neutral")
+        & _scanned(scan_data, f"{person}_{expression}")
+    )
     assert m.sum() > 4000
     err = np.linalg.norm(mv.vectors - true, axis=1)[m]
     moving = np.linalg.norm(true, axis=1)[m] > 3.0
-    figures = {"median": np.median(err), "p95": np.percentile(err, 95),
-               "moving_median": np.median(err[moving])}
+    figures = {
+        "median": np.median(err),
+        "p95": np.percentile(err, 95),
+        "moving_median": np.median(err[moving]),
+    }
     for key, mark in MV_MARKS.items():
         assert figures[key] <= mark, (key, figures[key])
     # Fitted with the morphable model's expressions on the person's neutral, with room to spare
@@ -71,8 +80,12 @@ def test_motion_fades_out_beyond_the_face(fitted, template):
     whole = motion_vectors(neutral, smile, template, confine=False).vectors
     kept = template.regions["face"] | template.regions["upper_face"]
     assert np.array_equal(confined[kept], whole[kept])
-    far = np.asarray(_core.distance_from_region(template.at(0).topology, template.vertices, kept,
-                                                1e9)) > 30.0
+    far = (
+        np.asarray(
+            _core.distance_from_region(template.at(0).topology, template.vertices, kept, 1e9)
+        )
+        > 30.0
+    )
     assert far.sum() > 300 and np.abs(confined[far]).max() == 0.0
     # Out there the fits' noise alone moved the whole-head vectors by half a millimetre (the
     # back of the head, which no scan sees, follows each fit's own extrapolation).
@@ -135,7 +148,11 @@ def test_cloning_follows_the_target_frame_and_intensity(fitted, template):
         assert np.abs(moved - (out @ r.T + t)).max() < 1e-5, method
         # A source that does not move clones to the target neutral; the thesis's smoothing
         # (eq. 3.12, on the whole result) smooths even a still face.
-        still = target if method != "thesis" else _core.laplacian_smooth(target, template.at(0).topology, 0.5, 1)
+        still = (
+            target
+            if method != "thesis"
+            else _core.laplacian_smooth(target, template.at(0).topology, 0.5, 1)
+        )
         assert np.abs(cloner.clone(sn, sn, method=method) - still).max() < 1e-6, method
 
 
@@ -159,15 +176,19 @@ def test_bad_input_is_refused_with_a_clear_error(fitted, template):
         clone(sn, se, target, template, method="copy")
     with pytest.raises(ValueError, match="share one mesh"):
         clone(sn, se[:-1], target, template)
-    with pytest.raises(ValueError, match="`target_neutral` has 11247 vertices, which is no subdivision"):
+    with pytest.raises(
+        ValueError, match="`target_neutral` has 11247 vertices, which is no subdivision"
+    ):
         clone(sn, se, target[:-1], template)
 
 
 def _write_heads(tmp_path, fitted, person, expression, target="S2"):
     paths = {}
-    for key, res in (("n", fitted(f"{person}_neutral")),
-                     ("e", fitted(f"{person}_{expression}", from_neutral=True)),
-                     ("t", fitted(f"{target}_neutral"))):
+    for key, res in (
+        ("n", fitted(f"{person}_neutral")),
+        ("e", fitted(f"{person}_{expression}", from_neutral=True)),
+        ("t", fitted(f"{target}_neutral")),
+    ):
         paths[key] = tmp_path / f"{key}.ply"
         write_mesh(paths[key], res.mesh("scan"))
     return paths
@@ -175,27 +196,45 @@ def _write_heads(tmp_path, fitted, person, expression, target="S2"):
 
 def _run(*args):
     import subprocess
-    return subprocess.run([sys.executable, MIMIC, *map(str, args)], capture_output=True,
-                          text=True, timeout=300)
+
+    return subprocess.run(
+        [sys.executable, MIMIC, *map(str, args)], capture_output=True, text=True, timeout=300
+    )
 
 
 def test_the_expression_and_clone_commands(tmp_path, fitted, template):
     p = _write_heads(tmp_path, fitted, "S1", "big_smile")
     meta = read_mesh(p["n"]).meta
-    assert {k: meta[k] for k in ("template", "level", "frame")} == \
-        {"template": "ict_skin", "level": 0, "frame": "scan"}
+    assert {k: meta[k] for k in ("template", "level", "frame")} == {
+        "template": "ict_skin",
+        "level": 0,
+        "frame": "scan",
+    }
     # The head's pose: a rotation (template from scan) and the scan's unit in mm.
     rotation = np.array([float(x) for x in meta["template_rotation"].split(",")]).reshape(3, 3)
     assert np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-9) and meta["mm_per_unit"] == 1
-    r = _run("expression", "--neutral", p["n"], "--expression", p["e"], "--out", tmp_path / "mv.npz")
+    r = _run(
+        "expression", "--neutral", p["n"], "--expression", p["e"], "--out", tmp_path / "mv.npz"
+    )
     assert r.returncode == 0, r.stderr
     saved = np.load(tmp_path / "mv.npz")
     n, e = read_mesh(p["n"]).vertices, read_mesh(p["e"]).vertices
     assert saved["motion_vectors"].shape == (11248, 3)
     assert np.abs(saved["motion_vectors"] - motion_vectors(n, e, template).vectors).max() < 1e-9
     assert np.abs(saved["unstabilised"] - (e - n)).max() < 1e-9
-    r = _run("clone", "--source-neutral", p["n"], "--source-expression", p["e"],
-             "--target-neutral", p["t"], "--out", tmp_path / "c.ply", "--intensity", "0.5")
+    r = _run(
+        "clone",
+        "--source-neutral",
+        p["n"],
+        "--source-expression",
+        p["e"],
+        "--target-neutral",
+        p["t"],
+        "--out",
+        tmp_path / "c.ply",
+        "--intensity",
+        "0.5",
+    )
     assert r.returncode == 0, r.stderr
     out = read_mesh(tmp_path / "c.ply")
     t = read_mesh(p["t"]).vertices
@@ -206,8 +245,19 @@ def test_the_expression_and_clone_commands(tmp_path, fitted, template):
 def test_fitting_an_expression_from_the_neutral_on_the_command_line(tmp_path, fitted, scan_data):
     p = _write_heads(tmp_path, fitted, "S3", "small_smile")
     s = scan_data("S3_small_smile")
-    r = _run("fit", s.mesh_path, "-l", s.landmarks_path, "--neutral", p["n"], "-o",
-             tmp_path / "e.ply", "--frame", "scan", "-q")
+    r = _run(
+        "fit",
+        s.mesh_path,
+        "-l",
+        s.landmarks_path,
+        "--neutral",
+        p["n"],
+        "-o",
+        tmp_path / "e.ply",
+        "--frame",
+        "scan",
+        "-q",
+    )
     assert r.returncode == 0, r.stderr
     assert np.abs(read_mesh(tmp_path / "e.ply").vertices - read_mesh(p["e"]).vertices).max() < 1e-6
 
@@ -215,23 +265,59 @@ def test_fitting_an_expression_from_the_neutral_on_the_command_line(tmp_path, fi
 def test_the_commands_refuse_bad_heads(tmp_path, fitted):
     p = _write_heads(tmp_path, fitted, "S1", "small_smile")
     other = read_mesh(p["e"])
-    write_mesh(tmp_path / "other.ply", Mesh(other.vertices, other.faces, {"template": "mediapipe_face"}))
-    r = _run("expression", "--neutral", p["n"], "--expression", tmp_path / "other.ply", "-o",
-             tmp_path / "mv.npz")
+    write_mesh(
+        tmp_path / "other.ply", Mesh(other.vertices, other.faces, {"template": "mediapipe_face"})
+    )
+    r = _run(
+        "expression",
+        "--neutral",
+        p["n"],
+        "--expression",
+        tmp_path / "other.ply",
+        "-o",
+        tmp_path / "mv.npz",
+    )
     assert r.returncode == 2 and "different templates" in r.stderr, r.stderr
     bad = read_mesh(p["t"])
     bad.vertices[7] = np.nan
     write_mesh(tmp_path / "nan.ply", bad)
-    r = _run("clone", "--source-neutral", p["n"], "--source-expression", p["e"],
-             "--target-neutral", tmp_path / "nan.ply", "-o", tmp_path / "c.ply")
+    r = _run(
+        "clone",
+        "--source-neutral",
+        p["n"],
+        "--source-expression",
+        p["e"],
+        "--target-neutral",
+        tmp_path / "nan.ply",
+        "-o",
+        tmp_path / "c.ply",
+    )
     assert r.returncode == 2 and "nan.ply" in r.stderr and "NaN" in r.stderr, r.stderr
-    r = _run("clone", "--source-neutral", p["n"], "--source-expression", p["e"],
-             "--target-neutral", p["t"], "-o", tmp_path / "c.ply", "--intensity", "inf")
+    r = _run(
+        "clone",
+        "--source-neutral",
+        p["n"],
+        "--source-expression",
+        p["e"],
+        "--target-neutral",
+        p["t"],
+        "-o",
+        tmp_path / "c.ply",
+        "--intensity",
+        "inf",
+    )
     assert r.returncode == 2 and "intensity" in r.stderr, r.stderr
     half = Mesh(other.vertices[:5000], np.zeros((0, 3), np.int32))
     write_mesh(tmp_path / "half.ply", half)
-    r = _run("expression", "--neutral", p["n"], "--expression", tmp_path / "half.ply", "-o",
-             tmp_path / "mv.npz")
+    r = _run(
+        "expression",
+        "--neutral",
+        p["n"],
+        "--expression",
+        tmp_path / "half.ply",
+        "-o",
+        tmp_path / "mv.npz",
+    )
     assert r.returncode == 2 and "share one mesh" in r.stderr, r.stderr
     assert not (tmp_path / "mv.npz").exists() and not (tmp_path / "c.ply").exists()
 
@@ -240,9 +326,16 @@ def test_the_clone_command_inside_blender(tmp_path, fitted):
     p = _write_heads(tmp_path, fitted, "S2", "big_smile", target="S3")
     args = ["--source-neutral", p["n"], "--source-expression", p["e"], "--target-neutral", p["t"]]
     assert _run("clone", *args, "-o", tmp_path / "py.ply").returncode == 0
-    r = run_blender("--python", MIMIC, "--", "clone", *map(str, args), "-o", str(tmp_path / "bl.ply"))
+    r = run_blender(
+        "--python", MIMIC, "--", "clone", *map(str, args), "-o", str(tmp_path / "bl.ply")
+    )
     assert r.returncode == 0, r.stdout + r.stderr
-    assert np.abs(read_mesh(tmp_path / "bl.ply").vertices - read_mesh(tmp_path / "py.ply").vertices).max() < 1e-6
+    assert (
+        np.abs(
+            read_mesh(tmp_path / "bl.ply").vertices - read_mesh(tmp_path / "py.ply").vertices
+        ).max()
+        < 1e-6
+    )
 
 
 def test_the_neutral_may_be_given_in_any_frame(fitted, scan_data, template):
@@ -251,9 +344,11 @@ def test_the_neutral_may_be_given_in_any_frame(fitted, scan_data, template):
     # scan itself. (Holding the neutral's scale instead put S2's smile 6% too small from a
     # template-frame neutral: motion vectors 3.5 mm off.)
     from mimic.operators import FitOptions, fit
+
     neutral = fitted("S2_neutral")
     s = scan_data("S2_big_smile")
     in_scan = fitted("S2_big_smile", from_neutral=True).vertices_in("scan")
-    from_template = fit(s.mesh, s.landmarks, template,
-                        FitOptions(neutral=neutral.vertices)).vertices_in("scan")
+    from_template = fit(
+        s.mesh, s.landmarks, template, FitOptions(neutral=neutral.vertices)
+    ).vertices_in("scan")
     assert np.abs(from_template - in_scan)[template.regions["face"]].max() < 0.05

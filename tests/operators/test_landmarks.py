@@ -33,16 +33,29 @@ def test_units():
     assert nearest_units(26.0)[0] == "in"
 
 
-@pytest.mark.parametrize("doc, message", [
-    ({"units": "mm"}, "expected an object with a 'landmarks' list"),
-    ({"landmarks": [{"name": "a"}]}, "landmark 0 needs a 'name' and a 'position'"),
-    ({"landmarks": [{"name": "a", "position": [1, 2]}]}, r"'a': position should be \[x, y, z\]"),
-    ({"landmarks": [{"name": "a", "position": [1, "x", 2]}]}, "is not numeric"),
-    ({"landmarks": [{"name": "a", "position": [1, float("nan"), 2]}]}, "NaN or infinity"),
-    ({"landmarks": [{"name": "a", "position": [1, 2, 3]}, {"name": "a", "position": [1, 2, 3]}]},
-     "repeats a"),
-    ({"units": "parsecs", "landmarks": []}, "unknown units 'parsecs'"),
-])
+@pytest.mark.parametrize(
+    "doc, message",
+    [
+        ({"units": "mm"}, "expected an object with a 'landmarks' list"),
+        ({"landmarks": [{"name": "a"}]}, "landmark 0 needs a 'name' and a 'position'"),
+        (
+            {"landmarks": [{"name": "a", "position": [1, 2]}]},
+            r"'a': position should be \[x, y, z\]",
+        ),
+        ({"landmarks": [{"name": "a", "position": [1, "x", 2]}]}, "is not numeric"),
+        ({"landmarks": [{"name": "a", "position": [1, float("nan"), 2]}]}, "NaN or infinity"),
+        (
+            {
+                "landmarks": [
+                    {"name": "a", "position": [1, 2, 3]},
+                    {"name": "a", "position": [1, 2, 3]},
+                ]
+            },
+            "repeats a",
+        ),
+        ({"units": "parsecs", "landmarks": []}, "unknown units 'parsecs'"),
+    ],
+)
 def test_bad_files(tmp_path, doc, message):
     p = tmp_path / "l.json"
     p.write_text(json.dumps(doc))

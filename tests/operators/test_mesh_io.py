@@ -20,21 +20,30 @@ def test_ply_binary_round_trip_is_exact(tmp_path):
 
 
 def test_ply_ascii_big_endian_quads_and_extra_properties(tmp_path):
-    ascii_ply = ("ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
-                 "property float z\nproperty uchar red\nelement face 2\nproperty uchar flags\n"
-                 "property list uchar int vertex_indices\nend_header\n"
-                 + "".join(f"{x} {y} {z} 7\n" for x, y, z in SQUARE)
-                 + "0 4 0 1 2 3\n1 3 0 1 4\n")
+    ascii_ply = (
+        "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\n"
+        "property float z\nproperty uchar red\nelement face 2\nproperty uchar flags\n"
+        "property list uchar int vertex_indices\nend_header\n"
+        + "".join(f"{x} {y} {z} 7\n" for x, y, z in SQUARE)
+        + "0 4 0 1 2 3\n1 3 0 1 4\n"
+    )
     (tmp_path / "a.ply").write_text(ascii_ply)
     a = read_mesh(tmp_path / "a.ply")
     assert np.allclose(a.vertices, SQUARE)
     assert a.num_faces == 3  # the quad became two triangles
-    header = ("ply\nformat binary_big_endian 1.0\nelement vertex 5\nproperty double x\n"
-              "property double y\nproperty double z\nelement face 2\n"
-              "property list uchar uint vertex_indices\nend_header\n").encode()
+    header = (
+        b"ply\nformat binary_big_endian 1.0\nelement vertex 5\nproperty double x\n"
+        b"property double y\nproperty double z\nelement face 2\n"
+        b"property list uchar uint vertex_indices\nend_header\n"
+    )
     faces = np.array([4, 0, 1, 2, 3], ">u4")
-    body = SQUARE.astype(">f8").tobytes() + b"\x04" + faces[1:].tobytes() + b"\x03" + \
-        np.array([0, 1, 4], ">u4").tobytes()
+    body = (
+        SQUARE.astype(">f8").tobytes()
+        + b"\x04"
+        + faces[1:].tobytes()
+        + b"\x03"
+        + np.array([0, 1, 4], ">u4").tobytes()
+    )
     (tmp_path / "b.ply").write_bytes(header + body)
     b = read_mesh(tmp_path / "b.ply")
     assert np.array_equal(b.vertices, SQUARE) and b.num_faces == 3
@@ -42,9 +51,15 @@ def test_ply_ascii_big_endian_quads_and_extra_properties(tmp_path):
 
 
 def test_obj_with_slashes_negative_indices_and_compression(tmp_path):
-    text = "# test\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1 4/1/1\nf -4 -3 -1\n"
-    for name, data in [("m.obj", text.encode()), ("m.obj.gz", gzip.compress(text.encode())),
-                       ("m.obj.xz", lzma.compress(text.encode()))]:
+    text = (
+        "# test\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n"
+        "f 1/1/1 2/1/1 3/1/1 4/1/1\nf -4 -3 -1\n"
+    )
+    for name, data in [
+        ("m.obj", text.encode()),
+        ("m.obj.gz", gzip.compress(text.encode())),
+        ("m.obj.xz", lzma.compress(text.encode())),
+    ]:
         (tmp_path / name).write_bytes(data)
         m = read_mesh(tmp_path / name)
         assert m.num_vertices == 4 and m.num_faces == 3, name
@@ -73,9 +88,11 @@ def test_bad_files_get_named_errors(tmp_path):
     (tmp_path / "bad.ply").write_bytes(b"not a ply")
     with pytest.raises(ValueError, match="bad.ply: not a PLY file"):
         read_mesh(tmp_path / "bad.ply")
-    (tmp_path / "short.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 10\n"
-                                         b"property float x\nproperty float y\nproperty float z\n"
-                                         b"end_header\n" + b"\0" * 20)
+    (tmp_path / "short.ply").write_bytes(
+        b"ply\nformat binary_little_endian 1.0\nelement vertex 10\n"
+        b"property float x\nproperty float y\nproperty float z\n"
+        b"end_header\n" + b"\0" * 20
+    )
     with pytest.raises(ValueError, match="ends inside the vertex element"):
         read_mesh(tmp_path / "short.ply")
     (tmp_path / "nan.obj").write_text("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")

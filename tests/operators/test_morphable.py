@@ -1,14 +1,15 @@
 """The morphable-model stage: its bounded solver against exhaustive search, recovery of known
 coefficients from a head the model made, what it finds on the shipped scans, and its errors."""
+
 import itertools
 
 import numpy as np
 import pytest
-
 from conftest import SCANS
-from mimic.operators import FitOptions, Landmarks, Mesh, fit, load_template
+
 from mimic import _core as core
 from mimic._core import bounded_least_squares
+from mimic.operators import FitOptions, Landmarks, Mesh, fit, load_template
 from mimic.operators.morphable import load_model
 
 
@@ -25,7 +26,9 @@ def _box_qp_by_enumeration(h, g, lower, upper):
             continue
         free = ~held
         if free.any():
-            x[free] = np.linalg.solve(h[np.ix_(free, free)], g[free] - h[np.ix_(free, held)] @ x[held])
+            x[free] = np.linalg.solve(
+                h[np.ix_(free, free)], g[free] - h[np.ix_(free, held)] @ x[held]
+            )
         if np.all(x >= lower - 1e-9) and np.all(x <= upper + 1e-9):
             value = 0.5 * x @ h @ x - g @ x
             if value < best - 1e-12:
@@ -43,7 +46,9 @@ def test_the_bounded_solver_finds_the_exact_minimum():
         lower = np.where(rng.random(k) < 0.6, 0.0, -np.inf)
         upper = np.where(np.isfinite(lower), 1.0, np.inf)
         if trial % 2:
-            lower[0] = upper[0] = 0.3  # a variable held fixed (the identity, fitting from a neutral)
+            lower[0] = upper[0] = (
+                0.3  # a variable held fixed (the identity, fitting from a neutral)
+            )
         x = bounded_least_squares(h, g, lower, upper)
         expected = _box_qp_by_enumeration(h, g, lower, upper)
         np.testing.assert_allclose(x, expected, atol=1e-8, err_msg=f"trial {trial}")
@@ -76,13 +81,19 @@ def test_a_head_the_model_made_is_recovered(template, model):
     rng = np.random.default_rng(11)
     c = np.zeros(model.num_components)
     c[:100] = rng.normal(size=100) * np.linspace(1.0, 0.2, 100)
-    for name, weight in (("mouthSmile_L", 0.7), ("mouthSmile_R", 0.5), ("jawOpen", 0.2),
-                         ("browInnerUp_L", 0.4)):
+    for name, weight in (
+        ("mouthSmile_L", 0.7),
+        ("mouthSmile_R", 0.5),
+        ("jawOpen", 0.2),
+        ("browInnerUp_L", 0.4),
+    ):
         c[model.names.index(name)] = weight
     head = model.shape(template.vertices, c)
     # In another pose and frame, as a scanner would give it.
     angle = np.radians(4.0)
-    rot = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    rot = np.array(
+        [[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]]
+    )
     scan_vertices = head @ rot.T + np.array([3.0, -5.0, 2.0])
     scan = Mesh(scan_vertices, template.faces)
     names = template.landmark_sets["ibug68"]
@@ -134,10 +145,22 @@ def test_the_default_method_follows_the_template(template):
     assert plan.icp.landmark_weight == 0.1 and list(plan.icp.stiffness) == [10.0, 3.0, 1.0]
     assert plan.icp.point_to_plane == core.NonrigidIcpOptions().point_to_plane
     assert FitOptions(method="nicp").plan(template).icp == core.NonrigidIcpOptions()
-    assert plan.stages == ("register", "check_landmarks", "sparse", "dense", "refine", "snap",
-                           "repair")
+    assert plan.stages == (
+        "register",
+        "check_landmarks",
+        "sparse",
+        "dense",
+        "refine",
+        "snap",
+        "repair",
+    )
     assert FitOptions(method="thesis").plan(template).stages == (
-        "register", "check_landmarks", "sparse", "refine", "dense")
+        "register",
+        "check_landmarks",
+        "sparse",
+        "refine",
+        "dense",
+    )
 
 
 def test_a_model_of_another_head_is_refused(tmp_path, template):

@@ -1,4 +1,5 @@
 """The binding maps the core's errors onto Python's and hands arrays through unchanged."""
+
 import numpy as np
 import pytest
 
@@ -33,9 +34,9 @@ def test_subdivision_counts_and_vertex_order(template):
         assert loop.num_refined_vertices == verts
         refined = loop.refine(template.vertices)
         # Refined vertex i < N is the refined template vertex i: close to it, not elsewhere.
-        d = np.linalg.norm(refined[:template.num_vertices] - template.vertices, axis=1)
+        d = np.linalg.norm(refined[: template.num_vertices] - template.vertices, axis=1)
         assert np.median(d) < 0.5 and d.max() < 6.0
-        assert len(loop.refined_faces) == 4 ** level * len(template.faces)
+        assert len(loop.refined_faces) == 4**level * len(template.faces)
     assert template.at(2).subdivision is template.at(2).subdivision  # stencils built once
 
 

@@ -41,8 +41,7 @@ def test_any_units_give_the_same_fit(s1, template, mm_fit, units, factor):
     assert result.registration.detected_units == ("cm" if units == "cm" else "m")
     # How much the person was resized to the template's size is the same in any units (S1 is
     # a little larger than the template: 0.98); "unknown" units measure as metres.
-    assert result.registration.size_ratio == pytest.approx(mm_fit.registration.size_ratio,
-                                                           rel=1e-9)
+    assert result.registration.size_ratio == pytest.approx(mm_fit.registration.size_ratio, rel=1e-9)
     assert 0.95 < mm_fit.registration.size_ratio < 1.0
     diff = np.linalg.norm(result.vertices_in("scan") / factor - mm_fit.vertices_in("scan"), axis=1)
     assert diff.max() < 0.1
@@ -51,7 +50,12 @@ def test_any_units_give_the_same_fit(s1, template, mm_fit, units, factor):
 def test_a_rotated_scan_gives_the_same_fit(s1, template, mm_fit):
     R = _rot_x(90)
     lm = Landmarks(s1.landmarks.names, s1.landmarks.positions @ R.T, "mm")
-    result = fit(Mesh(s1.mesh.vertices @ R.T, s1.mesh.faces), lm, template, FitOptions(subdivisions=1, until="sparse"))
+    result = fit(
+        Mesh(s1.mesh.vertices @ R.T, s1.mesh.faces),
+        lm,
+        template,
+        FitOptions(subdivisions=1, until="sparse"),
+    )
     back = result.vertices_in("scan") @ R
     assert np.linalg.norm(back - mm_fit.vertices_in("scan"), axis=1).max() < 0.1
 
@@ -65,8 +69,10 @@ def test_declared_units_that_do_not_match_are_flagged(s1, template):
 
 def test_bad_landmark_sets(s1, template):
     lm = s1.landmarks
-    with pytest.raises(ValueError, match="registration needs at least 4 landmarks that are not "
-                                         "all in one plane, got 2"):
+    with pytest.raises(
+        ValueError,
+        match="registration needs at least 4 landmarks that are not " "all in one plane, got 2",
+    ):
         register(lm.subset(["ibug68_30", "ibug68_08"]), template)
     with pytest.raises(ValueError, match="at least 4 landmarks .* got 3"):
         register(lm.subset(["ibug68_36", "ibug68_45", "ibug68_48"]), template)
@@ -77,12 +83,18 @@ def test_bad_landmark_sets(s1, template):
         register(flat, template)
     # With the nose tip they are not.
     assert register(lm.subset(corners.names + ["ibug68_30"]), template).scale > 0
-    line = Landmarks(["ibug68_27", "ibug68_28", "ibug68_29", "ibug68_30"],
-                     [[0, 0, 0], [0, -10, 1], [0, -20, 2], [0, -30, 3]], "mm")
+    line = Landmarks(
+        ["ibug68_27", "ibug68_28", "ibug68_29", "ibug68_30"],
+        [[0, 0, 0], [0, -10, 1], [0, -20, 2], [0, -30, 3]],
+        "mm",
+    )
     with pytest.raises(ValueError, match="landmarks lie nearly in one plane"):
         register(line, template)
-    odd = Landmarks(lm.names[:5] + ["nose_tip", "left_tragus"],
-                    np.vstack([lm.positions[:5], [[0, 0, 0], [1, 1, 1]]]), "mm")
+    odd = Landmarks(
+        lm.names[:5] + ["nose_tip", "left_tragus"],
+        np.vstack([lm.positions[:5], [[0, 0, 0], [1, 1, 1]]]),
+        "mm",
+    )
     with pytest.raises(ValueError, match="not defined on template ict_skin: nose_tip, left_tragus"):
         register(odd, template)
     with pytest.raises(ValueError, match="not defined on template ict_skin: nose_tip, left_tragus"):

@@ -1,9 +1,10 @@
 """Sparse fit (registration, RBF warp, subdivision: the fit stopped before its dense stage)
 against the truth of the shipped scans."""
+
 import numpy as np
 import pytest
-
 from conftest import SCAN_NAMES
+
 from mimic.operators import Landmarks
 from mimic.operators.evaluate import correspondence_errors
 from mimic.operators.fit import FitOptions, fit
@@ -17,7 +18,9 @@ def _fit(scan_data, template, name, landmarks=None):
     if landmarks is not None or key not in _fits:
         s = scan_data(name)
         # nicp: its sparse stage is the RBF warp (the model method's is the model's fit).
-        r = fit(s.mesh, landmarks or s.landmarks, template, FitOptions(method="nicp", until="sparse"))
+        r = fit(
+            s.mesh, landmarks or s.landmarks, template, FitOptions(method="nicp", until="sparse")
+        )
         if landmarks is not None:
             return r
         _fits[key] = r

@@ -2,8 +2,8 @@ import json
 
 import numpy as np
 import pytest
-
 from conftest import DATA
+
 from mimic.operators import load_template
 from mimic.operators.template import template_from_dict
 
@@ -21,7 +21,9 @@ def test_ict_skin_template(template):
 
 
 def test_ibug68_landmarks_match_ict_vertex_indices(template):
-    ids = json.loads((DATA / "source" / "ict" / "vertex_indices.json").read_text())["idx_to_landmark_verts"]
+    ids = json.loads((DATA / "source" / "ict" / "vertex_indices.json").read_text())[
+        "idx_to_landmark_verts"
+    ]
     ibug = ["ibug68_%02d" % k for k in range(68)]
     assert template.landmark_names[:68] == ibug
     assert template.landmark_corners[:68, 0].tolist() == ids
@@ -40,12 +42,21 @@ def test_region_survives_subdivision(template):
 
 
 def test_a_custom_template_with_barycentric_landmarks(tmp_path):
-    (tmp_path / "tet.obj").write_text("v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\n"
-                                      "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
-    doc = {"format": "mimic-template", "version": 1, "name": "tet", "units": "cm", "mesh": "tet.obj",
-           "landmarks": [{"name": "apex", "vertex": 3},
-                         {"name": "mid", "triangle": 3, "barycentric": [0.25, 0.25, 0.5]}],
-           "regions": {"base": {"vertices": [0, 1, 2]}}}
+    (tmp_path / "tet.obj").write_text(
+        "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\n" "f 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+    )
+    doc = {
+        "format": "mimic-template",
+        "version": 1,
+        "name": "tet",
+        "units": "cm",
+        "mesh": "tet.obj",
+        "landmarks": [
+            {"name": "apex", "vertex": 3},
+            {"name": "mid", "triangle": 3, "barycentric": [0.25, 0.25, 0.5]},
+        ],
+        "regions": {"base": {"vertices": [0, 1, 2]}},
+    }
     t = template_from_dict(doc, tmp_path)
     assert np.allclose(t.landmark_positions(["apex"]), [[0, 0, 100]])  # cm -> mm
     assert np.allclose(t.landmark_positions(["mid"]), [[25, 25, 50]])
@@ -54,17 +65,22 @@ def test_a_custom_template_with_barycentric_landmarks(tmp_path):
     assert load_template(tmp_path).num_vertices == 4
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"format": "other"}, "not a Mimic template"),
-    ({"units": "unknown"}, "must declare its units"),
-    ({"landmarks": [{"name": "x", "vertex": 9}]}, r"vertex 9 is outside \[0, 4\)"),
-    ({"landmarks": [{"name": "x", "triangle": 0, "barycentric": [1, 1, 1]}]}, "summing to 1"),
-    ({"landmarks": [{"name": "x"}]}, "needs a 'vertex'"),
-    ({"regions": {"r": {"ranges": [[0, 9]]}}}, "outside"),
-    ({"landmark_sets": {"s": ["nope"]}}, "names unknown landmarks nope"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"format": "other"}, "not a Mimic template"),
+        ({"units": "unknown"}, "must declare its units"),
+        ({"landmarks": [{"name": "x", "vertex": 9}]}, r"vertex 9 is outside \[0, 4\)"),
+        ({"landmarks": [{"name": "x", "triangle": 0, "barycentric": [1, 1, 1]}]}, "summing to 1"),
+        ({"landmarks": [{"name": "x"}]}, "needs a 'vertex'"),
+        ({"regions": {"r": {"ranges": [[0, 9]]}}}, "outside"),
+        ({"landmark_sets": {"s": ["nope"]}}, "names unknown landmarks nope"),
+    ],
+)
 def test_bad_templates(tmp_path, change, message):
-    (tmp_path / "tet.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n")
+    (tmp_path / "tet.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+    )
     doc = {"format": "mimic-template", "units": "mm", "mesh": "tet.obj", "landmarks": []}
     doc.update(change)
     with pytest.raises(ValueError, match=message):
@@ -72,12 +88,15 @@ def test_bad_templates(tmp_path, change, message):
 
 
 def test_unknown_template_names_the_shipped_ones():
-    with pytest.raises(ValueError, match="not one of the shipped templates \\(ict_skin, mediapipe_face\\)"):
+    with pytest.raises(
+        ValueError, match="not one of the shipped templates \\(ict_skin, mediapipe_face\\)"
+    ):
         load_template("no_such_head")
 
 
 def test_the_template_heads_were_fitted_to(template):
     from mimic.operators.template import template_of
+
     assert template_of({"a.ply": None, "b.ply": None}).name == "ict_skin"  # nothing recorded
     assert template_of({"a.ply": "ict_skin", "b.ply": None}, template) is template
     with pytest.raises(ValueError, match="a.ply on ict_skin, b.ply on other"):

@@ -1,16 +1,24 @@
 """The default template's anatomy: landmark sets, regions, mirror map, and fitting with each set."""
+
 import json
 
 import numpy as np
 import pytest
-
 from conftest import ROOT
-from mimic.operators import FitOptions, Landmarks, fit, load_template
-from mimic.operators.evaluate import correspondence_errors, fidelity
+
+from mimic.operators import FitOptions, Landmarks, fit
+from mimic.operators.evaluate import fidelity
 from mimic.operators.perturb import simulated_picks
 
-MUSCLES = ("orbicularis_oris", "zygomaticus_major", "zygomaticus_minor", "masseter",
-           "depressor_anguli_oris", "orbicularis_oculi", "frontalis")
+MUSCLES = (
+    "orbicularis_oris",
+    "zygomaticus_major",
+    "zygomaticus_minor",
+    "masseter",
+    "depressor_anguli_oris",
+    "orbicularis_oculi",
+    "frontalis",
+)
 
 
 def test_landmark_sets(template):
@@ -58,7 +66,9 @@ def test_regions_are_where_the_anatomy_says(template):
         return np.linalg.norm(v[r[region]] - P[point], axis=1).min() < mm
 
     # Zygomaticus major runs from the cheekbone to the mouth corner.
-    assert near("zygomaticus_major_R", "ibug68_48", 6.0) and near("zygomaticus_major_R", "cheekbone_R", 12.0)
+    assert near("zygomaticus_major_R", "ibug68_48", 6.0) and near(
+        "zygomaticus_major_R", "cheekbone_R", 12.0
+    )
     # The masseter sits over the angle of the jaw, behind the cheek, not on the lips.
     assert near("masseter_R", "ibug68_04", 12.0) and not near("masseter_R", "ibug68_48", 20.0)
     # Depressor anguli oris: from the mouth corner down toward the jaw line.
@@ -89,8 +99,8 @@ def test_regions_survive_subdivision(template):
         for name in ("zygomaticus_major_L", "fitted", "analysis"):
             refined = template.at(level).region(name)
             assert len(refined) == template.at(level).subdivision.num_refined_vertices
-            assert np.array_equal(refined[:template.num_vertices], template.regions[name])
-            assert refined.sum() > template.regions[name].sum() * (3.0 ** level)
+            assert np.array_equal(refined[: template.num_vertices], template.regions[name])
+            assert refined.sum() > template.regions[name].sum() * (3.0**level)
 
 
 def test_the_shipped_template_file_names_every_region(template):
@@ -134,8 +144,9 @@ def test_many_landmarks_on_a_big_smile_leave_no_fold(scan_data, template):
     s = scan_data("S2_big_smile")
     extra = [n for n in template.landmark_sets["full128"] if n not in s.landmarks.names]
     sim = simulated_picks(s.truth, template, extra, s.mesh, noise=1.0, seed=11)
-    lm = Landmarks(list(s.landmarks.names) + sim.names,
-                   np.vstack([s.landmarks.positions, sim.positions]), "mm")
+    lm = Landmarks(
+        list(s.landmarks.names) + sim.names, np.vstack([s.landmarks.positions, sim.positions]), "mm"
+    )
     r = fit(s.mesh, lm, template, FitOptions(landmarks_used=lm.names))
     f = fidelity(r, s.truth)
     assert f["flipped_triangles"] == 0 and r.dense.folds_left == 0

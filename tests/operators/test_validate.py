@@ -1,5 +1,6 @@
 """The validators must refuse what is wrong and pass what is right (both directions are tested:
 an inverted check would pass half of these)."""
+
 import numpy as np
 import pytest
 
@@ -13,15 +14,21 @@ def test_points_accepts_and_converts_once():
     assert validate.points("p", b) is b  # already right: no copy
 
 
-@pytest.mark.parametrize("value, message", [
-    (np.zeros((10, 4)), r"`p` should have shape \(N,3\), shape is \(10, 4\)"),
-    (np.zeros(3), r"shape is \(3,\)"),
-    (np.zeros((0, 3)), r"`p` is empty"),
-    (np.array([[0, 0, 0], [1, np.nan, 0]]), r"`p` contains NaN or infinity \(1 values, first at row 1\)"),
-    (np.array([[0, 0, np.inf]]), r"NaN or infinity"),
-    ([["a", "b", "c"]], r"could not be read as float64"),
-    (None, r"`p` is missing"),
-])
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        (np.zeros((10, 4)), r"`p` should have shape \(N,3\), shape is \(10, 4\)"),
+        (np.zeros(3), r"shape is \(3,\)"),
+        (np.zeros((0, 3)), r"`p` is empty"),
+        (
+            np.array([[0, 0, 0], [1, np.nan, 0]]),
+            r"`p` contains NaN or infinity \(1 values, first at row 1\)",
+        ),
+        (np.array([[0, 0, np.inf]]), r"NaN or infinity"),
+        ([["a", "b", "c"]], r"could not be read as float64"),
+        (None, r"`p` is missing"),
+    ],
+)
 def test_points_refuses(value, message):
     with pytest.raises(ValueError, match=message):
         validate.points("p", value)
@@ -51,11 +58,13 @@ def test_triangles():
 def test_scalars_and_choices():
     assert validate.scalar("x", "2.5", positive=True) == 2.5
     assert validate.scalar("x", 0, nonnegative=True) == 0.0
-    for bad, kw, msg in [(0, {"positive": True}, "should be positive"),
-                         (-1, {"nonnegative": True}, "non-negative"),
-                         (float("nan"), {}, "should be finite"),
-                         ("abc", {}, "should be a number"),
-                         (5, {"low": 0, "high": 3}, r"should lie in \[0, 3\], got 5")]:
+    for bad, kw, msg in [
+        (0, {"positive": True}, "should be positive"),
+        (-1, {"nonnegative": True}, "non-negative"),
+        (float("nan"), {}, "should be finite"),
+        ("abc", {}, "should be a number"),
+        (5, {"low": 0, "high": 3}, r"should lie in \[0, 3\], got 5"),
+    ]:
         with pytest.raises(ValueError, match=msg):
             validate.scalar("x", bad, **kw)
     assert validate.integer("n", 2, low=0, high=3) == 2

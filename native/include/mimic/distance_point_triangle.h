@@ -34,7 +34,6 @@ inline Eigen::Vector3d closest_point_on_edges(const Eigen::Vector3d& p, const Ei
   return best;
 }
 
-
 /// The point of triangle (a, b, c) closest to p, as barycentric weights (wa, wb, wc). A weight
 /// is exactly zero when the point lies on the opposite edge or at a corner. A triangle with no
 /// area is its edges. Inline: it is the inner loop of every closest-point query.

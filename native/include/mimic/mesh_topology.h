@@ -48,7 +48,6 @@ class MeshTopology {
   Eigen::Index isolated_ = 0;
 };
 
-
 namespace detail {
 
 /// Refuses a shape whose row count is not the topology's vertex count.

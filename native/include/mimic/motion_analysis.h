@@ -30,12 +30,12 @@ struct MotionAnalysisOptions {
 
 /// The per-vertex quantities on one plane.
 struct PlaneMotion {
-  Eigen::VectorXd horizontal;        ///< #V signed horizontal component (x front, z side), mm
-  Eigen::VectorXd vertical;          ///< #V signed vertical component (y), mm
-  Eigen::VectorXd length_absolute;   ///< #V in-plane length, mm
-  Eigen::VectorXd length_vertical;   ///< #V |vertical|, mm
-  Eigen::VectorXd length_horizontal; ///< #V |horizontal|, mm
-  Eigen::VectorXd orientation_deg;   ///< #V atan2(vertical, horizontal) in [0, 360); NaN if still
+  Eigen::VectorXd horizontal;         ///< #V signed horizontal component (x front, z side), mm
+  Eigen::VectorXd vertical;           ///< #V signed vertical component (y), mm
+  Eigen::VectorXd length_absolute;    ///< #V in-plane length, mm
+  Eigen::VectorXd length_vertical;    ///< #V |vertical|, mm
+  Eigen::VectorXd length_horizontal;  ///< #V |horizontal|, mm
+  Eigen::VectorXd orientation_deg;    ///< #V atan2(vertical, horizontal) in [0, 360); NaN if still
   /// #V the quadrant the vector lies in by its signs: 1 (h >= 0, v >= 0), 2 (h < 0, v >= 0),
   /// 3 (h < 0, v < 0), 4 (h >= 0, v < 0); 0 if still.
   Eigen::VectorXi quadrant;

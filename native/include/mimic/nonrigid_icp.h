@@ -20,8 +20,8 @@
 #include <string>
 #include <vector>
 
-#include "mimic/mesh_topology.h"
 #include "mimic/match_rejection.h"
+#include "mimic/mesh_topology.h"
 #include "mimic/triangle_bvh.h"
 #include "mimic/types.h"
 

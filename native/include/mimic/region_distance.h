@@ -21,7 +21,6 @@ Eigen::VectorXd distance_from_region(const MeshTopology& topology, const PointsR
 /// `max_rings` or where the region cannot be reached (breadth first over the 1-rings).
 /// @param[in] sources  #V flags, the region
 /// @throws InvalidInput for a size mismatch or a negative max_rings
-Eigen::VectorXi rings_from_region(const MeshTopology& topology, const Mask& sources,
-                                  int max_rings);
+Eigen::VectorXi rings_from_region(const MeshTopology& topology, const Mask& sources, int max_rings);
 
 }  // namespace mimic

@@ -14,8 +14,8 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "mimic/nonrigid_icp.h"
 #include "mimic/match_rejection.h"
+#include "mimic/nonrigid_icp.h"
 #include "mimic/triangle_bvh.h"
 #include "mimic/types.h"
 

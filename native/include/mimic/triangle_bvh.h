@@ -2,8 +2,8 @@
 /// @file triangle_bvh.h
 /// Ray casting and closest-point queries against one triangle mesh (a scan), built once and
 /// queried from many threads: an Embree 3 scene for rays, and a BVH of our own (a linear BVH
-/// over a Morton order, see closest_point_bvh.h) for closest points, each made on first use. Exact ray–triangle hits;
-/// exact closest points over triangles, not only vertices.
+/// over a Morton order, see closest_point_bvh.h) for closest points, each made on first use. Exact
+/// ray–triangle hits; exact closest points over triangles, not only vertices.
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>

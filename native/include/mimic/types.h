@@ -51,10 +51,9 @@ void require_coordinates(const Eigen::DenseBase<Derived>& a, const std::string& 
 
 /// Throws InvalidInput unless every index of `triangles` lies in [0, num_vertices); the message
 /// names the first triangle that does not.
-void require_triangle_indices(const Eigen::Ref<const Eigen::Matrix<int, Eigen::Dynamic, 3,
-                                                                   Eigen::RowMajor>>& triangles,
-                              Eigen::Index num_vertices, const std::string& where,
-                              const std::string& what = "triangles");
+void require_triangle_indices(
+    const Eigen::Ref<const Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>>& triangles,
+    Eigen::Index num_vertices, const std::string& where, const std::string& what = "triangles");
 
 /// The most vertices a mesh of the core may have: far beyond any scan, and a count above it is a
 /// mistake that would only fill the memory with empty rings.
@@ -118,9 +117,9 @@ inline void require_triangle_indices(
     for (int k = 0; k < 3; ++k) {
       const int v = triangles(f, k);
       if (v < 0 || v >= num_vertices) {
-        throw InvalidInput(where + ": " + what + " row " + std::to_string(f) + " refers to vertex " +
-                           std::to_string(v) + ", outside [0, " + std::to_string(num_vertices) +
-                           ")");
+        throw InvalidInput(where + ": " + what + " row " + std::to_string(f) +
+                           " refers to vertex " + std::to_string(v) + ", outside [0, " +
+                           std::to_string(num_vertices) + ")");
       }
     }
   }
