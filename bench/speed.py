@@ -58,6 +58,17 @@ def whole_process(tmp, report: bool, runs=5):
     return statistics.median(walls), runs, stages
 
 
+def search_peers(tmp, scan, head, runs=RUNS):
+    """The core's own closest-point BVH and boundary finder beside Embree's point query and a
+    plain sort of the edges, on the scan and the refined head's vertices (bench/native)."""
+    files = [os.path.join(tmp, n) for n in ("v.f64", "f.i32", "q.f64")]
+    np.ascontiguousarray(scan.vertices, np.float64).tofile(files[0])
+    np.ascontiguousarray(scan.faces, np.int32).tofile(files[1])
+    np.ascontiguousarray(head, np.float64).tofile(files[2])
+    exe = BUILD / "bench" / "native" / "mimic_bench_peers"
+    return json.loads(subprocess.check_output([str(exe), *files, str(runs)]))
+
+
 def main():
     if not SCAN.is_file():
         print(json.dumps({"skipped": f"{SCAN} not found (the team's shared data)"}))
@@ -95,8 +106,8 @@ def main():
             bvh.prepare(closest_points=False, rays=True)
             _core.normal_projection(bvh, head, normals, 10.0)
 
-        # 15 runs of about 0.1 s: a median over 2 s, which a second of the machine's noise does
-        # not move (with 5 it moved by up to 40%).
+        # Enough runs that a second of the machine's noise does not move the median (with a
+        # third as many it did).
         out["ours_nearest_ms"], out["ours_runs"] = median_ms(nearest, RUNS, 1)
         out["ours_snap_ms"] = median_ms(lambda: nearest(30), RUNS, 1)[0]
         out["ours_project_ms"] = median_ms(along_normals, RUNS, 1)[0]
@@ -112,6 +123,7 @@ def main():
             BUILD,
         )
         out["shrinkwrap"] = json.load(open(peer))
+        out["peers"] = search_peers(tmp, scan, head)
         out["vertices"] = len(head)
         out["closest_point_lanes"] = _core.closest_point_lanes()
         out["scan_vertices"], out["scan_triangles"] = scan.num_vertices, scan.num_faces

@@ -29,8 +29,8 @@ target_link_libraries(mimic_core
   PRIVATE OpenSubdiv::osdCPU nanoflann::nanoflann embree CHOLMOD::CHOLMOD)
 # -fno-optimize-strlen: GCC's string pass otherwise turns an allocation followed by zeroing (an
 # Eigen ::Zero) into calloc, whose fresh pages are first read as the shared zero page and then
-# copied on the first write, each copy flushing the TLBs of every thread of the process. Building
-# the scan's search structures in `./mimic fit` took about 40 ms longer that way on S1dense.
+# copied on the first write, each copy flushing the TLBs of every thread of the process, which
+# slowed the building of a dense scan's search structures (docs/architecture.md).
 target_compile_options(mimic_core PRIVATE -Wall -Wextra -Wpedantic
                                           $<$<CXX_COMPILER_ID:GNU>:-fno-optimize-strlen>)
 # GCC notes that 8-float vectors would pass between functions differently without AVX. In the

@@ -32,17 +32,17 @@ from .template import Template, as_template, load_template
 CLONE_METHODS = ("transfer", "thesis", "offsets")
 DEFAULT_CLONE = "transfer"
 #: The regions an expression is stabilised on (robustly: what moves loses its weight). The
-#: template's rigid parts alone (forehead, nose bridge, ears) are too few and not still enough: in
-#: the shared data the ears move 0.5-1.2 mm with a smile and the forehead up to 0.6 mm. The whole
-#: scanned head above the base of the nose, reweighted, gives the smallest errors (measured on
-#: the shared people); the mouth and the jaw are never used.
+#: template's rigid parts alone (forehead, nose bridge, ears) are too few and not still enough:
+#: the ears and the forehead move a little with a smile. The whole scanned head above the base of
+#: the nose, reweighted, gives the smallest errors (docs/architecture.md); the mouth and the jaw
+#: are never used.
 RIGID_REGIONS = ("upper_face",)
 FALLBACK_REGIONS = ("rigid",)
 #: Where expressions move the head: motion is kept whole on the face and on the parts it is
 #: stabilised on (so that stabilising a confined expression again changes nothing), and dies
-#: out over CONFINE_FALLOFF mm beyond (harmonically, see confine_motion). In the shared truth a
-#: smile moves nothing more than 40 mm outside ICT's face area; there the fits' own noise and
-#: the stabilisation's error (0.1-0.3 degrees) alone would move the back of the head by 1-2.5 mm.
+#: out over CONFINE_FALLOFF mm beyond (harmonically, see confine_motion). A smile moves nothing far
+#: outside the face; there the fits' own noise and the stabilisation's small error alone would
+#: move the back of the head, which is the lever's far end.
 CONFINE_REGIONS = ("face",) + RIGID_REGIONS
 CONFINE_FALLOFF = 30.0
 
@@ -172,14 +172,12 @@ class Cloner:
     rigid_regions: tuple = RIGID_REGIONS
     #: Where deformation transfer holds the target to its neutral: the template's rigid parts
     #: (forehead, nose bridge, ears). Holding the whole upper face instead would also hold a
-    #: squinting eye still (measured without the motion term: up to 1.3 mm median error on the
-    #: shared smiles, against 0.94 with the rigid parts).
+    #: squinting eye still, which raised the clones' error (docs/architecture.md).
     anchor_regions: tuple = ("rigid",)
     #: Deformation transfer's weak pull of each vertex toward the source's motion (rotated and
     #: scaled into the target), relative to the Laplacian: gradients set the shape of the
-    #: motion on the target's own triangles, this keeps it from drifting far from the anchors.
-    #: Measured on the shared smiles (12 clones): median error at most 1.00 mm with none,
-    #: 0.83 at 0.03, 0.81 at 0.1 and beyond (where it becomes the offsets).
+    #: motion on the target's own triangles, this keeps it from drifting far from the anchors; much
+    #: stronger and the transfer becomes the plain offsets (docs/architecture.md).
     motion_weight: float = 0.03
 
     def __post_init__(self):

@@ -72,7 +72,7 @@ METHODS = {
         check_landmarks=True,
         sparse="rbf",
         # From the person's own neutral the shape is already close: the ICP runs longer, down
-        # to a looser stiffness, and the landmarks that moved hold harder (docs/fidelity.md).
+        # to a looser stiffness, and the landmarks that moved hold harder (docs/architecture.md).
         icp_from_neutral={
             "stiffness": [100.0, 30.0, 10.0, 3.0, 1.0, 0.3],
             "iterations_per_stage": 12,

@@ -17,8 +17,8 @@ KERNELS = ("thesis", "thin_plate", "biharmonic", "gaussian")
 
 #: Landmark consistency check: a landmark is inconsistent when the warp of all the others
 #: predicts its position worse than this many robust standard deviations of those errors, and
-#: by at least this many millimetres. On the shared scans the worst consistent landmark (inner
-#: lips with the jaw open) is off by 13 mm; a 30 mm mis-pick is off by about 30 mm.
+#: by at least this many millimetres: above the worst error of a landmark picked right (the
+#: inner lips of an open jaw), below that of a real mis-pick (docs/architecture.md).
 CONSISTENCY_SIGMAS = 5.0
 CONSISTENCY_MIN_MM = 15.0
 _CHI3_MEDIAN = 1.5381722544550522  # median norm of a standard normal 3-vector

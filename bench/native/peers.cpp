@@ -66,6 +66,12 @@ struct EmbreeQuery {
   int best;
 };
 
+// A radius for Embree's float traversal that cannot cut off a point at distance r from q: wider
+// by more than float's rounding of the query's coordinates and of the boxes around it.
+float widened(double r, const Eigen::Vector3d& q) {
+  return static_cast<float>(r + 1e-5 * (q.cwiseAbs().maxCoeff() + r) + 1e-6);
+}
+
 bool embree_triangle(RTCPointQueryFunctionArguments* args) {
   auto* data = static_cast<EmbreeQuery*>(args->userPtr);
   const auto f = static_cast<Eigen::Index>(args->primID);
@@ -77,8 +83,8 @@ bool embree_triangle(RTCPointQueryFunctionArguments* args) {
   if (d2 >= data->best_d2) return false;
   data->best_d2 = d2;
   data->best = static_cast<int>(f);
-  // The sphere shrinks to the best distance so far, widened by a float's rounding.
-  args->query->radius = static_cast<float>(std::sqrt(d2)) * (1.0f + 1e-6f) + 1e-6f;
+  // The sphere shrinks to the best distance so far.
+  args->query->radius = widened(std::sqrt(d2), data->q);
   return true;
 }
 
@@ -126,8 +132,8 @@ struct EmbreeScene {
       query.y = static_cast<float>(data.q[1]);
       query.z = static_cast<float>(data.q[2]);
       query.time = 0.0f;
-      query.radius = hints.size() ? static_cast<float>(hints[i]) * (1.0f + 1e-6f) + 1e-6f
-                                  : std::numeric_limits<float>::infinity();
+      query.radius =
+          hints.size() ? widened(hints[i], data.q) : std::numeric_limits<float>::infinity();
       RTCPointQueryContext context;
       rtcInitPointQueryContext(&context);
       rtcPointQuery(scene, &query, &context, embree_triangle, &data);
@@ -188,8 +194,12 @@ int main(int argc, char** argv) {
   // Closest points: cold (no hint) and with the hints a fit gives (each query's distance found
   // before, as the snap after a dense fit has).
   Eigen::VectorXd ours_d, embree_d, embree_hinted_d;
+  // TriangleBvh's constructor also finds the boundary and the vertex normals, which Embree's
+  // scene does not: timed on its own, so that the trees' builds compare alike.
+  const double ours_setup = median_ms([&] { mimic::TriangleBvh(vertices, triangles); }, runs);
   const double ours_build =
-      median_ms([&] { mimic::TriangleBvh(vertices, triangles).prepare(true, false); }, runs);
+      median_ms([&] { mimic::TriangleBvh(vertices, triangles).prepare(true, false); }, runs) -
+      ours_setup;
   mimic::TriangleBvh bvh(vertices, triangles);
   bvh.prepare(true, false);
   const double ours_query = median_ms([&] { ours_d = bvh.closest_points(queries).distance; }, runs);
@@ -216,12 +226,13 @@ int main(int argc, char** argv) {
 
   std::printf(
       "{\"threads\": %d, \"runs\": %d, \"triangles\": %td, \"queries\": %td,\n"
-      " \"ours_build_ms\": %.3f, \"ours_query_ms\": %.3f, \"ours_hinted_ms\": %.3f,\n"
+      " \"ours_setup_ms\": %.3f, \"ours_build_ms\": %.3f, \"ours_query_ms\": %.3f,\n"
+      " \"ours_hinted_ms\": %.3f,\n"
       " \"embree_build_ms\": %.3f, \"embree_query_ms\": %.3f, \"embree_hinted_ms\": %.3f,\n"
       " \"max_distance_disagreement\": %.3g,\n"
       " \"boundary_hash_ms\": %.3f, \"boundary_sort_ms\": %.3f, \"same_boundary\": %s}\n",
-      omp_get_max_threads(), runs, triangles.rows(), queries.rows(), ours_build, ours_query,
-      ours_hinted, embree_build, embree_query, embree_hinted, disagree, hash_ms, sort_ms,
-      same_boundary ? "true" : "false");
+      omp_get_max_threads(), runs, triangles.rows(), queries.rows(), ours_setup, ours_build,
+      ours_query, ours_hinted, embree_build, embree_query, embree_hinted, disagree, hash_ms,
+      sort_ms, same_boundary ? "true" : "false");
   return 0;
 }

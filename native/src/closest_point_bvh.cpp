@@ -86,9 +86,8 @@ ClosestPointBvh::ClosestPointBvh(const Points& vertices, const Triangles& triang
   // Every inner node has at least two children, so there are fewer than nf of them, and each
   // thread holds at most one part-used batch of slots. Every packet holds a triangle; a leaf's
   // packets lie together, so a batch may end with up to kLeafPackets - 1 slots left unused.
-  // Both arrays are left uninitialised, and only the slots used are touched (on S1dense 39,297
-  // nodes, a twentieth of the bound, and 235,328 packets, 86% full: the rest is address space,
-  // never memory).
+  // Both arrays are left uninitialised, and only the slots used are touched: the nodes used are
+  // a small part of the bound, and what is not used stays address space, never memory.
   const int threads = omp_get_max_threads();
   const size_t spare = static_cast<size_t>(kBatch) * static_cast<size_t>(threads) + 1;
   nodes_.reset(new Node[n + spare]);
@@ -351,9 +350,8 @@ MIMIC_INLINE double ClosestPointBvh::search(const Eigen::Vector3d& q, double max
         // 6e-8 of its size; tol is 67 times that of the coordinates, the distance and the
         // longest edge). So a lane may hold a point nearer than `best` only when its distance
         // less tol is below best's, and may be the nearest of the test only when within 2 tol
-        // of the least. Those few lanes (on S1dense 2.0 a query with AVX2, 2.6 with SSE) are
-        // measured again in double, which alone decides; the results are those of a search in
-        // double.
+        // of the least. Those few lanes, a handful a query, are measured again in double, which
+        // alone decides; the results are those of a search in double.
         const float dl = std::sqrt(least_lane(d2));
         const float tol = 4e-6f * (qnorm + dl + 2.0f * std::sqrt(-least_lane(-longest2))) + 1e-30f;
         if (static_cast<double>(dl) - tol >= best_d) continue;

@@ -43,7 +43,7 @@ bool intersect_exact(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const E
 
 // An order of the queries in which neighbours in space are neighbours in time: a radix sort
 // by the Morton code of a 64^3 grid over their bounding box (18 of the curve's 30 bits). Coherent
-// queries traverse the BVH through warm caches (about 1.6 times faster for a mesh's vertices).
+// queries traverse the BVH through warm caches, markedly faster for a mesh's vertices.
 std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
   const Eigen::Index n = q.rows();
   std::vector<Eigen::Index> order(static_cast<size_t>(n));
@@ -81,8 +81,8 @@ std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
 inline void prefetch(const void* p) { __builtin_prefetch(p, 0, 3); }
 
 // One Embree device for the process, made on first use and never released: a device starts
-// Embree's thread pool, which costs about as much as building a scan's BVH (60 ms here), and
-// Embree's advice is one device per application.
+// Embree's thread pool, which costs about as much as building a scan's BVH, and Embree's advice
+// is one device per application.
 RTCDevice embree_device() {
   static RTCDevice device = rtcNewDevice("verbose=0");
   if (!device) throw SolverError("TriangleBvh: Embree could not create a device");
@@ -163,7 +163,7 @@ const TriangleBvh::Scene& TriangleBvh::ray_scene() const {
     RTCDevice device = embree_device();
     RTCScene scene = rtcNewScene(device);
     // The quickest build. Not RTC_SCENE_FLAG_COMPACT: it saves memory, but built no faster and
-    // traced the rays of a level-2 head on S1dense about 15% slower (59 against 51 ms).
+    // traced a refined head's rays more slowly (docs/architecture.md).
     rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_LOW);
     RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
@@ -272,8 +272,7 @@ SurfaceHits TriangleBvh::ray_cast(const PointsRef& origins, const PointsRef& dir
   RTCScene scene = ray_scene().scene;
   const std::vector<Eigen::Index> order = spatial_order(origins);
   // Packets of kPacket rays from neighbours in the spatial order: nearby, nearly parallel rays
-  // that Embree traces together (a level-2 head along its normals onto S1dense, both ways: about
-  // 50 ms, against 70-77 one ray at a time).
+  // that Embree traces together, faster than one ray at a time (docs/architecture.md).
   constexpr int kPacket = 8;
   const Eigen::Index packets = (n + kPacket - 1) / kPacket;
 #pragma omp parallel for schedule(dynamic, 32)
@@ -371,9 +370,8 @@ SurfaceHits TriangleBvh::closest_points(const PointsRef& queries, double max_dis
                                                     : std::numeric_limits<double>::infinity();
   // First every search, in the spatial order, then every fill in that order. A fill reads the
   // scan's own corners and normals, memory the search did not touch; asking for those of the
-  // fills a few places ahead lets these reads overlap instead of stalling each fill in turn
-  // (a level-2 head onto S1dense, one thread: 163 ms before, 141 after). The search leaves its
-  // triangle, squared distance and weights in the row it fills.
+  // fills a few places ahead lets these reads overlap instead of stalling each fill in turn. The
+  // search leaves its triangle, squared distance and weights in the row it fills.
 #pragma omp parallel
   {
 #pragma omp for schedule(dynamic, 256)
