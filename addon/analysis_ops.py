@@ -13,6 +13,7 @@ import bpy
 import numpy as np
 
 from . import blender_mesh, shape_keys
+from .operators._native import core
 from .operators.analysis import (
     FACE_REGION,
     MUSCLES,
@@ -117,6 +118,38 @@ def _analyse(context, neutral_obj, key: str, min_motion_mm: float):
     )
 
 
+def map_property():
+    return bpy.props.EnumProperty(
+        name="Show", items=MAP_ITEMS, default="quadrants", description="The map the viewport shows"
+    )
+
+
+def plane_property():
+    return bpy.props.EnumProperty(
+        name="Plane", items=PLANE_ITEMS, default="xy", description="The plane the map is taken on"
+    )
+
+
+def region_property(default=FACE_REGION):
+    return bpy.props.EnumProperty(
+        name="Region",
+        items=REGION_ITEMS,
+        default=default,
+        description="Show and count this region only; the rest grey",
+    )
+
+
+def still_property():
+    """In-plane motion below this has no direction; the default is the core's."""
+    return bpy.props.FloatProperty(
+        name="Still Below (mm)",
+        default=core.MotionAnalysisOptions().min_motion_mm,
+        min=0.0,
+        soft_max=3.0,
+        description='In-plane motion shorter than this has no direction ("still")',
+    )
+
+
 class MIMIC_OT_analyse_expression(bpy.types.Operator):
     """Analyse a fitted expression against its neutral (thesis chapter 4): colour the neutral by
     the motion's quadrants, orientation and lengths on the front and side planes"""
@@ -130,28 +163,10 @@ class MIMIC_OT_analyse_expression(bpy.types.Operator):
         description="The neutral's shape key to analyse (default: the selected "
         "expression head, else the active key)",
     )
-    show: bpy.props.EnumProperty(
-        name="Show", items=MAP_ITEMS, default="quadrants", description="The map the viewport shows"
-    )
-    plane: bpy.props.EnumProperty(
-        name="Plane",
-        items=PLANE_ITEMS,
-        default="xy",
-        description="The plane the shown map is taken on",
-    )
-    region: bpy.props.EnumProperty(
-        name="Region",
-        items=REGION_ITEMS,
-        default=FACE_REGION,
-        description="Show and count this region only; the rest grey",
-    )
-    min_motion_mm: bpy.props.FloatProperty(
-        name="Still Below (mm)",
-        default=0.5,
-        min=0.0,
-        soft_max=3.0,
-        description='In-plane motion shorter than this has no direction ("still")',
-    )
+    show: map_property()
+    plane: plane_property()
+    region: region_property()
+    min_motion_mm: still_property()
 
     @classmethod
     def poll(cls, context):
@@ -248,7 +263,7 @@ class MIMIC_OT_motion_arrows(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     key: bpy.props.StringProperty(name="Shape Key", description="As for Analyse Expression")
-    region: bpy.props.EnumProperty(name="Region", items=REGION_ITEMS, default=FACE_REGION)
+    region: region_property()
     most: bpy.props.IntProperty(
         name="Arrows",
         default=1500,
@@ -256,7 +271,7 @@ class MIMIC_OT_motion_arrows(bpy.types.Operator):
         max=20000,
         description="At most this many arrows, spread over the region",
     )
-    min_motion_mm: bpy.props.FloatProperty(name="Still Below (mm)", default=0.5, min=0.0)
+    min_motion_mm: still_property()
 
     @classmethod
     def poll(cls, context):

@@ -2,7 +2,7 @@
 
 import bpy
 
-from .analysis_ops import MAP_ITEMS, PLANE_ITEMS, REGION_ITEMS
+from .analysis_ops import map_property, plane_property, region_property
 from .expression_ops import intensity_property, method_property
 from .operators.fit import DEFAULT_METHOD, METHODS
 from .operators.template import DEFAULT_TEMPLATE, load_template
@@ -83,21 +83,6 @@ class MimicSettings(bpy.types.PropertyGroup):
     )
     clone_method: method_property()
     clone_intensity: intensity_property()
-    analysis_show: bpy.props.EnumProperty(
-        name="Show",
-        items=MAP_ITEMS,
-        default="quadrants",
-        description="The analysis map the viewport shows",
-    )
-    analysis_plane: bpy.props.EnumProperty(
-        name="Plane",
-        items=PLANE_ITEMS,
-        default="xy",
-        description="The plane the shown map is taken on",
-    )
-    analysis_region: bpy.props.EnumProperty(
-        name="Region",
-        items=REGION_ITEMS,
-        default="analysis",
-        description="Show and count this region only",
-    )
+    analysis_show: map_property()
+    analysis_plane: plane_property()
+    analysis_region: region_property("analysis")

@@ -4,6 +4,7 @@ Shrinkwrap. Prints JSON for bench/run.
 The scan is S1dense_neutral (about 410k vertices, 810k triangles) from the team's shared data; the
 template is refined twice (178,726 vertices)."""
 
+import gzip
 import json
 import os
 import statistics
@@ -69,6 +70,38 @@ def search_peers(tmp, scan, head, runs=RUNS):
     return json.loads(subprocess.check_output([str(exe), *files, str(runs)]))
 
 
+def file_formats(tmp, head, runs=5):
+    """Reading the scan through plyfile (mapped from the file, and from a temporary copy of a
+    compressed one), and writing a refined head: Mimic's one-buffer writer beside plyfile's."""
+    from mimic.operators.mesh_io import _plyfile
+
+    plyfile = _plyfile()
+    packed = os.path.join(tmp, "scan.ply.gz")
+    with open(packed, "wb") as f:
+        f.write(gzip.compress(SCAN.read_bytes(), compresslevel=1))
+    out = {
+        "read_ms": median_ms(lambda: read_mesh(SCAN), runs, 1)[0],
+        "read_gz_ms": median_ms(lambda: read_mesh(packed), runs, 1)[0],
+        "gunzip_ms": median_ms(lambda: gzip.decompress(open(packed, "rb").read()), runs, 1)[0],
+        "write_ms": median_ms(lambda: write_mesh(os.path.join(tmp, "h.ply"), head), runs, 1)[0],
+        "runs": runs,
+    }
+    vert = np.zeros(head.num_vertices, [("x", "<f8"), ("y", "<f8"), ("z", "<f8")])
+    vert["x"], vert["y"], vert["z"] = head.vertices.T
+    face = np.zeros(head.num_faces, [("vertex_indices", "<i4", (3,))])
+    face["vertex_indices"] = head.faces
+
+    def peer():
+        elements = [
+            plyfile.PlyElement.describe(vert, "vertex"),
+            plyfile.PlyElement.describe(face, "face", len_types={"vertex_indices": "u1"}),
+        ]
+        plyfile.PlyData(elements).write(os.path.join(tmp, "p.ply"))
+
+    out["plyfile_write_ms"] = median_ms(peer, runs, 1)[0]
+    return out
+
+
 def main():
     if not SCAN.is_file():
         print(json.dumps({"skipped": f"{SCAN} not found (the team's shared data)"}))
@@ -124,6 +157,7 @@ def main():
         )
         out["shrinkwrap"] = json.load(open(peer))
         out["peers"] = search_peers(tmp, scan, head)
+        out["io"] = file_formats(tmp, Mesh(head, faces))
         out["vertices"] = len(head)
         out["closest_point_lanes"] = _core.closest_point_lanes()
         out["scan_vertices"], out["scan_triangles"] = scan.num_vertices, scan.num_faces

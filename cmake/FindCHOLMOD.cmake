@@ -1,6 +1,6 @@
 # Finds SuiteSparse's CHOLMOD (Debian: libsuitesparse-dev) and defines CHOLMOD::CHOLMOD.
 # Eigen's CholmodSupport uses it for the supernodal Cholesky factorisations of the fitting
-# systems, about twice as fast as Eigen's own simplicial one on a head template.
+# systems, faster than Eigen's own simplicial one on a head template (docs/architecture.md).
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
 find_library(CHOLMOD_LIBRARY NAMES cholmod)
 include(FindPackageHandleStandardArgs)

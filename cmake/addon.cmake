@@ -4,6 +4,7 @@
 #   data/templates/     -> mimic/templates/  (the shipped generic head)
 #   blend_files/*.blend -> mimic/blend_files/
 #   _core module        -> mimic/            (built by native/python)
+#   third_party/wheels/ -> mimic/wheels/     (pure-Python dependencies, see third_party/README.md)
 #   blender_manifest.toml for Blender 4.2+ extensions, beside bl_info.
 # It also links build/blender_scripts/addons/mimic to it, so that BLENDER_USER_SCRIPTS pointing
 # there makes Blender find the add-on without installing it (the test tiers do this).

@@ -39,6 +39,17 @@ if(EXISTS ${SOURCE_DIR}/blend_files)
     file(COPY_FILE ${b} ${ADDON_DIR}/blend_files/${name} ONLY_IF_DIFFERENT)
   endforeach()
 endif()
+sync_tree(${SOURCE_DIR}/third_party/wheels ${ADDON_DIR}/wheels)
+# The same wheels unpacked, for interpreters that import them without installing (Blender before
+# 4.2, the command line): imported from a folder they compile once, not from the zip each time.
+file(GLOB wheels ${SOURCE_DIR}/third_party/wheels/*.whl)
+foreach(w IN LISTS wheels)
+  get_filename_component(name ${w} NAME_WE)
+  if(NOT EXISTS ${ADDON_DIR}/site/${name}.unpacked OR ${w} IS_NEWER_THAN ${ADDON_DIR}/site/${name}.unpacked)
+    file(ARCHIVE_EXTRACT INPUT ${w} DESTINATION ${ADDON_DIR}/site)
+    file(TOUCH ${ADDON_DIR}/site/${name}.unpacked)
+  endif()
+endforeach()
 file(COPY_FILE ${SOURCE_DIR}/LICENSE ${ADDON_DIR}/LICENSE ONLY_IF_DIFFERENT)
 configure_file(${MANIFEST_IN} ${ADDON_DIR}/blender_manifest.toml @ONLY)
 

@@ -1,11 +1,13 @@
 # The core: plain C++17, no Python. One algorithm per header in include/mimic.
 add_library(mimic_core STATIC
+  src/bounded_least_squares.cpp
   src/clone_thesis.cpp
   src/closest_point_bvh.cpp
   src/deformation_transfer.cpp
   src/fold_repair.cpp
   src/harmonic_extension.cpp
   src/kdtree.cpp
+  src/landmark_constraints.cpp
   src/loop_subdivision.cpp
   src/match_rejection.cpp
   src/mesh_boundary.cpp

@@ -145,18 +145,23 @@ def analyse_expression(
     motion: np.ndarray,
     template: Template | str | None = None,
     *,
-    min_motion_mm: float = 0.5,
-    quadrant_overlap_deg: float = 3.0,
+    min_motion_mm: float | None = None,
+    quadrant_overlap_deg: float | None = None,
     regions: list[str] | None = None,
 ) -> ExpressionAnalysis:
-    """Analyses motion vectors already in the template's axes and in mm (see in_template_axes)."""
+    """Analyses motion vectors already in the template's axes and in mm (see in_template_axes).
+    `min_motion_mm` and `quadrant_overlap_deg` default to core.MotionAnalysisOptions' own."""
     template = as_template(template)
     motion = validate.points("motion", motion)
     level = head_level(template, motion, "motion")
-    options = core.MotionAnalysisOptions(
-        validate.scalar("min_motion_mm", min_motion_mm, nonnegative=True),
-        validate.scalar("quadrant_overlap_deg", quadrant_overlap_deg, low=0, high=44.999),
-    )
+    given = {}
+    if min_motion_mm is not None:
+        given["min_motion_mm"] = validate.scalar("min_motion_mm", min_motion_mm, nonnegative=True)
+    if quadrant_overlap_deg is not None:
+        given["quadrant_overlap_deg"] = validate.scalar(
+            "quadrant_overlap_deg", quadrant_overlap_deg, low=0, high=44.999
+        )
+    options = core.MotionAnalysisOptions(**given)
     per_vertex = core.analyse_motion(motion, options)
     masks = analysed_regions(template, level)
     if regions is not None:

@@ -28,9 +28,13 @@ def _pyplot():
     return plt
 
 
-def _save(fig, path: Path) -> Path:
+def _finish(plt, fig, title: str, path) -> Path:
+    """The figure titled, written atomically as a PNG at `path`, and closed."""
+    fig.suptitle(title, fontsize=10)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    path = Path(path)
     write_atomic(path, buffer.getvalue())
     return path
 
@@ -67,14 +71,13 @@ def rose(analyses: list[ExpressionAnalysis], path: Path, plane: str = "xy") -> P
         ax.tick_params(labelsize=7, pad=1)
     handles, labels = fig.axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=8)
-    fig.suptitle(
+    return _finish(
+        plt,
+        fig,
         f"Orientation of the motion on the {side} plane ({plane}): share of each "
         "muscle's moving vertices per 30 degrees; 0 = toward the face's left, 90 = up",
-        fontsize=10,
+        path,
     )
-    path = _save(fig, Path(path))
-    plt.close(fig)
-    return path
 
 
 def lengths(comparison: dict, path: Path, expression: str) -> Path:
@@ -99,11 +102,10 @@ def lengths(comparison: dict, path: Path, expression: str) -> Path:
         ax.grid(axis="y", color="0.9")
     axes[0].set_ylabel("mean absolute length (mm)")
     axes[1].legend(fontsize=8)
-    fig.suptitle(
+    return _finish(
+        plt,
+        fig,
         f"{expression.replace('_', ' ')}: how far each muscle's skin moves, per person "
         "(bars: 95% bootstrap intervals over the region's vertices)",
-        fontsize=10,
+        path,
     )
-    path = _save(fig, Path(path))
-    plt.close(fig)
-    return path

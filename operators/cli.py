@@ -210,8 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument(
         "--min-motion-mm",
         type=float,
-        default=0.5,
-        help="in-plane motion below this is still (default 0.5)",
+        default=None,
+        help="in-plane motion below this is still (default "
+        f"{core.MotionAnalysisOptions().min_motion_mm:g})",
     )
     a.add_argument(
         "--length-scale-mm",

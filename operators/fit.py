@@ -360,20 +360,23 @@ class FitState:
         return tuple(self.check.inconsistent) if self.check else ()
 
 
-def stage_register(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
-    """Registration (Procrustes) of the scan's landmarks onto the template's; from a neutral,
-    refined on the rigid regions."""
-    ctx.report("registration", 0.0)
+def _register(state: FitState, plan: FitPlan, ctx: FitContext, names) -> Registration:
     r = plan.registration
-    state.registration = ctx.clock(
+    return ctx.clock(
         "register",
         register,
         state.scan_landmarks,
         state.template,
-        names=r["landmarks"],
+        names=names,
         robust=r["robust"],
         allow_reflection=r["allow_reflection"],
     )
+
+
+def stage_register(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """Registration (Procrustes) of the scan's landmarks onto the template's."""
+    ctx.report("registration", 0.0)
+    state.registration = _register(state, plan, ctx, plan.registration["landmarks"])
 
 
 def stage_check_landmarks(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
@@ -391,15 +394,7 @@ def stage_check_landmarks(state: FitState, plan: FitPlan, ctx: FitContext) -> No
         )
         if state.check.inconsistent:
             keep = [n for n in reg.names if n not in state.check.inconsistent]
-            reg = ctx.clock(
-                "register",
-                register,
-                state.scan_landmarks,
-                state.template,
-                names=keep,
-                robust=r["robust"],
-                allow_reflection=r["allow_reflection"],
-            )
+            reg = _register(state, plan, ctx, keep)
     if plan.from_neutral:
         reg = ctx.clock(
             "register_rigid_regions", refine_on_rigid_region, reg, state.scan, state.template

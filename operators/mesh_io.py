@@ -1,6 +1,11 @@
 """Reading and writing triangle meshes: PLY (ASCII and binary) and OBJ, optionally compressed
 (.gz, .xz, .bz2). Other formats go through meshio when it is installed.
 
+PLY files are read by plyfile (bundled with the add-on: third_party/README.md), memory-mapped
+from the file, or from a temporary copy of a compressed one. They are written here: plyfile's
+writer walks the faces in Python, far slower than one NumPy buffer (bench/run speed). Vertex
+colours (uchar, or float in [0, 1]) are kept as `Mesh.colours`.
+
 Polygons are triangulated on reading (quads along their shorter diagonal), so every mesh in the
 pipeline is a triangle mesh with float64 vertices and int32 faces.
 """
@@ -12,7 +17,10 @@ import gzip
 import io
 import lzma
 import os
+import sys
+import tempfile
 import zlib
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,24 +31,6 @@ from .errors import InputError, describe_os_error
 from .outputs import write_atomic
 
 _COMPRESSION = {".gz": gzip.decompress, ".xz": lzma.decompress, ".bz2": bz2.decompress}
-_PLY_TYPES = {
-    "char": "i1",
-    "int8": "i1",
-    "uchar": "u1",
-    "uint8": "u1",
-    "short": "i2",
-    "int16": "i2",
-    "ushort": "u2",
-    "uint16": "u2",
-    "int": "i4",
-    "int32": "i4",
-    "uint": "u4",
-    "uint32": "u4",
-    "float": "f4",
-    "float32": "f4",
-    "double": "f8",
-    "float64": "f8",
-}
 
 
 @dataclass
@@ -52,9 +42,19 @@ class Mesh:
     vertices: np.ndarray
     faces: np.ndarray
     meta: dict = field(default_factory=dict)
+    #: (N,3) uint8 RGB per vertex, or None
+    colours: np.ndarray | None = None
 
     def __post_init__(self):
         self.vertices = validate.points("vertices", self.vertices)
+        if self.colours is not None:
+            c = np.asarray(self.colours)
+            if c.shape != (len(self.vertices), 3) or c.dtype != np.uint8:
+                raise InputError(
+                    f"colours should be ({len(self.vertices)}, 3) uint8, one RGB per vertex; "
+                    f"got {c.shape} {c.dtype}"
+                )
+            self.colours = c
         faces = np.asarray(self.faces)
         if faces.size == 0:
             self.faces = np.zeros((0, 3), np.int32)
@@ -104,9 +104,10 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
                 f"{path}: the {compression} compression is corrupt or truncated " f"({e})"
             ) from None
     meta = _read_meta(data)
+    colours = None
     try:
         if kind == ".ply":
-            vertices, polygons = _read_ply(data)
+            vertices, polygons, colours = _read_ply(data, None if compression else path)
         elif kind == ".obj":
             vertices, polygons = _parsed("the OBJ file", _read_obj, data)
         else:
@@ -116,7 +117,7 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
     if len(vertices) == 0:
         raise InputError(f"{path.name}: the mesh is empty (no vertices)")
     try:
-        return Mesh(vertices, triangulate(polygons, vertices), meta)
+        return Mesh(vertices, triangulate(polygons, vertices), meta, colours)
     except InputError as e:
         raise InputError(f"{path.name}: {e}") from None
 
@@ -220,40 +221,111 @@ def _split_quads(q: np.ndarray, vertices: np.ndarray) -> np.ndarray:
 # PLY
 
 
-def _read_ply(data: bytes):
+_ADDON = Path(__file__).resolve().parent.parent
+
+
+def _plyfile():
+    """plyfile: the interpreter's own, else the copy bundled with the add-on (third_party/),
+    unpacked by the build into site/, or imported from its wheel."""
+    try:
+        import plyfile
+    except ImportError:
+        unpacked = _ADDON / "site"
+        wheels = sorted((_ADDON / "wheels").glob("plyfile-*.whl"))
+        if (unpacked / "plyfile.py").is_file():
+            sys.path.append(str(unpacked))
+        elif wheels:
+            sys.path.append(str(wheels[-1]))
+        else:
+            raise InputError(
+                "reading PLY needs plyfile, which is neither installed nor bundled with Mimic "
+                "(rebuild the add-on: tools/build)"
+            ) from None
+        import plyfile
+    return plyfile
+
+
+@contextmanager
+def _on_disk(data: bytes, path: Path | None):
+    """Where plyfile can map `data` from: `path` itself, or a temporary copy; or, when no copy
+    can be written (a full disk), the bytes themselves, which plyfile reads row by row."""
+    if path is not None:
+        yield str(path)
+        return
+    with tempfile.NamedTemporaryFile(suffix=".ply") as f:
+        try:
+            f.write(data)
+            f.flush()
+        except OSError:
+            yield io.BytesIO(data)
+            return
+        yield f.name
+
+
+_FACE_LISTS = ("vertex_indices", "vertex_index")
+
+
+def _read_ply(data: bytes, path: Path | None):
+    """(vertices, polygons, colours) of a PLY file's bytes; `path` is the file when it holds
+    exactly these bytes (not compressed)."""
     end = data.find(b"end_header")
     if not data.startswith(b"ply") or end < 0:
         raise InputError("not a PLY file (no 'ply' magic or no 'end_header')")
-    body = end + len(b"end_header")
-    while body < len(data) and data[body : body + 1] in (b"\r", b" "):
-        body += 1
-    if data[body : body + 1] == b"\n":
-        body += 1
-    fmt = None
-    elements: list[tuple[str, int, list]] = []
-    for line in data[:end].decode("ascii", "replace").splitlines():
-        tok = line.split()
-        if not tok or tok[0] in ("ply", "comment", "obj_info"):
-            continue
-        if tok[0] == "format":
-            fmt = tok[1]
-        elif tok[0] == "element":
-            if len(tok) < 3 or not tok[2].isdigit():
-                raise InputError(f"a header line {line.strip()!r} has no element count")
-            elements.append((tok[1], int(tok[2]), []))
-        elif tok[0] == "property":
-            if not elements:
-                raise InputError("a property comes before any element")
-            if tok[1] == "list":
-                elements[-1][2].append((tok[4], "list", _ply_type(tok[2]), _ply_type(tok[3])))
-            else:
-                elements[-1][2].append((tok[2], "scalar", _ply_type(tok[1]), None))
-    if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
-        raise InputError(f"unsupported PLY format {fmt!r}")
-    if fmt == "ascii":
-        return _parsed("the ASCII PLY body", _read_ply_ascii, data[body:], elements)
-    order = "<" if fmt == "binary_little_endian" else ">"
-    return _read_ply_binary(memoryview(data)[body:], elements, order)
+    header = data[:end].decode("ascii", "replace")
+    plyfile = _plyfile()
+    # Triangles: a list of three after its count, which plyfile maps as one (F,3) block.
+    lists = {"face": {n: 3 for n in _FACE_LISTS if f" {n}" in header}}
+    with _on_disk(data, path) as disk:
+        try:
+            try:
+                ply = plyfile.PlyData.read(disk, known_list_len=lists)
+            except plyfile.PlyElementParseError as e:
+                if e.message != "unexpected list length":
+                    raise
+                if not isinstance(disk, str):
+                    disk.seek(0)
+                ply = plyfile.PlyData.read(disk, mmap=False)  # polygons of other sizes
+            return _ply_arrays(ply)
+        except plyfile.PlyElementParseError as e:
+            where = f"the {e.element.name} element" if e.element is not None else "the body"
+            if e.message == "early end-of-file":
+                raise InputError(f"the file ends inside {where}: it is truncated") from None
+            raise InputError(f"{where} cannot be read ({e.message})") from None
+        except plyfile.PlyHeaderParseError as e:
+            raise InputError(f"the PLY header cannot be read ({e.message})") from None
+        except (ValueError, TypeError) as e:
+            raise InputError(f"the PLY file cannot be read ({e})") from None
+
+
+def _ply_arrays(ply):
+    names = [e.name for e in ply.elements]
+    if "vertex" not in names:
+        raise InputError("the file has no vertex element")
+    vert = ply["vertex"].data
+    fields = vert.dtype.names or ()
+    missing = [c for c in "xyz" if c not in fields]
+    if missing:
+        raise InputError(f"the vertex element has no {', '.join(missing)} property")
+    vertices = np.stack([np.asarray(vert[c], np.float64) for c in "xyz"], axis=1)
+    colours = None
+    if all(c in fields for c in ("red", "green", "blue")):
+        rgb = np.stack([np.asarray(vert[c]) for c in ("red", "green", "blue")], axis=1)
+        if rgb.dtype.kind == "f":
+            colours = np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8)
+        else:
+            colours = rgb.astype(np.uint8)  # a signed char holds the same byte
+    polygons: list | np.ndarray = np.zeros((0, 3), np.int64)
+    if "face" in names:
+        face = ply["face"].data
+        key = next((n for n in _FACE_LISTS if n in (face.dtype.names or ())), None)
+        if key is None:
+            raise InputError("the face element has no vertex_indices list")
+        column = face[key]
+        if column.dtype == object:  # lists of any length
+            polygons = [np.asarray(f, np.int64) for f in column]
+        elif len(face):  # triangles, mapped as one block
+            polygons = np.asarray(column, np.int64).reshape(len(face), -1)
+    return vertices, polygons, colours
 
 
 def _parsed(what: str, parse, *args):
@@ -267,158 +339,27 @@ def _parsed(what: str, parse, *args):
         raise InputError(f"{what} has a line that cannot be read ({e})") from None
 
 
-def _ply_type(name: str) -> str:
-    if name not in _PLY_TYPES:
-        raise InputError(f"unknown PLY property type {name!r}")
-    return _PLY_TYPES[name]
-
-
-def _xyz(element_props: list, fields) -> np.ndarray:
-    names = [p[0] for p in element_props]
-    missing = [c for c in "xyz" if c not in names]
-    if missing:
-        raise InputError(f"the vertex element has no {', '.join(missing)} property")
-    return np.stack([np.asarray(fields(c), np.float64) for c in "xyz"], axis=1)
-
-
-def _face_list_name(props: list) -> str:
-    for name, kind, _, _ in props:
-        if kind == "list" and name in ("vertex_indices", "vertex_index"):
-            return name
-    raise InputError("the face element has no vertex_indices list")
-
-
-def _read_ply_binary(buf: memoryview, elements, order: str):
-    vertices = np.zeros((0, 3))
-    polygons: list | np.ndarray = np.zeros((0, 3), np.int64)
-    at = 0
-    for name, count, props in elements:
-        if all(kind == "scalar" for _, kind, _, _ in props):
-            dtype = np.dtype([(p[0], order + p[2]) for p in props])
-            if at + dtype.itemsize * count > len(buf):
-                raise InputError(f"the file ends inside the {name} element")
-            rec = np.frombuffer(buf, dtype, count, at)
-            at += dtype.itemsize * count
-            if name == "vertex":
-                vertices = _xyz(props, lambda c, rec=rec: rec[c])
-            continue
-        # An element with lists: first try "every list has the same length", then walk it.
-        fixed = _fixed_list_records(buf, at, count, props, order)
-        if fixed is not None:
-            rec, size = fixed
-            at += size
-            if name == "face":
-                polygons = rec[_face_list_name(props)].astype(np.int64)
-            continue
-        rows, at = _walk_records(buf, at, count, props, order)
-        if name == "face":
-            key = _face_list_name(props)
-            polygons = [r[key] for r in rows]
-    return vertices, polygons
-
-
-def _fixed_list_records(buf, at, count, props, order):
-    if count == 0:
-        return np.zeros(
-            0, np.dtype([(p[0], "i4", (3,)) if p[1] == "list" else (p[0], "i4") for p in props])
-        ), 0
-    fields, offset = [], at
-    for name, kind, t, it in props:
-        if kind == "scalar":
-            fields.append((name, order + t))
-            offset += np.dtype(t).itemsize
-        else:
-            if offset + np.dtype(t).itemsize > len(buf):
-                return None
-            n = int(np.frombuffer(buf, order + t, 1, offset)[0])
-            if n < 0:
-                return None
-            fields.append((name + "__n", order + t))
-            fields.append((name, order + it, (n,)) if n > 0 else (name, order + it, (0,)))
-            offset += np.dtype(t).itemsize + n * np.dtype(it).itemsize
-    dtype = np.dtype(fields)
-    if at + dtype.itemsize * count > len(buf):
-        return None
-    rec = np.frombuffer(buf, dtype, count, at)
-    for name, kind, _, _ in props:
-        if kind == "list" and not np.all(rec[name + "__n"] == rec[name].shape[1]):
-            return None
-    return rec, dtype.itemsize * count
-
-
-def _walk_records(buf, at, count, props, order):
-    rows = []
-
-    def take(dtype, n):
-        nonlocal at
-        size = np.dtype(dtype).itemsize * n
-        if n < 0 or at + size > len(buf):
-            raise InputError(
-                "the file ends inside an element (truncated?)"
-                if n >= 0
-                else f"a list has a negative length ({n})"
-            )
-        out = np.frombuffer(buf, dtype, n, at)
-        at += size
-        return out
-
-    for _ in range(count):
-        row = {}
-        for name, kind, t, it in props:
-            if kind == "scalar":
-                row[name] = take(order + t, 1)[0]
-            else:
-                n = int(take(order + t, 1)[0])
-                row[name] = take(order + it, n).astype(np.int64)
-        rows.append(row)
-    return rows, at
-
-
-def _read_ply_ascii(body: bytes, elements):
-    lines = body.decode("ascii", "replace").splitlines()
-    vertices = np.zeros((0, 3))
-    polygons: list = []
-    row = 0
-    for name, count, props in elements:
-        chunk = lines[row : row + count]
-        if len(chunk) < count:
-            raise InputError(f"the file ends inside the {name} element")
-        row += count
-        if name == "vertex":
-            names = [p[0] for p in props]
-            table = np.array([ln.split()[: len(names)] for ln in chunk], np.float64).reshape(
-                count, -1
-            )
-            vertices = _xyz(props, lambda c, t=table, n=names: t[:, n.index(c)])
-        elif name == "face":
-            key = _face_list_name(props)
-            for ln in chunk:
-                tok = ln.split()
-                at = 0
-                for pname, kind, _, _ in props:
-                    if kind == "scalar":
-                        at += 1
-                        continue
-                    n = int(tok[at])
-                    if pname == key:
-                        polygons.append(np.array(tok[at + 1 : at + 1 + n], np.int64))
-                    at += 1 + n
-    return vertices, polygons
-
-
 def _ply_bytes(mesh: Mesh) -> bytes:
+    colour = mesh.colours is not None
     header = (
         "ply\nformat binary_little_endian 1.0\ncomment written by Mimic\n"
         + "".join(f"comment {line}\n" for line in _meta_lines(mesh))
         + f"element vertex {mesh.num_vertices}\n"
         "property double x\nproperty double y\nproperty double z\n"
-        f"element face {mesh.num_faces}\n"
+        + ("property uchar red\nproperty uchar green\nproperty uchar blue\n" if colour else "")
+        + f"element face {mesh.num_faces}\n"
         "property list uchar int vertex_indices\nend_header\n"
     ).encode("ascii")
+    vert = np.zeros(
+        mesh.num_vertices, [("p", "<f8", (3,))] + ([("c", "u1", (3,))] if colour else [])
+    )
+    vert["p"] = mesh.vertices
+    if colour:
+        vert["c"] = mesh.colours
     rec = np.zeros(mesh.num_faces, dtype=[("n", "u1"), ("i", "<i4", (3,))])
     rec["n"] = 3
     rec["i"] = mesh.faces
-    return header + mesh.vertices.astype("<f8").tobytes() + rec.tobytes()
+    return header + vert.tobytes() + rec.tobytes()
 
 
 # ---------------------------------------------------------------------------------------------

@@ -91,6 +91,25 @@ def label_landmarks(t, mesh_path, out):
     plt.close(fig)
 
 
+VIEWS = ["front", "three_quarter", "side"]
+
+
+def three_views(mesh_path, colours, legend, out):
+    """The template from the front, three-quarter and side, coloured per vertex."""
+    render(
+        {
+            "panels": [
+                {"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours} for v in VIEWS
+            ],
+            "views": VIEWS,
+            "width": 2100,
+            "height": 1000,
+            "caption": legend,
+        },
+        out,
+    )
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("template", nargs="?", default="ict_skin")
@@ -111,20 +130,7 @@ def main():
             "masseter, blue depressor anguli oris, green orbicularis oculi, light blue "
             "frontalis (each split left and right)"
         )
-        views = ["front", "three_quarter", "side"]
-        render(
-            {
-                "panels": [
-                    {"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours}
-                    for v in views
-                ],
-                "views": views,
-                "width": 2100,
-                "height": 1000,
-                "caption": legend,
-            },
-            os.path.join(args.out_dir, "template_regions.png"),
-        )
+        three_views(mesh_path, colours, legend, os.path.join(args.out_dir, "template_regions.png"))
         # The structural regions: what takes data, where it meets the generic head, the
         # analysis mask and the rigid parts.
         rgba = np.tile((0.55, 0.55, 0.58, 1.0), (t.num_vertices, 1))
@@ -138,19 +144,8 @@ def main():
             "orange: analysis mask (fitted); beige: rest of the fitted region; pink: border "
             "ring; teal: rigid (forehead, nose bridge, ears); grey: outside the fitted region"
         )
-        render(
-            {
-                "panels": [
-                    {"mesh": mesh_path, "title": v.replace("_", "-"), "colours": colours}
-                    for v in views
-                ],
-                "views": views,
-                "width": 2100,
-                "height": 1000,
-                "caption": legend,
-            },
-            os.path.join(args.out_dir, "template_structure.png"),
-        )
+        out = os.path.join(args.out_dir, "template_structure.png")
+        three_views(mesh_path, colours, legend, out)
         label_landmarks(t, mesh_path, os.path.join(args.out_dir, "template_landmarks.png"))
     print(
         "wrote template_regions.png, template_structure.png and template_landmarks.png in",

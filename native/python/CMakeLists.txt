@@ -17,6 +17,7 @@ pybind11_add_module(_core MODULE
   bind_harmonic_extension.cpp
   bind_fold_repair.cpp
   bind_nonrigid_icp.cpp
+  bind_bounded_least_squares.cpp
   bind_shape_model_fit.cpp
   bind_motion_vectors.cpp
   bind_clone_thesis.cpp

@@ -49,17 +49,17 @@ void bind_shape_model_fit(py::module_& m) {
          const TrianglesRef& corners, const PointsRef& weights, const PointsRef& targets,
          const ShapeModelFitOptions& options) {
         py::gil_scoped_release release;
-        return fit_shape_model(
-            base, basis, column_scale, prior, lower, upper, triangles, fitted, scan,
-            LandmarkConstraints{Eigen::MatrixXi(corners), Points(weights), Points(targets)},
-            options);
+        const ShapeModel model(base, basis, column_scale, prior, lower, upper);
+        const LandmarkConstraints landmarks{Eigen::MatrixXi(corners), Points(weights),
+                                            Points(targets)};
+        return ShapeModelFit(model, triangles, fitted, landmarks, options).fit(scan);
       },
       py::arg("base"), py::arg("basis"), py::arg("column_scale"), py::arg("prior"),
       py::arg("lower"), py::arg("upper"), py::arg("triangles"), py::arg("fitted"), py::arg("scan"),
       py::arg("landmark_corners"), py::arg("landmark_weights"), py::arg("landmark_targets"),
-      py::arg("options"));
-  m.def("bounded_least_squares", &bounded_least_squares, py::arg("h"), py::arg("g"),
-        py::arg("lower"), py::arg("upper"));
+      py::arg("options"),
+      "ShapeModelFit(ShapeModel(base, basis, column_scale, prior, lower, upper), triangles, "
+      "fitted, landmarks, options).fit(scan)");
 }
 
 }  // namespace mimic::python

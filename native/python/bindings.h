@@ -27,6 +27,7 @@ void bind_smoothing(pybind11::module_& m);
 void bind_harmonic_extension(pybind11::module_& m);
 void bind_fold_repair(pybind11::module_& m);
 void bind_nonrigid_icp(pybind11::module_& m);
+void bind_bounded_least_squares(pybind11::module_& m);
 void bind_shape_model_fit(pybind11::module_& m);
 void bind_motion_vectors(pybind11::module_& m);
 void bind_clone_thesis(pybind11::module_& m);

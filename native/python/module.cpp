@@ -33,6 +33,7 @@ PYBIND11_MODULE(_core, m) {
   mimic::python::bind_harmonic_extension(m);
   mimic::python::bind_fold_repair(m);
   mimic::python::bind_nonrigid_icp(m);
+  mimic::python::bind_bounded_least_squares(m);
   mimic::python::bind_shape_model_fit(m);
   mimic::python::bind_motion_vectors(m);
   mimic::python::bind_clone_thesis(m);

@@ -20,12 +20,14 @@ inline std::uint64_t vertex_hash(int v) {
   return z ^ (z >> 31);
 }
 
-}  // namespace
+// A value of sum[] for a vertex that has no boundary edge.
+constexpr std::uint64_t kInner = ~std::uint64_t{0};
 
-void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
-                   std::vector<unsigned char>& edge_bits, std::vector<bool>& boundary_vertices) {
+// The vertices that may lie on a boundary edge, each numbered in order (sum[v] is v's number, or
+// kInner), and how many there are.
+std::uint64_t boundary_candidates(size_t nv, const TrianglesRef& triangles,
+                                  std::unique_ptr<std::uint64_t[]>& sum) {
   const Eigen::Index nf = triangles.rows();
-  const auto nv = static_cast<size_t>(num_vertices);
   // First, which vertices can lie on a boundary edge, in one pass and a word a vertex. At an
   // inner vertex every edge is used as often from it as towards it (once each way where the
   // mesh is an oriented manifold), so the hashes of the half-edges' far ends, added for those
@@ -37,7 +39,7 @@ void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
   // has an edge from a vertex to itself, which the sums cannot see: its corners are checked.
   // Each thread sums its triangles' terms, the first into `sum`, the others into words of
   // their own, which are then added vertex by vertex in parallel (integers: in any order).
-  std::unique_ptr<std::uint64_t[]> sum(new std::uint64_t[nv]);
+  sum.reset(new std::uint64_t[nv]);
   std::vector<std::unique_ptr<std::uint64_t[]>> others;
   std::vector<Eigen::Index> repeats;
 #pragma omp parallel
@@ -73,26 +75,29 @@ void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
   for (Eigen::Index f : repeats) {
     for (int k = 0; k < 3; ++k) sum[static_cast<size_t>(triangles(f, k))] |= 1;  // not zero
   }
-  // The candidates, numbered in order: sum[v] becomes v's number, or kInner.
-  constexpr std::uint64_t kInner = ~std::uint64_t{0};
+  // The candidates, numbered in order.
   std::uint64_t candidates = 0;
   for (size_t v = 0; v < nv; ++v) sum[v] = sum[v] != 0 ? candidates++ : kInner;
+  return candidates;
+}
+
+// The exact count, near the candidates only: edge_bits and boundary_vertices set for every edge
+// that one triangle uses.
+void count_edges_near(const TrianglesRef& triangles, const std::uint64_t* sum,
+                      std::uint64_t candidates, std::vector<unsigned char>& edge_bits,
+                      std::vector<bool>& boundary_vertices) {
+  const Eigen::Index nf = triangles.rows();
   // The triangles with a candidate corner, the only ones that can hold a boundary edge.
   std::vector<Eigen::Index> near;
-  if (candidates > 0) {
-    for (Eigen::Index f = 0; f < nf; ++f) {
-      if ((sum[static_cast<size_t>(triangles(f, 0))] & sum[static_cast<size_t>(triangles(f, 1))] &
-           sum[static_cast<size_t>(triangles(f, 2))]) != kInner) {
-        near.push_back(f);
-      }
+  for (Eigen::Index f = 0; f < nf; ++f) {
+    if ((sum[static_cast<size_t>(triangles(f, 0))] & sum[static_cast<size_t>(triangles(f, 1))] &
+         sum[static_cast<size_t>(triangles(f, 2))]) != kInner) {
+      near.push_back(f);
     }
   }
-  edge_bits.assign(static_cast<size_t>(nf), 0);
-  boundary_vertices.assign(nv, false);
-  if (candidates == 0) return;
-  // Then the exact count, over the half-edges between two candidates only (a boundary edge's
-  // ends are both candidates): bucket them under their smaller vertex (a counting sort), sort
-  // each small bucket by the larger one, and an undirected edge that appears once is a boundary.
+  // The half-edges between two candidates only (a boundary edge's ends are both candidates):
+  // bucket them under their smaller vertex (a counting sort), sort each small bucket by the
+  // larger one, and an undirected edge that appears once is a boundary.
   auto bucket_of = [&](int a, int b) -> std::uint64_t {
     const std::uint64_t ra = sum[static_cast<size_t>(a)], rb = sum[static_cast<size_t>(b)];
     if (ra == kInner || rb == kInner) return kInner;
@@ -138,6 +143,19 @@ void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
       i = j;
     }
   }
+}
+
+}  // namespace
+
+void find_boundary(Eigen::Index num_vertices, const TrianglesRef& triangles,
+                   std::vector<unsigned char>& edge_bits, std::vector<bool>& boundary_vertices) {
+  const auto nv = static_cast<size_t>(num_vertices);
+  std::unique_ptr<std::uint64_t[]> sum;
+  const std::uint64_t candidates = boundary_candidates(nv, triangles, sum);
+  edge_bits.assign(static_cast<size_t>(triangles.rows()), 0);
+  boundary_vertices.assign(nv, false);
+  if (candidates > 0)
+    count_edges_near(triangles, sum.get(), candidates, edge_bits, boundary_vertices);
 }
 
 }  // namespace mimic

@@ -14,8 +14,11 @@ import os
 import sys
 from pathlib import Path
 
-import addon_utils
 import bpy
+
+# isort: split
+# (under the bpy module, addon_utils can be imported only once bpy is)
+import addon_utils
 
 HERE = Path(__file__).resolve().parent
 argv = sys.argv[sys.argv.index("--") + 1 :] if "--" in sys.argv else sys.argv[1:]

@@ -1,12 +1,14 @@
 # GoogleTest tests of the core, one file per header (test_<header>.cpp), run by ctest.
 add_executable(mimic_native_tests
   fixtures.cpp
+  test_bounded_least_squares.cpp
   test_clone_thesis.cpp
   test_deformation_transfer.cpp
   test_distance_point_triangle.cpp
   test_fold_repair.cpp
   test_harmonic_extension.cpp
   test_kdtree.cpp
+  test_landmark_constraints.cpp
   test_loop_subdivision.cpp
   test_match_rejection.cpp
   test_mesh_boundary.cpp

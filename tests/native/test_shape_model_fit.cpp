@@ -13,29 +13,6 @@
 namespace mimic {
 namespace {
 
-TEST(BoundedLeastSquares, HoldsWhatLeavesItsBoxAndSolvesTheRest) {
-  const Eigen::VectorXd x =
-      bounded_least_squares(Eigen::MatrixXd::Identity(3, 3), Eigen::Vector3d(2.0, -1.0, 0.5),
-                            Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones());
-  EXPECT_TRUE(x.isApprox(Eigen::Vector3d(1.0, 0.0, 0.5)));
-  // Coupled: the free optimum (1/3, 1/3) breaks x0 >= 0.5; held there, x1 = (1 - 0.5) / 2.
-  Eigen::Matrix2d h;
-  h << 2.0, 1.0, 1.0, 2.0;
-  const double inf = std::numeric_limits<double>::infinity();
-  const Eigen::VectorXd y = bounded_least_squares(
-      h, Eigen::Vector2d(1.0, 1.0), Eigen::Vector2d(0.5, -inf), Eigen::Vector2d(inf, inf));
-  EXPECT_NEAR(y[0], 0.5, 1e-12);
-  EXPECT_NEAR(y[1], 0.25, 1e-12);
-  // A variable with lower = upper stays there.
-  const Eigen::VectorXd z = bounded_least_squares(
-      h, Eigen::Vector2d(1.0, 1.0), Eigen::Vector2d(0.2, -inf), Eigen::Vector2d(0.2, inf));
-  EXPECT_EQ(z[0], 0.2);
-  EXPECT_NEAR(z[1], 0.4, 1e-12);
-  EXPECT_THROW(bounded_least_squares(h, Eigen::Vector2d(1.0, 1.0), Eigen::Vector2d(1.0, 0.0),
-                                     Eigen::Vector2d(0.0, 1.0)),
-               InvalidInput);
-}
-
 // A 10 by 10 grid (the model's base) with two components, a bowl and a saddle, in z; the scan is
 // a 40 by 40 grid of the same surface with 0.6 of the bowl and 0.3 of the saddle, so every base
 // vertex can lie exactly on it; `size` scales the scan about the grid's centre.
@@ -80,9 +57,9 @@ struct BowlAndSaddle {
     ShapeModelFitOptions o;
     o.iterations = iterations;
     o.tolerance = 1e-9;
-    return fit_shape_model(base, basis, Eigen::Vector2d::Ones(), Eigen::Vector2d::Constant(1e-9),
-                           lower, upper, faces, Mask::Constant(base.rows(), true), *scan, landmarks,
-                           o);
+    const ShapeModel model(base, basis, Eigen::Vector2d::Ones(), Eigen::Vector2d::Constant(1e-9),
+                           lower, upper);
+    return ShapeModelFit(model, faces, Mask::Constant(base.rows(), true), landmarks, o).fit(*scan);
   }
   Points base, truth;
   Triangles faces;
@@ -133,6 +110,17 @@ TEST(ShapeModelFit, KeepsItsCoefficientsInTheirBounds) {
   EXPECT_GT(r.iterations.back().rms_plane, 1e-3);  // it cannot reach the scan, and says so
 }
 
+// The model set up and fitted in one go, as the binding does.
+ShapeModelFitResult fit_once(const PointsRef& base, const ShapeBasisRef& basis,
+                             const Eigen::VectorXd& column_scale, const Eigen::VectorXd& prior,
+                             const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                             const TrianglesRef& faces, const Mask& fitted, const TriangleBvh& scan,
+                             const LandmarkConstraints& landmarks,
+                             const ShapeModelFitOptions& options) {
+  const ShapeModel model(base, basis, column_scale, prior, lower, upper);
+  return ShapeModelFit(model, faces, fitted, landmarks, options).fit(scan);
+}
+
 TEST(ShapeModelFit, RefusesBadInput) {
   const BowlAndSaddle s;
   const Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Ones();
@@ -140,20 +128,20 @@ TEST(ShapeModelFit, RefusesBadInput) {
   const Mask all = Mask::Constant(s.base.rows(), true);
   testing::expect_refused(
       [&] {
-        fit_shape_model(s.base, s.basis.topRows(30), Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
-                        all, *s.scan, s.landmarks, o);
+        fit_once(s.base, s.basis.topRows(30), Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all,
+                 *s.scan, s.landmarks, o);
       },
       {"the basis (3 rows a vertex) has 30 entries, needs 363"});
   testing::expect_refused(
       [&] {
-        fit_shape_model(s.base, s.basis, Eigen::Vector3d::Ones(), lo, lo, hi, s.faces, all, *s.scan,
-                        s.landmarks, o);
+        fit_once(s.base, s.basis, Eigen::Vector3d::Ones(), lo, lo, hi, s.faces, all, *s.scan,
+                 s.landmarks, o);
       },
       {"column_scale has 3 entries, needs 2"});
   testing::expect_refused(
       [&] {
-        fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
-                        Mask::Constant(s.base.rows(), false), *s.scan, s.landmarks, o);
+        fit_once(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces,
+                 Mask::Constant(s.base.rows(), false), *s.scan, s.landmarks, o);
       },
       {"no vertex is in the fitted region"});
   // Landmarks checked as the ICP checks them (one rule, LandmarkConstraints::validate).
@@ -165,8 +153,8 @@ TEST(ShapeModelFit, RefusesBadInput) {
         std::pair{off_mesh, std::string("a landmark refers to a vertex outside the template")}}) {
     testing::expect_refused(
         [&] {
-          fit_shape_model(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all,
-                          *s.scan, bad, o);
+          fit_once(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all, *s.scan, bad,
+                   o);
         },
         {part});
   }
@@ -174,8 +162,8 @@ TEST(ShapeModelFit, RefusesBadInput) {
   far.col(2).array() += 100.0;  // nothing within reach: no matches (and no landmarks to hold)
   testing::expect_refused(
       [&] {
-        fit_shape_model(far, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all, *s.scan,
-                        LandmarkConstraints{}, o);
+        fit_once(far, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all, *s.scan,
+                 LandmarkConstraints{}, o);
       },
       {"found only 0 matches"});
 }

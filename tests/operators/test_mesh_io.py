@@ -3,6 +3,7 @@ import lzma
 
 import numpy as np
 import pytest
+from conftest import SCANS
 
 from mimic.operators import Mesh, read_mesh, write_mesh
 from mimic.operators.mesh_io import triangulate
@@ -48,6 +49,40 @@ def test_ply_ascii_big_endian_quads_and_extra_properties(tmp_path):
     b = read_mesh(tmp_path / "b.ply")
     assert np.array_equal(b.vertices, SQUARE) and b.num_faces == 3
     assert np.array_equal(np.sort(b.faces[-1]), [0, 1, 4])
+
+
+def test_vertex_colours_are_read_as_bytes_and_written_back(tmp_path):
+    # uchar colours as they are; a signed char holds the same byte (a reader that takes it as
+    # signed gets 200 as -56); floats in [0, 1] scaled to bytes.
+    rgb = np.array([[200, 0, 255], [1, 2, 3], [128, 64, 32], [0, 0, 0], [255, 255, 255]], np.uint8)
+    for kind, column in (("uchar", rgb), ("char", rgb.view(np.int8)), ("float", rgb / 255.0)):
+        dtype = {"uchar": "u1", "char": "i1", "float": "<f4"}[kind]
+        header = (
+            "ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\n"
+            "property float y\nproperty float z\n"
+            + "".join(f"property {kind} {c}\n" for c in ("red", "green", "blue"))
+            + "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+        ).encode()
+        vert = np.zeros(5, [("p", "<f4", (3,)), ("c", dtype, (3,))])
+        vert["p"], vert["c"] = SQUARE, column
+        face = b"\x03" + np.array([0, 1, 4], "<i4").tobytes()
+        (tmp_path / f"{kind}.ply").write_bytes(header + vert.tobytes() + face)
+        m = read_mesh(tmp_path / f"{kind}.ply")
+        assert m.colours.dtype == np.uint8 and np.array_equal(m.colours, rgb), kind
+    write_mesh(tmp_path / "out.ply", m)
+    back = read_mesh(tmp_path / "out.ply")
+    assert np.array_equal(back.colours, rgb) and np.array_equal(back.vertices, m.vertices)
+    assert read_mesh(tmp_path / "uchar.ply").faces.tolist() == [[0, 1, 4]]
+
+
+def test_a_compressed_scan_reads_as_its_plain_copy(tmp_path):
+    # Plain files are mapped by plyfile; compressed ones go through a temporary copy.
+    packed = SCANS / "S1_neutral.ply.xz"
+    plain = tmp_path / "scan.ply"
+    plain.write_bytes(lzma.decompress(packed.read_bytes()))
+    a, b = read_mesh(plain), read_mesh(packed)
+    assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+    assert a.num_vertices > 10000 and a.colours is None
 
 
 def test_obj_with_slashes_negative_indices_and_compression(tmp_path):

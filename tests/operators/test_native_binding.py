@@ -49,3 +49,37 @@ def test_kdtree_from_python():
     brute = np.linalg.norm(q[:, None] - p[None], axis=2)
     assert np.array_equal(idx, brute.argmin(axis=1))
     assert np.allclose(dist, brute.min(axis=1))
+
+
+def test_option_structs_take_keywords_and_keep_the_cores_defaults():
+    # The defaults are the C++ struct's (nonrigid_icp.h); a keyword changes one field only.
+    default = _core.NonrigidIcpOptions()
+    assert list(default.stiffness) == [100.0, 30.0, 10.0, 3.0, 1.0]
+    assert default.iterations_per_stage == 4 and default.landmark_weight == 1.0
+    o = _core.NonrigidIcpOptions(stiffness=[10.0, 3.0], landmark_weight=0.1)
+    assert list(o.stiffness) == [10.0, 3.0] and o.landmark_weight == 0.1
+    assert o.point_to_plane == default.point_to_plane and o.rejection == default.rejection
+    assert o != default and _core.NonrigidIcpOptions() == default
+    assert o.fields[:3] == ("stiffness", "iterations_per_stage", "landmark_weight")
+    d = o.as_dict()
+    assert d["rejection"] == {
+        "max_distance": 10.0,
+        "max_normal_angle_deg": 60.0,
+        "reject_boundary": True,
+    }
+    assert repr(_core.RejectionOptions(max_distance=5.0)) == (
+        "RejectionOptions(max_distance=5.0, max_normal_angle_deg=180.0, reject_boundary=True)"
+    )
+    # Per-vertex arrays compare by value.
+    a = _core.NonrigidIcpOptions(bending_weights=np.ones(4))
+    assert a == _core.NonrigidIcpOptions(bending_weights=np.ones(4))
+    assert a != _core.NonrigidIcpOptions(bending_weights=np.full(4, 2.0))
+    with pytest.raises(
+        TypeError,
+        match="NonrigidIcpOptions has no option 'stifness'; its "
+        "options: stiffness, iterations_per_stage",
+    ):
+        _core.NonrigidIcpOptions(stifness=[1.0])
+    with pytest.raises(TypeError):
+        _core.ShapeModelFitOptions(iterations="eight")
+    assert _core.ShapeModelFitOptions(iterations=3).iterations == 3

@@ -20,23 +20,13 @@
 #include <string>
 #include <vector>
 
+#include "mimic/landmark_constraints.h"
 #include "mimic/match_rejection.h"
 #include "mimic/mesh_topology.h"
 #include "mimic/triangle_bvh.h"
 #include "mimic/types.h"
 
 namespace mimic {
-
-/// Landmarks as soft constraints: landmark l is Σ_k weights(l,k) · x[corners(l,k)].
-struct LandmarkConstraints {
-  Eigen::MatrixXi corners;  ///< #L by 3 vertex ids
-  Points weights;           ///< #L by 3 barycentric weights
-  Points targets;           ///< #L by 3 where the landmarks should be
-
-  /// @throws InvalidInput(`where`: ...) unless the three have one row per landmark, the corners
-  /// are vertices of a mesh of num_vertices, and weights and targets are finite
-  void validate(Eigen::Index num_vertices, const std::string& where) const;
-};
 
 struct NonrigidIcpOptions {
   /// λ per stage, decreasing: from stiff enough that the generic head moves nearly as a whole,

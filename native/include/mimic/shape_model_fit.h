@@ -12,10 +12,11 @@
 /// unknowns (see bounded_least_squares).
 
 #include <Eigen/Core>
+#include <utility>
 #include <vector>
 
+#include "mimic/landmark_constraints.h"
 #include "mimic/match_rejection.h"
-#include "mimic/nonrigid_icp.h"
 #include "mimic/triangle_bvh.h"
 #include "mimic/types.h"
 
@@ -59,24 +60,66 @@ struct ShapeModelFitResult {
   std::vector<ShapeModelIteration> iterations;
 };
 
-/// @param[in] base          #V by 3
-/// @param[in] basis         3#V by K
-/// @param[in] column_scale, prior, lower, upper  K each; lower = upper holds a coefficient
-/// @param[in] fitted        #V flags: the vertices that take data from the scan
-/// @throws InvalidInput for mismatched sizes, NaN, crossed bounds, or too few matches
-ShapeModelFitResult fit_shape_model(const PointsRef& base, const ShapeBasisRef& basis,
-                                    const Eigen::VectorXd& column_scale,
-                                    const Eigen::VectorXd& prior, const Eigen::VectorXd& lower,
-                                    const Eigen::VectorXd& upper, const TrianglesRef& triangles,
-                                    const Mask& fitted, const TriangleBvh& scan,
-                                    const LandmarkConstraints& landmarks,
-                                    const ShapeModelFitOptions& options);
+/// A linear shape model and what a fit may do with each component.
+struct ShapeModel {
+  ShapeModel(const PointsRef& base, const ShapeBasisRef& basis, Eigen::VectorXd column_scale,
+             Eigen::VectorXd prior, Eigen::VectorXd lower, Eigen::VectorXd upper)
+      : base(base),
+        basis(basis),
+        column_scale(std::move(column_scale)),
+        prior(std::move(prior)),
+        lower(std::move(lower)),
+        upper(std::move(upper)) {}
 
-/// argmin ½ xᵀHx − gᵀx subject to lower ≤ x ≤ upper (H symmetric positive definite; bounds may
-/// be infinite, and lower = upper holds a variable), by an active set: variables that leave their
-/// box are held at the bound, and a held one is let go when its gradient points back inside.
-/// @throws InvalidInput for mismatched sizes or crossed bounds
-Eigen::VectorXd bounded_least_squares(const Eigen::MatrixXd& h, const Eigen::VectorXd& g,
-                                      const Eigen::VectorXd& lower, const Eigen::VectorXd& upper);
+  PointsRef base;                ///< #V by 3
+  ShapeBasisRef basis;           ///< 3#V by K
+  Eigen::VectorXd column_scale;  ///< K: each component's offsets are scaled by this
+  Eigen::VectorXd prior;         ///< K: the weight of c_k² (identity: a Gaussian prior)
+  Eigen::VectorXd lower, upper;  ///< K each; lower = upper holds a coefficient
+};
+
+/// The fit of one shape model to scans: the problem is checked and set up once (the landmarks'
+/// rows of the basis, the centre the pose turns about), and fit() then runs its Gauss-Newton
+/// steps, each of them match, trim, linearise, solve and move. The model's arrays are referred
+/// to, not copied: they must outlive the object.
+class ShapeModelFit {
+ public:
+  /// @param[in] triangles  the model's #F by 3 triangles
+  /// @param[in] fitted     #V flags: the vertices that take data from the scan
+  /// @throws InvalidInput for mismatched sizes, NaN, crossed bounds or an empty fitted region
+  ShapeModelFit(const ShapeModel& model, const TrianglesRef& triangles, const Mask& fitted,
+                const LandmarkConstraints& landmarks, const ShapeModelFitOptions& options);
+
+  /// Steps until one moves no fitted vertex by more than the tolerance, or the iterations run
+  /// out.
+  /// @throws InvalidInput when a step finds too few matches on the scan
+  ShapeModelFitResult fit(const TriangleBvh& scan) const;
+
+ private:
+  struct State;
+  struct Matches {
+    std::vector<Eigen::Index> vertex;  // the fitted vertices matched
+    std::vector<double> residual;      // the plane distance of each to its match
+    Points normals;                    // the scan's normal at each vertex's match (all rows)
+  };
+
+  Matches match(const TriangleBvh& scan, State& state) const;
+  void trim(Matches& matches) const;
+  void linearise(const Matches& matches, const State& state, Eigen::MatrixXd& a, Eigen::VectorXd& b,
+                 double& landmark_sq) const;
+  Eigen::VectorXd solve(const Eigen::MatrixXd& a, const Eigen::VectorXd& b,
+                        const State& state) const;
+  double move(const Eigen::VectorXd& delta, State& state) const;
+
+  ShapeModel model_;
+  Triangles triangles_;
+  Mask fitted_;
+  LandmarkConstraints landmarks_;
+  ShapeModelFitOptions options_;
+  Eigen::MatrixXd landmark_basis_;  // 3#L by K, column-scaled
+  Points landmark_base_;            // #L by 3
+  Eigen::RowVector3d centre_;       // of the fitted vertices of the base
+  Eigen::VectorXd lo_, hi_;         // bounds of the unknowns (K coefficients, then 7 of pose)
+};
 
 }  // namespace mimic

@@ -72,6 +72,10 @@ constexpr long long kMaxSolverIterations = 1000;
 void require_iterations(long long count, const std::string& where, const std::string& what,
                         long long at_least = 0, long long at_most = kMaxIterations);
 
+/// Throws InvalidInput(`where`: `what` has `got` entries, needs `want`) unless they are equal.
+void require_size(Eigen::Index got, Eigen::Index want, const std::string& where,
+                  const std::string& what);
+
 /// Throws InvalidInput(`where`: `what` have m and n vertices; they must share one mesh) unless
 /// `a` and `b` have as many rows.
 void require_same_rows(const Eigen::Ref<const Points>& a, const Eigen::Ref<const Points>& b,
@@ -154,6 +158,14 @@ inline void require_same_rows(const Eigen::Ref<const Points>& a, const Eigen::Re
   if (a.rows() != b.rows()) {
     throw InvalidInput(where + ": " + what + " have " + std::to_string(a.rows()) + " and " +
                        std::to_string(b.rows()) + " vertices; they must share one mesh");
+  }
+}
+
+inline void require_size(Eigen::Index got, Eigen::Index want, const std::string& where,
+                         const std::string& what) {
+  if (got != want) {
+    throw InvalidInput(where + ": " + what + " has " + std::to_string(got) + " entries, needs " +
+                       std::to_string(want));
   }
 }
 
