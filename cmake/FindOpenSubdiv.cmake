@@ -19,10 +19,8 @@ include(FindPackageHandleStandardArgs)
 find_package_handle_standard_args(OpenSubdiv
   REQUIRED_VARS OpenSubdiv_osdCPU_LIBRARY OpenSubdiv_INCLUDE_DIR
   VERSION_VAR OpenSubdiv_VERSION)
-if(OpenSubdiv_FOUND AND NOT TARGET OpenSubdiv::osdCPU)
-  add_library(OpenSubdiv::osdCPU UNKNOWN IMPORTED)
-  set_target_properties(OpenSubdiv::osdCPU PROPERTIES
-    IMPORTED_LOCATION ${OpenSubdiv_osdCPU_LIBRARY}
-    INTERFACE_INCLUDE_DIRECTORIES ${OpenSubdiv_INCLUDE_DIR})
+include(${CMAKE_CURRENT_LIST_DIR}/ImportedLibrary.cmake)
+if(OpenSubdiv_FOUND)
+  mimic_imported_library(OpenSubdiv::osdCPU ${OpenSubdiv_osdCPU_LIBRARY} ${OpenSubdiv_INCLUDE_DIR})
 endif()
 mark_as_advanced(OpenSubdiv_INCLUDE_DIR OpenSubdiv_osdCPU_LIBRARY)

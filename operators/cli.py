@@ -44,7 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser(
         "fit",
         help="fit the template to a scan",
-        description="Fit the generic head to a scan: registration, RBF warp, " "Loop subdivision.",
+        description="Fit the generic head to a scan: registration, a check of the landmarks, the "
+        "morphable model or an RBF warp, non-rigid ICP, Loop subdivision, a snap onto the scan "
+        "and fold repair (--method thesis: the thesis's cylindrical projection instead).",
     )
     f.add_argument("scan", type=Path, help="the scan, .ply or .obj (optionally .gz/.xz)")
     f.add_argument("--landmarks", "-l", type=Path, required=True, help="landmark JSON of the scan")
@@ -103,7 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
         "it, so that what does not move keeps its place",
     )
     f.add_argument(
-        "--person", help="who the scan shows (default: the file name up to its " "first underscore)"
+        "--person", help="who the scan shows (default: the file name up to its first underscore)"
     )
     f.add_argument(
         "--expression",
@@ -222,7 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     a.add_argument(
         "--regions",
-        help="comma-separated regions to analyse (default: the face and " "every muscle)",
+        help="comma-separated regions to analyse (default: the face and every muscle)",
     )
     a.add_argument("--no-figures", action="store_true", help="no plots")
     a.add_argument(
@@ -462,7 +464,7 @@ def _analysis_items(args) -> list[tuple[Path, Path, str]]:
             ]
         if not items:
             raise InputError(
-                f"--heads {args.heads} holds no PERSON_EXPRESSION heads besides " "neutrals"
+                f"--heads {args.heads} holds no PERSON_EXPRESSION heads besides neutrals"
             )
         return items
     given = [(p, "head") for p in args.expression] + [(p, "motion") for p in args.motion]

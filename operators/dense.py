@@ -33,7 +33,7 @@ class ScanSurface:
         self.vertices = validate.points("scan vertices", vertices)
         if len(faces) == 0:
             raise InputError(
-                "the scan has no triangles: dense fitting needs a surface, not a " "point cloud"
+                "the scan has no triangles: dense fitting needs a surface, not a point cloud"
             )
         self.faces = validate.triangles("scan faces", faces, len(self.vertices))
         self.bvh = core.TriangleBvh(self.vertices, self.faces)

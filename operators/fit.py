@@ -443,15 +443,7 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         ctx.report("rbf warp", 0.25)
         m = plan.method
         state.sparse = ctx.clock(
-            "rbf",
-            sparse_fit,
-            t,
-            state.targets,
-            kernel=m.kernel,
-            length_scale=m.length_scale,
-            regularization=m.regularization,
-            affine=m.affine,
-            exclude=state.excluded,
+            "rbf", sparse_fit, t, state.targets, **m.warp, exclude=state.excluded
         )
         state.vertices = state.sparse.vertices
 

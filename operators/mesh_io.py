@@ -401,7 +401,7 @@ def _read_with_meshio(path: Path, kind: str):
         import meshio  # optional: STL, OFF and the rest
     except ImportError:
         raise InputError(
-            f"can read .ply and .obj; {kind or 'no suffix'} needs meshio, which is not " "installed"
+            f"can read .ply and .obj; {kind or 'no suffix'} needs meshio, which is not installed"
         ) from None
     m = meshio.read(path)
     polys = [c.data for c in m.cells if c.type in ("triangle", "quad", "polygon")]

@@ -47,6 +47,16 @@ class Method:
     #: thesis: how far along the cylinder's ray a hit may be (template mm)
     cylinder_max_distance: float = 20.0
 
+    @property
+    def warp(self) -> dict:
+        """The RBF warp's settings (sparse == "rbf"), as sparse_fit takes them."""
+        return {
+            "kernel": self.kernel,
+            "length_scale": self.length_scale,
+            "regularization": self.regularization,
+            "affine": self.affine,
+        }
+
 
 METHODS = {
     "thesis": Method(
@@ -139,13 +149,7 @@ class FitPlan:
             doc["sparse"] = (
                 {"kind": "model", **self.model.as_dict()}
                 if m.sparse == "model"
-                else {
-                    "kind": "rbf",
-                    "kernel": m.kernel,
-                    "length_scale": m.length_scale,
-                    "regularization": m.regularization,
-                    "affine": m.affine,
-                }
+                else {"kind": "rbf", **m.warp}
             )
         if self.runs("dense"):
             doc["dense"] = (

@@ -78,7 +78,7 @@ class Template:
             m = np.asarray(self.mirror, np.int64)
             if m.shape != (len(self.vertices),) or m.min() < 0 or m.max() >= len(self.vertices):
                 raise InputError(
-                    f"template {self.name}: the mirror map needs one vertex index per " "vertex"
+                    f"template {self.name}: the mirror map needs one vertex index per vertex"
                 )
             if not np.array_equal(m[m], np.arange(len(m))):
                 raise InputError(

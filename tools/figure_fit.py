@@ -17,14 +17,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
-from mimic.operators import (  # noqa: E402
-    Mesh,
-    fit,
-    load_template,
-    read_landmarks,
-    read_mesh,
-    write_mesh,
-)
+from mimic import operators as mo  # noqa: E402
 from mimic.operators.background import run_blender  # noqa: E402
 from mimic.operators.quality import error_colours, measure  # noqa: E402
 
@@ -37,20 +30,15 @@ def main():
     ap.add_argument("--view", default="three_quarter")
     ap.add_argument("--subdivisions", type=int, default=1)
     args = ap.parse_args()
-    from mimic.operators import FitOptions
-
-    scan = read_mesh(args.scan)
-    result = fit(
-        scan,
-        read_landmarks(args.landmarks),
-        load_template(),
-        FitOptions(subdivisions=args.subdivisions),
-    )
+    scan = mo.read_mesh(args.scan)
+    options = mo.FitOptions(subdivisions=args.subdivisions)
+    result = mo.fit(scan, mo.read_landmarks(args.landmarks), mo.load_template(), options)
     q = measure(result)
     with tempfile.TemporaryDirectory() as tmp:
         # Everything in template space (mm, +Y up) so that the panels share one scale.
-        write_mesh(os.path.join(tmp, "scan.ply"), Mesh(result.scan_surface.vertices, scan.faces))
-        write_mesh(os.path.join(tmp, "fit.ply"), Mesh(result.vertices, result.faces))
+        surface = mo.Mesh(result.scan_surface.vertices, scan.faces)
+        mo.write_mesh(os.path.join(tmp, "scan.ply"), surface)
+        mo.write_mesh(os.path.join(tmp, "fit.ply"), mo.Mesh(result.vertices, result.faces))
         np.save(os.path.join(tmp, "error.npy"), error_colours(q.fit_to_scan))
         med = q.as_dict()["fit_to_scan"]["median"]
         panels = [

@@ -71,7 +71,7 @@ def test_bad_landmark_sets(s1, template):
     lm = s1.landmarks
     with pytest.raises(
         ValueError,
-        match="registration needs at least 4 landmarks that are not " "all in one plane, got 2",
+        match="registration needs at least 4 landmarks that are not all in one plane, got 2",
     ):
         register(lm.subset(["ibug68_30", "ibug68_08"]), template)
     with pytest.raises(ValueError, match="at least 4 landmarks .* got 3"):
