@@ -56,6 +56,11 @@ ShapeModelFit::ShapeModelFit(const ShapeModel& model, const TrianglesRef& triang
   detail::require_triangle_indices(triangles, n, where);
   landmarks.validate(n, where);
   detail::require_iterations(o.iterations, where, "iterations", 1, detail::kMaxSolverIterations);
+  if (!(o.landmark_weight >= 0.0) || !(o.tolerance >= 0.0) || !(o.trim_deviations >= 0.0) ||
+      !(o.trim_floor >= 0.0) || !std::isfinite(o.landmark_weight)) {
+    throw InvalidInput(where +
+                       ": needs landmark_weight, tolerance, trim_deviations and trim_floor >= 0");
+  }
   if (fitted.count() == 0) throw InvalidInput(where + ": no vertex is in the fitted region");
   // Unknowns: the coefficients, then a turn, a move and a change of scale.
   const Eigen::Index u = k + 7;

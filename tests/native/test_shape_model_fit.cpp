@@ -158,6 +158,14 @@ TEST(ShapeModelFit, RefusesBadInput) {
         },
         {part});
   }
+  ShapeModelFitOptions negative;
+  negative.landmark_weight = -1.0;
+  testing::expect_refused(
+      [&] {
+        fit_once(s.base, s.basis, Eigen::Vector2d::Ones(), lo, lo, hi, s.faces, all, *s.scan,
+                 s.landmarks, negative);
+      },
+      {"needs landmark_weight, tolerance, trim_deviations and trim_floor >= 0"});
   Points far = s.base;
   far.col(2).array() += 100.0;  // nothing within reach: no matches (and no landmarks to hold)
   testing::expect_refused(
