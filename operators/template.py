@@ -91,6 +91,9 @@ class Template:
         self._shared_levels: dict[int, dict] = {}
         self._model = None
         self._icp = [None]  # a list, so that with_shape's copies share one
+        #: the template whose shape the shared parts are measured on (with_shape's copies keep
+        #: their original's)
+        self._origin = self
 
     @property
     def num_vertices(self) -> int:
@@ -166,6 +169,7 @@ class Template:
             other.regions["fitted"] = self.at(0).fitted
         other._shared_levels = self._shared_levels
         other._icp = self._icp
+        other._origin = self._origin
         return other
 
     def nonrigid_icp(self):
@@ -186,7 +190,9 @@ class TemplateLevel:
     against), the regions and the fitted region, the mirror map and harmonic extensions.
 
     Level 0 is the template itself. What depends on the topology alone is shared by the copies
-    that Template.with_shape makes; the rest shape is each shape's own. Building is not locked:
+    that Template.with_shape makes, and what is measured on a shape (the mirror map, the bands of
+    the extensions) is measured on the generic head they were made from; the rest shape is each
+    shape's own. Building is not locked:
     one thread prepares a level (prepare()) while another waits for it before using it."""
 
     def __init__(self, template: Template, level: int, shared: dict):
@@ -270,7 +276,7 @@ class TemplateLevel:
             return t.mirror
 
         def make():
-            rest = self.rest
+            rest = t._origin.at(self.level).rest  # measured on the generic head
             idx, _ = core.KdTree(rest).nearest(rest * np.array([-1.0, 1.0, 1.0]))
             return np.asarray(idx, np.int64)
 
@@ -285,7 +291,8 @@ class TemplateLevel:
 
         def make():
             region = np.any([self.region(n) for n in names], axis=0)
-            d = np.asarray(core.distance_from_region(self.topology, self.rest, region, distance))
+            rest = self.template._origin.at(self.level).rest  # measured on the generic head
+            d = np.asarray(core.distance_from_region(self.topology, rest, region, distance))
             band = ~region & np.isfinite(d)
             return core.HarmonicExtension(self.topology, band), ~region & ~band
 

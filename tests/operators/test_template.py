@@ -5,7 +5,7 @@ import pytest
 from conftest import DATA
 
 from mimic.operators import load_template
-from mimic.operators.template import template_from_dict
+from mimic.operators.template import Template, template_from_dict
 
 
 def test_ict_skin_template(template):
@@ -103,3 +103,34 @@ def test_the_template_heads_were_fitted_to(template):
         template_of({"a.ply": "ict_skin", "b.ply": "other"})
     with pytest.raises(ValueError, match="a.ply were fitted to other, not to template ict_skin"):
         template_of({"a.ply": "other"}, template)
+
+
+def test_a_shaped_copy_measures_the_mirror_on_the_generic_head(template):
+    # Two templates of their own (the fixture's levels are shared by every test). On one, a
+    # person-shaped copy asks for the refined mirror map first: it is still the generic head's,
+    # as the other template's, while the copy's rest shape is its own.
+    def own():
+        t = template
+        return Template(
+            t.name,
+            t.vertices,
+            t.faces,
+            list(t.landmark_names),
+            t.landmark_corners,
+            t.landmark_weights,
+            dict(t.regions),
+            dict(t.landmark_sets),
+            dict(t.landmark_info),
+            t.path,
+            t.mirror,
+            dict(t.region_info),
+        )
+
+    first, second = own(), own()
+    lopsided = first.vertices * np.array([1.15, 1.0, 1.0]) + np.array([4.0, 0.0, 0.0])
+    person = first.with_shape(lopsided)
+    mirror = person.at(1).mirror
+    assert np.array_equal(mirror, second.at(1).mirror)
+    assert np.array_equal(first.at(1).mirror, mirror)
+    assert not np.allclose(person.at(1).rest, first.at(1).rest)
+    assert person.at(1).topology is first.at(1).topology  # built once, shared
