@@ -4,6 +4,7 @@ add_library(mimic_core STATIC
   src/clone_thesis.cpp
   src/closest_point_bvh.cpp
   src/deformation_transfer.cpp
+  src/embree_scene.cpp
   src/fold_repair.cpp
   src/harmonic_extension.cpp
   src/kdtree.cpp

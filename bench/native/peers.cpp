@@ -1,8 +1,8 @@
 // Mimic's own search structures beside the plain or library way of doing the same job, on the
 // same input in the same process, so that each keeps its place only while it is faster:
 //   - closest points on a triangle mesh: TriangleBvh (its own SIMD BVH) against Embree's point
-//     query (rtcPointQuery with an exact point-triangle callback) on an Embree scene of the same
-//     mesh, built the way TriangleBvh builds its ray scene;
+//     query (rtcPointQuery with an exact point-triangle callback) on the Embree scene of the same
+//     mesh that TriangleBvh builds for its rays (src/embree_scene.h);
 //   - boundary edges: find_boundary (a hash sum that rules out inner vertices, then an exact
 //     count near the rest) against a plain sort of every undirected edge.
 // Input: raw little-endian arrays that bench/speed.py writes (the scan's float64 vertices and
@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "embree_scene.h"
 #include "mimic/distance_point_triangle.h"
 #include "mimic/mesh_boundary.h"
 #include "mimic/triangle_bvh.h"
@@ -89,36 +90,15 @@ bool embree_triangle(RTCPointQueryFunctionArguments* args) {
 }
 
 struct EmbreeScene {
-  RTCDevice device = rtcNewDevice("verbose=0");
   RTCScene scene = nullptr;
   ~EmbreeScene() {
     if (scene) rtcReleaseScene(scene);
-    rtcReleaseDevice(device);
   }
+  // The core's own scene of the mesh, on the core's device: the same build TriangleBvh's rays use.
   void build(const Points& vertices, const Triangles& triangles) {
     if (scene) rtcReleaseScene(scene);
-    scene = rtcNewScene(device);
-    rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_LOW);
-    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                           RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                                           static_cast<size_t>(vertices.rows())));
-    auto* ib = static_cast<unsigned*>(
-        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                3 * sizeof(unsigned), static_cast<size_t>(triangles.rows())));
-#pragma omp parallel for schedule(static)
-    for (Eigen::Index i = 0; i < vertices.rows(); ++i) {
-      for (int d = 0; d < 3; ++d) vb[3 * i + d] = static_cast<float>(vertices(i, d));
-    }
-#pragma omp parallel for schedule(static)
-    for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
-      for (int d = 0; d < 3; ++d) ib[3 * f + d] = static_cast<unsigned>(triangles(f, d));
-    }
-    rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_LOW);
-    rtcCommitGeometry(geom);
-    rtcAttachGeometry(scene, geom);
-    rtcReleaseGeometry(geom);
-    rtcCommitScene(scene);
+    scene =
+        mimic::detail::embree_triangle_scene(mimic::detail::embree_device(), vertices, triangles);
   }
   Eigen::VectorXd distances(const Points& vertices, const Triangles& triangles,
                             const Points& queries, const Eigen::VectorXd& hints) const {

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "closest_point_bvh.h"
+#include "embree_scene.h"
 #include "mimic/errors.h"
 #include "mimic/mesh_boundary.h"
 #include "mimic/normals.h"
@@ -79,15 +80,6 @@ std::vector<Eigen::Index> spatial_order(const PointsRef& q) {
 
 // A hint that the line holding p will be read soon.
 inline void prefetch(const void* p) { __builtin_prefetch(p, 0, 3); }
-
-// One Embree device for the process, made on first use and never released: a device starts
-// Embree's thread pool, which costs about as much as building a scan's BVH, and Embree's advice
-// is one device per application.
-RTCDevice embree_device() {
-  static RTCDevice device = rtcNewDevice("verbose=0");
-  if (!device) throw SolverError("TriangleBvh: Embree could not create a device");
-  return device;
-}
 
 }  // namespace
 
@@ -160,36 +152,7 @@ void TriangleBvh::prepare(bool closest_points, bool rays) const {
 
 const TriangleBvh::Scene& TriangleBvh::ray_scene() const {
   std::call_once(scene_->scene_once, [this] {
-    RTCDevice device = embree_device();
-    RTCScene scene = rtcNewScene(device);
-    // The quickest build. Not RTC_SCENE_FLAG_COMPACT: it saves memory, but built no faster and
-    // traced a refined head's rays more slowly (docs/architecture.md).
-    rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_LOW);
-    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0,
-                                                           RTC_FORMAT_FLOAT3, 3 * sizeof(float),
-                                                           static_cast<size_t>(vertices_.rows())));
-    auto* ib = static_cast<unsigned*>(
-        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                3 * sizeof(unsigned), static_cast<size_t>(triangles_.rows())));
-#pragma omp parallel for schedule(static)
-    for (Eigen::Index i = 0; i < vertices_.rows(); ++i) {
-      for (int d = 0; d < 3; ++d) vb[3 * i + d] = static_cast<float>(vertices_(i, d));
-    }
-#pragma omp parallel for schedule(static)
-    for (Eigen::Index f = 0; f < triangles_.rows(); ++f) {
-      for (int d = 0; d < 3; ++d) ib[3 * f + d] = static_cast<unsigned>(triangles_(f, d));
-    }
-    rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_LOW);
-    rtcCommitGeometry(geom);
-    rtcAttachGeometry(scene, geom);
-    rtcReleaseGeometry(geom);
-    rtcCommitScene(scene);
-    if (rtcGetDeviceError(device) != RTC_ERROR_NONE) {
-      rtcReleaseScene(scene);
-      throw SolverError("TriangleBvh: Embree failed to build the ray-casting BVH");
-    }
-    scene_->scene = scene;
+    scene_->scene = detail::embree_triangle_scene(detail::embree_device(), vertices_, triangles_);
   });
   return *scene_;
 }
