@@ -13,8 +13,8 @@ import bpy
 import numpy as np
 
 from . import blender_mesh, shape_keys
-from .operators._native import core
 from .operators.analysis import (
+    DEFAULT_MIN_MOTION_MM,
     FACE_REGION,
     MUSCLES,
     PLANES,
@@ -143,7 +143,7 @@ def still_property():
     """In-plane motion below this has no direction; the default is the core's."""
     return bpy.props.FloatProperty(
         name="Still Below (mm)",
-        default=core.MotionAnalysisOptions().min_motion_mm,
+        default=DEFAULT_MIN_MOTION_MM,
         min=0.0,
         soft_max=3.0,
         description='In-plane motion shorter than this has no direction ("still")',

@@ -141,6 +141,10 @@ def analysed_regions(template: Template, level: int) -> dict:
     return regions
 
 
+#: In-plane motion below this is still: the core's own default (MotionAnalysisOptions).
+DEFAULT_MIN_MOTION_MM = core.MotionAnalysisOptions().min_motion_mm
+
+
 def analyse_expression(
     motion: np.ndarray,
     template: Template | str | None = None,

@@ -22,6 +22,7 @@ import numpy as np
 
 from . import validate
 from ._native import core
+from .analysis import DEFAULT_MIN_MOTION_MM
 from .errors import EXIT_BUG, EXIT_OK, EXIT_POOR, InputError, classify
 from .expression import CLONE_METHODS, DEFAULT_CLONE, clone, motion_vectors
 from .fit import DEFAULT_METHOD, METHODS, UNTIL, FitOptions, check_landmarks_on_scan, fit
@@ -213,8 +214,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--min-motion-mm",
         type=float,
         default=None,
-        help="in-plane motion below this is still (default "
-        f"{core.MotionAnalysisOptions().min_motion_mm:g})",
+        help="in-plane motion below this is still (default " f"{DEFAULT_MIN_MOTION_MM:g})",
     )
     a.add_argument(
         "--length-scale-mm",

@@ -340,8 +340,7 @@ class FitState:
     targets: Landmarks | None = None  #: the landmarks in template space, as the fit uses them
     surface: ScanSurface | None = None
     shaped: Template | None = None  #: the template in the shape the ICP keeps
-    vertices: np.ndarray | None = None  #: the head as it stands, at `level`
-    level: int = 0
+    vertices: np.ndarray | None = None  #: the head as it stands
     sparse: SparseFit | None = None
     model_fit: ModelFit | None = None
     orientation: float = 1.0
@@ -350,7 +349,6 @@ class FitState:
     matched: np.ndarray | None = None
     rejected: dict | None = None
     dense: DenseResult | None = None
-    done: list = field(default_factory=list)
     #: the refined template's stencils, built by a helper thread while the ICP runs
     helper: threading.Thread | None = None
     helper_failed: list = field(default_factory=list)
@@ -465,14 +463,13 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         return
     ctx.report("non-rigid ICP", 0.35)
     shaped = state.shaped or state.template
-    # The refined template's stencils and topology do not depend on the scan: build them beside
-    # the ICP, which runs on the template's own vertices.
-    level = plan.level
+    # The refined template's stencils, topology and rest shape (what a fold is measured against)
+    # do not depend on the scan: build them beside the ICP, which runs on level 0.
+    refined = state.template.at(plan.level)
 
     def prepare():
         try:
-            shaped.at(level).prepare()
-            _ = state.template.at(level).rest  # what a fold is measured against
+            refined.prepare()
         except BaseException as e:  # noqa: BLE001 - raised again in the fit's thread
             state.helper_failed.append(e)
 
@@ -493,7 +490,7 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         raise
     state.orientation, state.icp_iterations = icp.orientation, icp.iterations
     state.vertices = icp.vertices
-    if level > 0:
+    if plan.level > 0:
         # Refinement carries a fold of the coarse head (the ICP can fold a big smile's mouth
         # corner) into many small ones, more than the repair after the snap takes out: repair
         # it here, where it is one.
@@ -514,16 +511,15 @@ def stage_refine(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     """Loop subdivision to the plan's level, with the stencils kept on the template."""
     ctx.report("subdivision", 0.7 if plan.runs("dense") else 0.4)
     wait_for_helper(state, ctx)
-    shaped = state.shaped if plan.method.dense == "nicp" and state.shaped else state.template
-    loop = ctx.clock("subdivide_setup", lambda: shaped.at(plan.level).subdivision)
+    # (The stencils depend on the topology alone: a shaped copy shares them.)
+    loop = ctx.clock("subdivide_setup", lambda: state.template.at(plan.level).subdivision)
     state.vertices = np.asarray(ctx.clock("subdivide", loop.refine, state.vertices))
-    state.level = plan.level
 
 
 def stage_snap(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     """The refined head's fitted region moved onto the scan along its normals."""
     ctx.report("snap onto the scan", 0.85)
-    level = (state.shaped or state.template).at(plan.level)
+    level = state.template.at(plan.level)
     state.unsnapped = state.vertices
     state.vertices, state.matched, state.rejected = snap_onto_scan(
         state.vertices, level, state.surface, state.orientation, plan.rejection, ctx.clock
@@ -532,15 +528,14 @@ def stage_snap(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
 
 def stage_repair(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     """Folds against the template taken out; the dense stage's result assembled."""
-    level = (state.shaped or state.template).at(plan.level)
-    reference = state.template.at(plan.level)
+    level = state.template.at(plan.level)  # its rest shape is what a fold is measured against
     if state.unsnapped is not None:
-        r = repair_after_snap(state.unsnapped, state.vertices, reference, ctx.clock)
+        r = repair_after_snap(state.unsnapped, state.vertices, level, ctx.clock)
     else:
         state.matched, state.rejected = matches_on_scan(
             state.vertices, level, state.surface, state.orientation, plan.rejection
         )
-        r = ctx.clock("unfold", repair_folds, state.vertices, reference)
+        r = ctx.clock("unfold", repair_folds, state.vertices, level)
     state.vertices = r.vertices
     state.dense = DenseResult(
         r.vertices,
@@ -620,7 +615,6 @@ def fit(
     try:
         for stage in plan.stages:
             STAGE_FUNCTIONS[stage](state, plan, ctx)
-            state.done.append(stage)
     finally:
         if state.helper is not None:
             state.helper.join()
@@ -636,7 +630,7 @@ def fit(
         state.check,
         state.sparse,
         scan_landmarks,
-        list(state.done),
+        list(plan.stages),
         ctx.timings,
         state.dense,
         state.surface,

@@ -225,22 +225,18 @@ _ADDON = Path(__file__).resolve().parent.parent
 
 
 def _plyfile():
-    """plyfile: the interpreter's own, else the copy bundled with the add-on (third_party/),
-    unpacked by the build into site/, or imported from its wheel."""
+    """plyfile: the interpreter's own (Blender 4.2+ installs the bundled wheel), else the copy
+    the build unpacked into the add-on's site/ (third_party/README.md)."""
     try:
         import plyfile
     except ImportError:
-        unpacked = _ADDON / "site"
-        wheels = sorted((_ADDON / "wheels").glob("plyfile-*.whl"))
-        if (unpacked / "plyfile.py").is_file():
-            sys.path.append(str(unpacked))
-        elif wheels:
-            sys.path.append(str(wheels[-1]))
-        else:
+        site = _ADDON / "site"
+        if not (site / "plyfile.py").is_file():
             raise InputError(
                 "reading PLY needs plyfile, which is neither installed nor bundled with Mimic "
                 "(rebuild the add-on: tools/build)"
             ) from None
+        sys.path.append(str(site))
         import plyfile
     return plyfile
 
