@@ -30,12 +30,19 @@ from .errors import InputError
 from .expression import head_level
 from .landmarks import UNITS_TO_MM, Landmarks
 from .mesh_io import Mesh
-from .morphable import ModelFit, fit_model
+from .morphable import ModelFit, fit_model, fit_model_in_span
 from .plan import DEFAULT_METHOD, METHODS, UNTIL, FitPlan, Method, resolve_plan
 from .progress import ProgressCallback, report
 from .registration import Registration, register
 from .repair import repair_after_snap, repair_folds
-from .sparse import LandmarkCheck, SparseFit, find_inconsistent_landmarks, sparse_fit
+from .sparse import (
+    LandmarkCheck,
+    ResidualCorrection,
+    SparseFit,
+    find_inconsistent_landmarks,
+    residual_correction,
+    sparse_fit,
+)
 from .template import Template, as_template
 
 __all__ = ["DEFAULT_METHOD", "METHODS", "UNTIL", "FitOptions", "FitResult", "Method", "fit"]
@@ -131,6 +138,10 @@ class FitResult:
     dense: DenseResult | None = None
     scan_surface: ScanSurface | None = None  #: the scan in template space, when dense ran
     model_fit: ModelFit | None = None  #: the morphable model's fit (method "model")
+    #: the landmarks' residual after the model, spread over the head (method "model")
+    correction: ResidualCorrection | None = None
+    #: the person was found outside the model's span (see off_span)
+    off_span: bool = False
 
     @property
     def method(self) -> Method:
@@ -343,6 +354,7 @@ class FitState:
     vertices: np.ndarray | None = None  #: the head as it stands
     sparse: SparseFit | None = None
     model_fit: ModelFit | None = None
+    correction: ResidualCorrection | None = None
     orientation: float = 1.0
     icp_iterations: list = field(default_factory=list)
     unsnapped: np.ndarray | None = None
@@ -421,22 +433,50 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         # undoes the registration's, which sized the person to the template (or, from a
         # neutral, took the landmarks' scale, which moves with the expression).
         reg = state.registration
-        mf = ctx.clock(
-            "model",
-            fit_model,
-            state.model,
-            t,
-            state.surface,
-            state.targets,
-            plan.model,
-            state.excluded,
-            expressions_only=plan.from_neutral,
-            expression_scale=reg.size_ratio if plan.from_neutral else 1.0,
-        )
+        if plan.from_neutral:
+            mf = ctx.clock(
+                "model",
+                fit_model,
+                state.model,
+                t,
+                state.surface,
+                state.targets,
+                plan.model,
+                state.excluded,
+                expressions_only=True,
+                expression_scale=reg.size_ratio,
+            )
+        else:
+            mf = ctx.clock(
+                "model",
+                fit_model_in_span,
+                state.model,
+                t,
+                state.surface,
+                state.targets,
+                plan.model,
+                state.excluded,
+            )
         repaired = repair_folds(mf.vertices, t.at(0))
         state.model_fit = replace(mf, vertices=repaired.vertices, folds_removed=repaired.removed)
         state.vertices = repaired.vertices
-        state.shaped = t.with_shape(repaired.vertices)
+        if plan.corrects_residuals:
+            m = plan.method
+            state.correction = ctx.clock(
+                "residual_correction",
+                residual_correction,
+                t,
+                state.vertices,
+                state.targets,
+                noise_mm=m.landmark_noise_mm,
+                length_mm=m.residual_length_mm,
+                exclude=state.excluded,
+            )
+            if state.correction.applied:
+                state.vertices = ctx.clock(
+                    "unfold_correction", repair_folds, state.correction.vertices, t.at(0)
+                ).vertices
+        state.shaped = t.with_shape(state.vertices)
     else:
         ctx.report("rbf warp", 0.25)
         m = plan.method
@@ -481,7 +521,7 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
             state.vertices,
             state.surface,
             state.targets,
-            plan.icp,
+            icp_options(state, plan),
             state.excluded,
             ctx.clock,
         )
@@ -497,6 +537,19 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         state.vertices = ctx.clock(
             "unfold_coarse", repair_folds, state.vertices, state.template.at(0)
         ).vertices
+
+
+def off_span(state: FitState) -> bool:
+    """Whether the person was found outside the morphable model's span: its identity had to be
+    held back to the model's typical people, or the landmarks disagree with its shape by more
+    than their noise."""
+    mf, c = state.model_fit, state.correction
+    return (mf is not None and not mf.in_span) or (c is not None and c.applied)
+
+
+def icp_options(state: FitState, plan: FitPlan):
+    """The ICP's settings for this person: the plan's, or its off-span ones."""
+    return plan.icp_off_span if plan.icp_off_span is not None and off_span(state) else plan.icp
 
 
 def wait_for_helper(state: FitState, ctx: FitContext) -> None:
@@ -635,4 +688,6 @@ def fit(
         state.dense,
         state.surface,
         state.model_fit,
+        state.correction,
+        off_span(state),
     )

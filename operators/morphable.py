@@ -23,7 +23,7 @@ checks the model, sets the bounds and priors, and repairs folds in the result.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -121,6 +121,14 @@ def _read_model(path: str) -> MorphableModel:
 #: The prior's weight on each identity mode and on each expression, relative to one
 #: point-to-plane match: with thousands of matches, the data decide wherever they reach.
 PRIOR_WEIGHTS = {"identity": 1.0, "expression": 1.0}
+#: The identity's coefficients are in standard deviations of the model's people, so a person
+#: of its span has their root mean square near one. Well above it, the fit is explaining shape
+#: the model does not have by stretching modes far beyond any of its people, and each stretched
+#: mode slides the skin along the surface with it (docs/fidelity.md). The identity prior is
+#: then raised, round by round, until the identity is back within the model's typical people.
+TYPICAL_IDENTITY_RMS = 1.1
+#: Model fits at most, the first included, while the identity is being brought back.
+MAX_SPAN_ROUNDS = 4
 
 
 @dataclass
@@ -135,6 +143,23 @@ class ModelFit:
     orientation: float  #: +1 when the scan's triangles face outward, -1 inward
     folds_removed: int = 0
     iterations: list = field(default_factory=list)
+    #: the identity prior's weight, relative to PRIOR_WEIGHTS, the result was fitted with
+    identity_prior: float = 1.0
+    #: each model fit of fit_model_in_span: (identity prior, identity RMS)
+    span_rounds: list = field(default_factory=list)
+
+    @property
+    def identity_rms(self) -> float:
+        """Root mean square of the identity coefficients (standard deviations of the model's
+        people; 0 with no identity modes)."""
+        c = self.coefficients[~self.model.is_expression]
+        return float(np.sqrt(np.mean(c**2))) if len(c) else 0.0
+
+    @property
+    def in_span(self) -> bool:
+        """Whether the first fit found the person within the model's typical people."""
+        rms = self.span_rounds[0][1] if self.span_rounds else self.identity_rms
+        return rms <= TYPICAL_IDENTITY_RMS
 
     def as_dict(self) -> dict:
         c, m = self.coefficients, self.model
@@ -154,6 +179,10 @@ class ModelFit:
             "scan_orientation": "outward" if self.orientation > 0 else "inward (flipped)",
             "folds_removed": self.folds_removed,
             "iterations": list(self.iterations),
+            "identity_rms": self.identity_rms,
+            "identity_prior": self.identity_prior,
+            "in_span": self.in_span,
+            "span_rounds": [{"identity_prior": p, "identity_rms": q} for p, q in self.span_rounds],
         }
 
 
@@ -166,6 +195,8 @@ def fit_model(
     exclude=(),
     expressions_only: bool = False,
     expression_scale: float = 1.0,
+    identity_prior: float = 1.0,
+    expression_prior: float = 1.0,
 ) -> ModelFit:
     """Fits `model` (offsets from `template`'s vertices) to `scan` (a ScanSurface in template
     space) and the landmark `targets` (template space), by the core's fit_shape_model with
@@ -176,7 +207,10 @@ def fit_model(
     `expression_scale`: template-space units per real millimetre, which the expressions' offsets
     (real millimetres of motion) are scaled by: template space holds a person scaled to the
     template's size. The shape may fold (expression shapes combined can fold the inner lips, as
-    the model's own people do): the caller repairs it (see repair.py)."""
+    the model's own people do): the caller repairs it (see repair.py). `identity_prior` and
+    `expression_prior` multiply the priors' weights (PRIOR_WEIGHTS)."""
+    identity_prior = validate.scalar("identity_prior", identity_prior, positive=True)
+    expression_prior = validate.scalar("expression_prior", expression_prior, positive=True)
     base = template.vertices
     e = model.is_expression
     lower = np.where(e, 0.0, -np.inf)
@@ -185,7 +219,11 @@ def fit_model(
         # One person: the neutral's identity stays. (Its size is measured again: the neutral may
         # come in another frame's units, and the landmarks' scale moves with the expression.)
         lower[~e] = upper[~e] = 0.0
-    prior = np.where(e, PRIOR_WEIGHTS["expression"], PRIOR_WEIGHTS["identity"])
+    prior = np.where(
+        e,
+        PRIOR_WEIGHTS["expression"] * expression_prior,
+        PRIOR_WEIGHTS["identity"] * identity_prior,
+    )
     corners, weights, positions = template.landmark_constraints(targets, exclude)
     r = core.fit_shape_model(
         base,
@@ -222,4 +260,36 @@ def fit_model(
         float(r.orientation),
         0,
         log,
+        identity_prior,
     )
+
+
+def fit_model_in_span(
+    model: MorphableModel, template, scan, targets: Landmarks, settings, exclude=()
+) -> ModelFit:
+    """fit_model of a person's identity and expressions, with the identity kept within the
+    model's typical people: while the identity's RMS exceeds TYPICAL_IDENTITY_RMS, the fit is
+    run again with its prior raised by the RMS's fourth power (the prior's pull grows with the
+    square of the coefficients, and the data's with their square too). A person of the span is
+    fitted once, as by fit_model; one outside it gets the model's nearest typical person, and
+    what the model cannot explain is left to the stages after it.
+
+    The expressions' prior rises with the identity's, by its square: they are the model's other
+    way of explaining a shape it does not have (a brow raised, an eye narrowed, on a neutral
+    face), and each slides the skin as a stretched identity mode does (docs/fidelity.md)."""
+    prior, rounds = 1.0, []
+    while True:
+        mf = fit_model(
+            model,
+            template,
+            scan,
+            targets,
+            settings,
+            exclude,
+            identity_prior=prior,
+            expression_prior=prior**2,
+        )
+        rounds.append((prior, mf.identity_rms))
+        if mf.identity_rms <= TYPICAL_IDENTITY_RMS or len(rounds) >= MAX_SPAN_ROUNDS:
+            return replace(mf, span_rounds=rounds)
+        prior *= (mf.identity_rms / TYPICAL_IDENTITY_RMS) ** 4

@@ -46,6 +46,13 @@ class Method:
     icp_from_neutral: dict = field(default_factory=dict)
     #: thesis: how far along the cylinder's ray a hit may be (template mm)
     cylinder_max_distance: float = 20.0
+    #: sparse == "model", from the generic head: the ICP's departures for a person the model
+    #: found outside its span (see morphable.fit_model_in_span), and the landmarks' residual
+    #: correction (sparse.residual_correction): the picks' noise it assumes (mm per coordinate)
+    #: and how far one residual reaches (mm, the Gaussian kernel's length).
+    icp_off_span: dict = field(default_factory=dict)
+    landmark_noise_mm: float = 1.0
+    residual_length_mm: float = 40.0
 
     @property
     def warp(self) -> dict:
@@ -104,6 +111,9 @@ METHODS = {
         # and the landmarks, whose picking error the model already averaged out, barely pull.
         icp={"stiffness": [10.0, 3.0, 1.0], "landmark_weight": 0.1},
         icp_from_neutral={"stiffness": [10.0, 3.0, 1.0], "landmark_weight": 0.1},
+        # Outside the span the model's shape is only a start: the ICP runs the full schedule,
+        # and the landmarks, now the best witness of where the skin lies, pull as in nicp.
+        icp_off_span={"stiffness": [100.0, 30.0, 10.0, 3.0, 1.0], "landmark_weight": 1.0},
     ),
 }
 DEFAULT_METHOD = "model"
@@ -125,8 +135,10 @@ class FitPlan:
     registration: dict
     #: the morphable-model fit's settings (sparse == "model")
     model: object = None
-    #: the ICP's settings (dense == "nicp")
+    #: the ICP's settings (dense == "nicp"), and for a person outside the model's span
+    #: (sparse == "model" from the generic head; None otherwise)
     icp: object = None
+    icp_off_span: object = None
     #: what the snap and the match counts refuse (the ICP's own rejection)
     rejection: object = None
     #: from a neutral: landmark motions below the first length are dropped, above the second
@@ -135,6 +147,12 @@ class FitPlan:
 
     def runs(self, stage: str) -> bool:
         return stage in self.stages
+
+    @property
+    def corrects_residuals(self) -> bool:
+        """Whether the model's fit is followed by the landmarks' residual correction (from the
+        generic head only: from a neutral, the landmarks' motion is as small as their noise)."""
+        return self.method.sparse == "model" and not self.from_neutral
 
     def as_dict(self) -> dict:
         m = self.method
@@ -151,9 +169,19 @@ class FitPlan:
                 if m.sparse == "model"
                 else {"kind": "rbf", **m.warp}
             )
+            if self.corrects_residuals:
+                doc["sparse"]["residual_correction"] = {
+                    "noise_mm": m.landmark_noise_mm,
+                    "length_mm": m.residual_length_mm,
+                }
         if self.runs("dense"):
             doc["dense"] = (
                 {"kind": "nicp", **_plain_options(self.icp)}
+                | (
+                    {"off_span": _plain_options(self.icp_off_span)}
+                    if self.icp_off_span is not None
+                    else {}
+                )
                 if m.dense == "nicp"
                 else {"kind": "cylindrical", "cylinder_max_distance_mm": m.cylinder_max_distance}
             )
@@ -264,4 +292,11 @@ def resolve_plan(
             else core.NonrigidIcpOptions(**(m.icp_from_neutral if from_neutral else m.icp))
         )
         plan.rejection = plan.icp.rejection
+        if m.sparse == "model" and not from_neutral and m.icp_off_span:
+            # An override of the ICP is the user's, in or out of the span.
+            plan.icp_off_span = (
+                plan.icp
+                if icp is not None
+                else core.NonrigidIcpOptions(**{**m.icp, **m.icp_off_span})
+            )
     return plan

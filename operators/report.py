@@ -76,6 +76,8 @@ def fit_report(
         },
         "sparse": None if result.sparse is None else result.sparse.as_dict(),
         "model": None if result.model_fit is None else result.model_fit.as_dict(),
+        "residual_correction": None if result.correction is None else result.correction.as_dict(),
+        "off_span": result.off_span,
         "dense": None if result.dense is None else result.dense.as_dict(),
         "quality": quality,
         "landmarks": result.landmark_table(),

@@ -148,3 +148,80 @@ def find_inconsistent_landmarks(
         dropped.append(keep[worst])
         dropped_error[keep[worst]] = float(e[worst])
     return LandmarkCheck(names, errors, dropped, threshold)
+
+
+@dataclass
+class ResidualCorrection:
+    vertices: np.ndarray  #: (N,3) the corrected head, template space
+    names: list[str]  #: landmarks whose residuals were spread
+    noise_mm: float  #: the picking noise assumed, per coordinate
+    signal_mm: float  #: the residuals' spread beyond that noise, per coordinate (0: none)
+    length_mm: float  #: how far one landmark's residual reaches
+    residual_rms_mm: float  #: the landmarks' residual before the correction (3-D RMS)
+    residual_rms_after_mm: float  #: and after it
+
+    @property
+    def applied(self) -> bool:
+        return self.signal_mm > 0.0
+
+    def as_dict(self) -> dict:
+        return {
+            "applied": self.applied,
+            "landmarks": len(self.names),
+            "noise_mm": self.noise_mm,
+            "signal_mm": self.signal_mm,
+            "length_mm": self.length_mm,
+            "residual_rms_mm": self.residual_rms_mm,
+            "residual_rms_after_mm": self.residual_rms_after_mm,
+        }
+
+
+def residual_correction(
+    template: Template,
+    vertices: np.ndarray,
+    targets: Landmarks,
+    *,
+    noise_mm: float,
+    length_mm: float,
+    exclude=(),
+) -> ResidualCorrection:
+    """What a shape (the morphable model's fit) leaves of the landmarks, spread smoothly over the
+    head: the landmarks say where the skin lies along the surface, which no surface match can.
+
+    The residuals (targets minus the shape's landmarks) are taken as a smooth field plus picking
+    noise of `noise_mm` per coordinate; the field's spread is what the residuals have beyond the
+    noise. The correction is the residuals' mean, which moves the whole head (what is left of
+    the pose), plus the field's most probable value at every vertex, a Gaussian process's mean:
+    a Gaussian-kernel RBF warp (reach `length_mm`) with a constant part, regularised by the
+    noise's share, noise^2 / signal^2. Residuals no larger than the noise (a person the shape
+    already explains) give no correction at all, so the picks' noise is never spread over a
+    shape that was right; residuals well above it are followed to within the noise."""
+    noise_mm = validate.scalar("noise_mm", noise_mm, positive=True)
+    length_mm = validate.scalar("length_mm", length_mm, positive=True)
+    v = validate.points("vertices", vertices, rows=template.num_vertices)
+    names = [n for n in targets.names if n not in set(exclude)]
+    r = targets.subset(names).positions - template.landmark_positions(names, v)
+    rms = float(np.sqrt((r**2).sum(1).mean())) if len(names) else 0.0
+    signal2 = rms**2 / 3.0 - noise_mm**2
+    if len(names) < 4 or signal2 <= 0.0:
+        return ResidualCorrection(v, names, noise_mm, 0.0, length_mm, rms, rms)
+    fitted = sparse_fit(
+        template,
+        targets,
+        kernel="gaussian",
+        length_scale=length_mm,
+        regularization=noise_mm**2 / signal2,
+        affine=False,
+        exclude=exclude,
+        vertices=v,
+    )
+    after = targets.subset(names).positions - template.landmark_positions(names, fitted.vertices)
+    return ResidualCorrection(
+        fitted.vertices,
+        names,
+        noise_mm,
+        float(np.sqrt(signal2)),
+        length_mm,
+        rms,
+        float(np.sqrt((after**2).sum(1).mean())),
+    )

@@ -11,6 +11,8 @@ ROOT = Path(__file__).resolve().parents[1]
 BUILD = Path(os.environ.get("MIMIC_BUILD_DIR", ROOT / "build"))
 DATA = ROOT / "data"
 SCANS = DATA / "scans"
+#: simulated people outside the morphable model's span (data/people), named O1, ...
+OFF_SPAN = DATA / "people"
 PEOPLE = ("S1", "S2", "S3")
 EXPRESSIONS = ("neutral", "small_smile", "big_smile")
 SCAN_NAMES = tuple(f"{p}_{e}" for p in PEOPLE for e in EXPRESSIONS)
@@ -36,21 +38,28 @@ def template():
 
 
 class ScanData:
-    """One shipped scan with its landmarks and truth."""
+    """One shipped scan with its landmarks and truth (data/scans, or data/people for O...)."""
 
     def __init__(self, name):
         import numpy as np
 
         from mimic.operators import read_landmarks
 
+        folder = OFF_SPAN if name.startswith("O") else SCANS
         self.name = name
-        self.mesh_path = SCANS / f"{name}.ply.xz"
-        self.landmarks_path = SCANS / f"{name}_landmarks.json"
+        self.mesh_path = folder / f"{name}.ply.xz"
+        self.landmarks_path = folder / f"{name}_landmarks.json"
         self._mesh = None
         self.landmarks = read_landmarks(self.landmarks_path)
-        truth = np.load(SCANS / f"{name}_truth.npz")
+        truth = np.load(folder / f"{name}_truth.npz")
         self.truth = truth["skin"].astype(np.float64)
         self.scan_from_model = truth["scan_from_model"]
+        #: the expression's motion of the skin, model frame, mm (people of data/people only)
+        self.expression_offsets = (
+            truth["expression_offsets_mm"].astype(np.float64)
+            if "expression_offsets_mm" in truth.files
+            else None
+        )
 
     @property
     def mesh(self):

@@ -1,0 +1,98 @@
+"""People outside the morphable model's span (data/people: O1, a smooth identity warp and a
+smile of modulated gain and direction): the default fit holds the model to its typical people,
+corrects what the landmarks say it missed, and does better than the model alone or no model;
+the landmarks' residual correction on tiny exact fixtures; and a person of the span untouched."""
+
+import numpy as np
+import pytest
+
+from mimic.operators import Landmarks
+from mimic.operators.evaluate import fidelity
+from mimic.operators.morphable import TYPICAL_IDENTITY_RMS
+from mimic.operators.sparse import residual_correction
+
+
+def _scanned_median(result, truth):
+    return fidelity(result, truth)["scanned"]["correspondence"]["median"]
+
+
+def test_a_person_of_the_span_is_fitted_once_and_left_uncorrected(fitted):
+    r = fitted("S1_neutral")
+    mf = r.model_fit
+    assert len(mf.span_rounds) == 1 and mf.span_rounds[0][0] == 1.0
+    assert mf.in_span and mf.identity_rms <= TYPICAL_IDENTITY_RMS
+    assert not r.correction.applied and not r.off_span
+    # The ICP ran the in-span settings: its first stiffness is the plan's.
+    assert r.dense.iterations[0]["stiffness"] == r.plan.icp.stiffness[0]
+
+
+def test_a_person_outside_the_span_is_held_to_the_model_and_corrected(fitted, scan_data):
+    r = fitted("O1_neutral")
+    mf = r.model_fit
+    # The first fit stretched the identity beyond the model's people; the rounds brought it back.
+    assert mf.span_rounds[0][1] > 1.25 and not mf.in_span
+    assert mf.identity_rms <= TYPICAL_IDENTITY_RMS + 0.05
+    assert [p for p, _ in mf.span_rounds] == sorted(p for p, _ in mf.span_rounds)
+    assert r.correction.applied and r.off_span
+    assert r.correction.residual_rms_after_mm < r.correction.residual_rms_mm
+    assert r.dense.iterations[0]["stiffness"] == r.plan.icp_off_span.stiffness[0]
+    report = r.plan.as_dict()
+    assert report["dense"]["off_span"]["landmark_weight"] == r.plan.icp_off_span.landmark_weight
+
+
+def test_outside_the_span_the_default_beats_no_model(fitted, scan_data):
+    truth = scan_data("O1_neutral").truth
+    default = _scanned_median(fitted("O1_neutral"), truth)
+    nicp = _scanned_median(fitted("O1_neutral", "nicp"), truth)
+    # Measured: the default 0.75 mm, nicp 0.97 (docs/fidelity.md); the model without the
+    # span rounds and the correction 1.04.
+    assert default < 0.85
+    assert default < nicp - 0.1
+
+
+@pytest.fixture(scope="module")
+def head(template):
+    names = template.landmark_sets["ibug68"]
+    return template, names, template.landmark_positions(names)
+
+
+def test_residuals_within_the_picking_noise_change_nothing(head):
+    t, names, exact = head
+    rng = np.random.default_rng(5)
+    picks = Landmarks(names, exact + rng.normal(0, 0.5, exact.shape), "mm")
+    c = residual_correction(t, t.vertices, picks, noise_mm=1.0, length_mm=40.0)
+    assert not c.applied and c.signal_mm == 0.0
+    assert np.array_equal(c.vertices, t.vertices)
+
+
+def test_a_residual_well_above_the_noise_is_followed_and_fades_away_from_the_landmarks(head):
+    t, names, exact = head
+    rng = np.random.default_rng(6)
+    shift = np.array([4.0, 0.0, 0.0])
+    picks = Landmarks(names, exact + shift + rng.normal(0, 0.3, exact.shape), "mm")
+    c = residual_correction(t, t.vertices, picks, noise_mm=1.0, length_mm=40.0)
+    assert c.applied
+    # The signal is the shift's share per coordinate beyond the noise: sqrt(16 / 3 - 1) plus
+    # what the small noise adds.
+    assert c.signal_mm == pytest.approx(np.sqrt(16 / 3 + 0.09 - 1), abs=0.05)
+    moved = c.vertices - t.vertices
+    at_landmarks = t.landmark_positions(names, c.vertices) - exact
+    # Followed at the landmarks, to within the noise's share the regularisation keeps back...
+    assert np.median(at_landmarks[:, 0]) > 3.0
+    assert np.abs(at_landmarks[:, 1:]).max() < 1.0
+    # ...and, beyond the residuals' mean (which moves the whole head), gone far from them.
+    centre = exact.mean(axis=0)
+    reach = np.linalg.norm(exact - centre, axis=1).max() + 80
+    far = np.linalg.norm(t.vertices - centre, axis=1) > reach
+    assert far.sum() > 100
+    mean = (picks.positions - exact).mean(axis=0)
+    assert np.abs(moved[far] - moved[far].mean(axis=0)).max() < 0.01
+    assert np.abs(moved[far].mean(axis=0) - mean).max() < 0.3
+
+
+def test_the_correction_refuses_a_nonpositive_noise(head):
+    t, names, exact = head
+    with pytest.raises(ValueError, match="noise_mm"):
+        residual_correction(
+            t, t.vertices, Landmarks(names, exact, "mm"), noise_mm=0.0, length_mm=40.0
+        )
