@@ -106,6 +106,13 @@ def build_parser() -> argparse.ArgumentParser:
         "it, so that what does not move keeps its place",
     )
     f.add_argument(
+        "--neutral-scan",
+        type=Path,
+        metavar="NEUTRAL_SCAN",
+        help="the scan the --neutral was fitted to, in its frame: where it and this scan "
+        "have colour, the skin is followed by it",
+    )
+    f.add_argument(
         "--person", help="who the scan shows (default: the file name up to its first underscore)"
     )
     f.add_argument(
@@ -299,7 +306,12 @@ def _fit(args) -> int:
     t0 = time.perf_counter()
     check_outputs(
         {"--out": args.out, "--report": args.report},
-        {"the scan": args.scan, "--landmarks": args.landmarks, "--neutral": args.neutral},
+        {
+            "the scan": args.scan,
+            "--landmarks": args.landmarks,
+            "--neutral": args.neutral,
+            "--neutral-scan": args.neutral_scan,
+        },
     )
     person, expression = person_and_expression(args.scan, args.person, args.expression)
     template = load_template(args.template)
@@ -310,11 +322,13 @@ def _fit(args) -> int:
         neutral_mesh = read_mesh(args.neutral)
         _same_template([neutral_mesh], [args.neutral], template)
         neutral = neutral_mesh.vertices
+    neutral_scan = read_mesh(args.neutral_scan) if args.neutral_scan else None
     t_read = (time.perf_counter() - t0) * 1e3
     options = FitOptions(
         method=args.method,
         subdivisions=args.subdivisions,
         neutral=neutral,
+        neutral_scan=neutral_scan,
         landmarks_used=_landmark_names(args.landmarks_used, template, lm.names),
         registration_landmarks=_landmark_names(args.registration_landmarks, template),
         kernel=args.kernel,

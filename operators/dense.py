@@ -103,16 +103,25 @@ def icp_fit(
     settings,
     exclude=(),
     clock=None,
+    extra=None,
 ) -> IcpFit:
     """Non-rigid ICP of `template`'s vertices from `initial` (template space) onto `scan`, with
     `settings` (a core.NonrigidIcpOptions): the ICP keeps the shape of `template` (the generic
-    head, the morphable model's fit or a person's neutral)."""
+    head, the morphable model's fit or a person's neutral). `extra`: more soft constraints
+    (corners, weights, positions) beside the landmarks, as SkinTracks.constraints gives them,
+    each weighted relative to the landmarks."""
     clock = clock or (lambda name, fn, *a, **k: fn(*a, **k))
     initial = validate.points("initial", initial, rows=template.num_vertices)
     fitted = template.at(0).fitted
     settings = core.NonrigidIcpOptions(**{k: getattr(settings, k) for k in settings.fields})
     settings.bending_weights = np.where(fitted, 1.0, UNFITTED_BENDING)
     corners, weights, positions = template.landmark_constraints(targets, exclude)
+    if extra is not None:
+        corners, weights, positions = (
+            np.ascontiguousarray(np.concatenate([a, b]))
+            for a, b in zip((corners, weights, positions), extra)
+        )
+        corners = corners.astype(np.int32)
     res = clock(
         "nicp",
         template.nonrigid_icp().fit,

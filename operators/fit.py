@@ -35,6 +35,7 @@ from .plan import DEFAULT_METHOD, METHODS, UNTIL, FitPlan, Method, resolve_plan
 from .progress import ProgressCallback, report
 from .registration import Registration, register
 from .repair import repair_after_snap, repair_folds
+from .skin_tracking import ColouredSurface, SkinTracks, TrackingSettings, track_skin
 from .sparse import (
     LandmarkCheck,
     ResidualCorrection,
@@ -83,6 +84,11 @@ class FitOptions:
     #: dropped, those longer than the second kept whole, and those between scaled linearly, so
     #: that still landmarks hold still and moving ones pull.
     landmark_motion_ramp: tuple = (1.5, 3.0)
+    #: The neutral's own scan, in the frame of `neutral`: where it and the expression scan both
+    #: have colour, the fit from the neutral follows the skin by it (stage "track").
+    neutral_scan: Mesh | None = None
+    #: How the skin is followed (a skin_tracking.TrackingSettings); None: its defaults.
+    tracking: TrackingSettings | None = None
 
     def validated(self) -> FitOptions:
         if self.method is not None:
@@ -99,10 +105,29 @@ class FitOptions:
                 f"got {self.landmark_motion_ramp!r}"
             )
         self.landmark_motion_ramp = tuple(ramp)
+        if self.neutral_scan is not None:
+            validate.instance("neutral_scan", self.neutral_scan, Mesh)
+            if self.neutral is None:
+                raise InputError(
+                    "a neutral scan is given without the neutral fitted to it (neutral): "
+                    "give both, or neither"
+                )
+            if self.neutral_scan.num_faces == 0:
+                raise InputError("the neutral scan has no triangles: its colour needs a surface")
+        if self.tracking is not None:
+            validate.instance("tracking", self.tracking, TrackingSettings)
         return self
 
-    def plan(self, template: Template, num_landmarks: int = 0) -> FitPlan:
-        """The fit these options make on `template` with `num_landmarks` landmarks."""
+    def plan(self, template: Template, num_landmarks: int = 0, scan: Mesh | None = None) -> FitPlan:
+        """The fit these options make on `template` with `num_landmarks` landmarks, of `scan`
+        (whether it has colour decides, with the neutral's scan, whether the skin is tracked)."""
+        colour = (
+            self.neutral is not None
+            and self.neutral_scan is not None
+            and self.neutral_scan.colours is not None
+            and scan is not None
+            and scan.colours is not None
+        )
         return resolve_plan(
             template,
             method=self.method,
@@ -119,6 +144,8 @@ class FitOptions:
             model=self.model,
             snap=self.snap,
             landmark_motion_ramp=self.landmark_motion_ramp,
+            colour=colour,
+            tracking=self.tracking,
         )
 
 
@@ -142,6 +169,8 @@ class FitResult:
     correction: ResidualCorrection | None = None
     #: the person was found outside the model's span (see off_span)
     off_span: bool = False
+    #: the skin followed by its colour from the neutral (stage "track")
+    tracks: SkinTracks | None = None
 
     @property
     def method(self) -> Method:
@@ -223,9 +252,14 @@ def person_template(template: Template, neutral: np.ndarray) -> Template:
     n = validate.points("neutral", neutral)
     # A subdivided fit keeps the template's vertices first (on the scan, where it was fitted).
     n = n[: template.num_vertices] if head_level(template, n, "neutral") else n
+    return template.with_shape(np.asarray(neutral_to_template(template, n).apply(n)))
+
+
+def neutral_to_template(template: Template, neutral: np.ndarray):
+    """The similarity that best maps a fitted neutral's face (the template's vertices) onto the
+    generic face: what person_template moves it by, and the neutral's scan with it."""
     face = template.regions.get("face", np.ones(template.num_vertices, bool))
-    to_template = core.align_on_region(n, template.vertices, face, True)
-    return template.with_shape(np.asarray(to_template.apply(n)))
+    return core.align_on_region(neutral[: template.num_vertices], template.vertices, face, True)
 
 
 def shrink_landmark_motion(template: Template, targets: Landmarks, ramp=(1.5, 3.0)) -> Landmarks:
@@ -355,6 +389,10 @@ class FitState:
     sparse: SparseFit | None = None
     model_fit: ModelFit | None = None
     correction: ResidualCorrection | None = None
+    #: the person's fitted neutral as given and its scan (stage "track")
+    neutral: np.ndarray | None = None
+    neutral_scan: Mesh | None = None
+    tracks: SkinTracks | None = None
     orientation: float = 1.0
     icp_iterations: list = field(default_factory=list)
     unsnapped: np.ndarray | None = None
@@ -552,6 +590,54 @@ def icp_options(state: FitState, plan: FitPlan):
     return plan.icp_off_span if plan.icp_off_span is not None and off_span(state) else plan.icp
 
 
+def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
+    """The skin followed by its colour from the neutral's scan to this one (skin_tracking.py),
+    and the ICP run again from where it stopped, the tracks pulling each followed vertex to
+    where its skin went."""
+    ctx.report("following the skin by its colour", 0.55)
+    t = state.template
+    neutral_scan = state.neutral_scan
+    to_template = neutral_to_template(state.generic, state.neutral)
+    neutral = ColouredSurface(
+        ctx.clock(
+            "neutral_scan_bvh",
+            ScanSurface,
+            np.asarray(to_template.apply(neutral_scan.vertices)),
+            neutral_scan.faces,
+        ),
+        neutral_scan.colours,
+    )
+    expression = ColouredSurface(state.surface, state.scan.colours)
+    face = t.regions.get("face", np.ones(t.num_vertices, bool))
+    state.tracks = ctx.clock(
+        "track_skin",
+        track_skin,
+        neutral,
+        t.vertices,
+        expression,
+        state.vertices,
+        t.faces,
+        t.at(0).fitted & face,
+        plan.tracking,
+    )
+    icp = icp_fit(
+        t,
+        state.vertices,
+        state.surface,
+        state.targets,
+        plan.icp_tracked,
+        state.excluded,
+        ctx.clock,
+        extra=state.tracks.constraints(plan.method.track_weight / plan.icp_tracked.landmark_weight),
+    )
+    state.icp_iterations = state.icp_iterations + icp.iterations
+    state.vertices = icp.vertices
+    if plan.level > 0:
+        state.vertices = ctx.clock(
+            "unfold_coarse", repair_folds, state.vertices, state.template.at(0)
+        ).vertices
+
+
 def wait_for_helper(state: FitState, ctx: FitContext) -> None:
     if state.helper is not None:
         ctx.clock("wait_for_template", state.helper.join)
@@ -610,6 +696,7 @@ STAGE_FUNCTIONS = {
     "check_landmarks": stage_check_landmarks,
     "sparse": stage_sparse,
     "dense": stage_dense,
+    "track": stage_track,
     "refine": stage_refine,
     "snap": stage_snap,
     "repair": stage_repair,
@@ -651,7 +738,7 @@ def fit(
             f"landmarks not defined on template {generic.name}: {', '.join(unknown)}"
             " (choose the ones to use with landmarks_used / --landmarks-used)"
         )
-    plan = options.plan(generic, len(scan_landmarks))
+    plan = options.plan(generic, len(scan_landmarks), scan)
     uses_surface = plan.runs("dense") or (plan.runs("sparse") and plan.method.sparse == "model")
     if scan.num_faces == 0 and uses_surface:
         raise InputError(
@@ -661,7 +748,15 @@ def fit(
         )
     template = generic if options.neutral is None else person_template(generic, options.neutral)
     ctx = FitContext(progress)
-    state = FitState(scan, scan_landmarks, generic, template, vertices=template.vertices)
+    state = FitState(
+        scan,
+        scan_landmarks,
+        generic,
+        template,
+        vertices=template.vertices,
+        neutral=None if options.neutral is None else validate.points("neutral", options.neutral),
+        neutral_scan=options.neutral_scan,
+    )
     if plan.runs("sparse") and plan.method.sparse == "model":
         # Read once per template and process, before anything else can fail late.
         state.model = ctx.clock("load_model", generic.morphable_model)
@@ -690,4 +785,5 @@ def fit(
         state.model_fit,
         state.correction,
         off_span(state),
+        state.tracks,
     )

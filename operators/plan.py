@@ -14,9 +14,10 @@ from dataclasses import dataclass, field, replace
 from . import validate
 from ._native import core
 from .errors import InputError
+from .skin_tracking import TrackingSettings
 
 #: The stages of a fit, in the order they may run. A plan lists the ones its method runs.
-STAGES = ("register", "check_landmarks", "sparse", "dense", "refine", "snap", "repair")
+STAGES = ("register", "check_landmarks", "sparse", "dense", "track", "refine", "snap", "repair")
 #: What `--until` may stop after. The result is always refined to the requested level.
 UNTIL = ("register", "sparse", "dense")
 
@@ -53,6 +54,12 @@ class Method:
     icp_off_span: dict = field(default_factory=dict)
     landmark_noise_mm: float = 1.0
     residual_length_mm: float = 40.0
+    #: dense == "nicp", from a neutral whose scan has colour, as the expression's has: the skin
+    #: followed by its colour (skin_tracking.py), then the ICP again with the tracks as soft
+    #: constraints: its departures from icp_from_neutral, and each track's weight relative to
+    #: a landmark of weight one.
+    icp_tracked: dict = field(default_factory=lambda: {"stiffness": [3.0, 1.0]})
+    track_weight: float = 3.0
 
     @property
     def warp(self) -> dict:
@@ -144,6 +151,9 @@ class FitPlan:
     #: from a neutral: landmark motions below the first length are dropped, above the second
     #: kept whole (template mm)
     landmark_motion_ramp: tuple | None = None
+    #: the skin followed by colour (stage "track"): how, and the ICP after it
+    tracking: object = None
+    icp_tracked: object = None
 
     def runs(self, stage: str) -> bool:
         return stage in self.stages
@@ -187,6 +197,12 @@ class FitPlan:
             )
         if self.from_neutral:
             doc["landmark_motion_ramp_mm"] = list(self.landmark_motion_ramp)
+        if self.runs("track"):
+            doc["track"] = {
+                **self.tracking.as_dict(),
+                "track_weight": self.method.track_weight,
+                "icp": _plain_options(self.icp_tracked),
+            }
         if self.runs("snap"):
             doc["snap"] = {"rejection": self.rejection.as_dict()}
         return doc
@@ -228,11 +244,16 @@ def resolve_plan(
     model=None,
     snap: bool = True,
     landmark_motion_ramp=None,
+    colour: bool = False,
+    tracking=None,
 ) -> FitPlan:
     """The plan of a fit. `icp` and `model` replace the method's own settings (a
     core.NonrigidIcpOptions, a core.ShapeModelFitOptions); `kernel`, `length_scale` and
     `regularization` its warp's. From a neutral, `landmark_motion_ramp` (see
-    FitOptions) says which landmark motions are picking noise."""
+    FitOptions) says which landmark motions are picking noise. `colour`: the expression scan
+    and the neutral's scan both have colour, so an nicp-kind fit from the neutral follows the
+    skin by it (stage "track", with `tracking`, a skin_tracking.TrackingSettings, or its
+    defaults)."""
     m = method_for(template, method)
     changes = {
         k: v
@@ -253,7 +274,8 @@ def resolve_plan(
         stages.append("sparse")
     if last >= UNTIL.index("dense"):
         if m.dense == "nicp":
-            stages += ["dense", "refine"] + (["snap"] if snap else []) + ["repair"]
+            track = ["track"] if from_neutral and colour else []
+            stages += ["dense"] + track + ["refine"] + (["snap"] if snap else []) + ["repair"]
         else:
             stages += ["refine", "dense"]
     else:
@@ -292,6 +314,11 @@ def resolve_plan(
             else core.NonrigidIcpOptions(**(m.icp_from_neutral if from_neutral else m.icp))
         )
         plan.rejection = plan.icp.rejection
+        if "track" in stages:
+            plan.tracking = tracking if tracking is not None else TrackingSettings()
+            plan.icp_tracked = core.NonrigidIcpOptions(
+                **{**{k: getattr(plan.icp, k) for k in plan.icp.fields}, **m.icp_tracked}
+            )
         if m.sparse == "model" and not from_neutral and m.icp_off_span:
             # An override of the ICP is the user's, in or out of the span.
             plan.icp_off_span = (

@@ -44,8 +44,7 @@ def test_outside_the_span_the_default_beats_no_model(fitted, scan_data):
     truth = scan_data("O1_neutral").truth
     default = _scanned_median(fitted("O1_neutral"), truth)
     nicp = _scanned_median(fitted("O1_neutral", "nicp"), truth)
-    # Measured: the default 0.75 mm, nicp 0.97 (docs/fidelity.md); the model without the
-    # span rounds and the correction 1.04.
+    # The bounds sit a little above what the default measures here (docs/fidelity.md).
     assert default < 0.85
     assert default < nicp - 0.1
 

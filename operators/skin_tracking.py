@@ -1,0 +1,247 @@
+"""The skin followed by its colour, from a person's neutral scan to an expression scan.
+
+Geometry cannot say how far skin slid along the surface in a smile: a cheek stretched is the
+same surface wherever each piece of it went. A scan's colour can. Skin carries a pattern
+(blotches, freckles, pores) that moves with it, so a patch of the neutral's colour around a
+fitted vertex is found again on the expression scan, near where the fit put that vertex, and
+where it is found is where that piece of skin went.
+
+For each candidate vertex: a square patch of colour samples is laid in the tangent plane of the
+fitted neutral at that vertex (oriented by an edge of the mesh, so that it turns with the skin)
+and read off the neutral scan; the same plane at the expression's fitted vertex is read over a
+larger square, and the offset whose patch agrees best (normalised cross-correlation over the
+three channels) is the vertex's motion along the surface, refined to a fraction of a sample by
+a parabola through the peak. A match is kept only where the patch has a pattern to follow, the
+agreement is high, and no other offset agrees nearly as well (a repeated pattern or an edge
+along which the patch could slide). The kept matches become soft constraints of a last
+non-rigid ICP, weighted by how sure they are (see fit.stage_track).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import validate
+from ._native import core
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class TrackingSettings:
+    #: samples along each side of a patch (odd)
+    patch: int = 7
+    #: between samples (template mm)
+    spacing_mm: float = 1.25
+    #: how far along the surface a vertex may have slid from where the fit put it (template mm)
+    search_mm: float = 7.5
+    #: the least agreement (normalised cross-correlation) of a kept match
+    min_agreement: float = 0.7
+    #: how much better the best offset must agree than any other not next to it
+    min_margin: float = 0.02
+    #: the least spread of a patch's colour (standard deviation, 0-255 steps) to follow
+    min_contrast: float = 1.5
+    #: how far a sample may lie from the scan (template mm); beyond it the patch has a hole
+    max_gap_mm: float = 2.0
+    #: vertices per batch (memory: about 0.2 MB a vertex)
+    batch: int = 256
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass
+class SkinTracks:
+    vertices: np.ndarray  #: (M,) template vertex ids followed
+    targets: np.ndarray  #: (M,3) where each went, on the expression scan (template space)
+    agreement: np.ndarray  #: (M,) the match's normalised cross-correlation
+    slide_mm: np.ndarray  #: (M,) how far it lies from where the fit had put the vertex
+    candidates: int  #: vertices looked for
+
+    def constraints(self, weight: float):
+        """(corners, weights, positions) of the tracks as soft constraints of the core's ICP,
+        each of `weight` relative to the ICP's landmark weight."""
+        w = np.sqrt(validate.scalar("weight", weight, positive=True))
+        n = len(self.vertices)
+        corners = np.repeat(self.vertices[:, None], 3, axis=1).astype(np.int32)
+        bary = np.zeros((n, 3))
+        bary[:, 0] = w
+        return corners, bary, self.targets * w
+
+    def as_dict(self) -> dict:
+        n = len(self.vertices)
+        return {
+            "candidates": self.candidates,
+            "followed": n,
+            "agreement_median": float(np.median(self.agreement)) if n else None,
+            "slide_median_mm": float(np.median(self.slide_mm)) if n else None,
+            "slide_p95_mm": float(np.percentile(self.slide_mm, 95)) if n else None,
+        }
+
+
+class ColouredSurface:
+    """A scan in template space with per-vertex colours, read at any point near it."""
+
+    def __init__(self, surface, colours: np.ndarray):
+        c = np.asarray(colours)
+        if c.shape != (len(surface.vertices), 3):
+            raise InputError(
+                f"colours should be one RGB per scan vertex, ({len(surface.vertices)}, 3); "
+                f"got {c.shape}"
+            )
+        self.surface = surface
+        self.colours = c.astype(np.float32)
+
+    def read(self, points: np.ndarray, max_distance: float):
+        """(colours (M,3), found (M,)) at the scan's closest point to each of `points`."""
+        hits = self.surface.bvh.closest_points(points, max_distance)
+        tri = np.asarray(hits.triangle)
+        found = tri >= 0
+        corners = self.surface.faces[np.where(found, tri, 0)]
+        bary = np.asarray(hits.barycentric, np.float32)
+        col = (self.colours[corners] * bary[:, :, None]).sum(axis=1)
+        return np.where(found[:, None], col, 0.0), found
+
+
+def tangent_frames(vertices: np.ndarray, faces: np.ndarray):
+    """(normals, u, v) per vertex: u the direction of one fixed edge of the vertex (its next
+    corner in the first triangle that holds it) in the tangent plane, v = n x u. The same edge
+    on two fitted heads of one template gives frames that turn with the skin."""
+    n = np.asarray(core.vertex_normals(vertices, faces))
+    flat = faces.ravel()
+    _, first = np.unique(flat, return_index=True)
+    owner = np.zeros(len(vertices), np.int64)
+    owner[flat[first]] = first
+    nxt = faces[owner // 3, (owner % 3 + 1) % 3]
+    e = vertices[nxt] - vertices
+    u = e - (e * n).sum(1, keepdims=True) * n
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+    return n, u, np.cross(n, u)
+
+
+def _grid(centres, u, v, half: int, spacing: float) -> np.ndarray:
+    """(M, 2h+1, 2h+1, 3) points of a square grid in each tangent plane."""
+    k = np.arange(-half, half + 1) * spacing
+    return (
+        centres[:, None, None, :]
+        + k[None, :, None, None] * u[:, None, None, :]
+        + k[None, None, :, None] * v[:, None, None, :]
+    )
+
+
+def _normalised(x: np.ndarray, spatial, channel: int) -> tuple[np.ndarray, np.ndarray]:
+    """Patches x less each channel's mean over the `spatial` axes, over unit norm (over those
+    and the `channel` axis), and their standard deviation: a skin tone's brightness and hue do
+    not count, only its pattern."""
+    x = x - x.mean(axis=spatial, keepdims=True)
+    every = tuple(spatial) + (channel,)
+    norm = np.sqrt((x**2).sum(axis=every, keepdims=True))
+    count = np.prod([x.shape[a] for a in every])
+    return x / np.maximum(norm, 1e-9), (norm / np.sqrt(count)).squeeze(every)
+
+
+def _peak_offset(scores: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple:
+    """Sub-sample offsets of peaks (i, j) by a parabola through each axis's neighbours."""
+    s = scores.shape[1]
+    rows = np.arange(len(i))
+
+    def refine(centre, before, after, inside):
+        d = before - 2 * centre + after
+        off = np.where(inside & (d < -1e-9), 0.5 * (before - after) / np.where(d == 0, 1, d), 0)
+        return np.clip(off, -0.5, 0.5)
+
+    c = scores[rows, i, j]
+    ii, jj = np.clip(i, 1, s - 2), np.clip(j, 1, s - 2)
+    di = refine(c, scores[rows, ii - 1, j], scores[rows, ii + 1, j], (i > 0) & (i < s - 1))
+    dj = refine(c, scores[rows, i, jj - 1], scores[rows, i, jj + 1], (j > 0) & (j < s - 1))
+    return i + di, j + dj
+
+
+def track_skin(
+    neutral: ColouredSurface,
+    neutral_vertices: np.ndarray,
+    expression: ColouredSurface,
+    expression_vertices: np.ndarray,
+    faces: np.ndarray,
+    candidates: np.ndarray,
+    settings: TrackingSettings | None = None,
+) -> SkinTracks:
+    """Where each candidate vertex of the fitted expression really went, by the colour around
+    it on the neutral (see the module's docstring). Both heads are one template's vertices in
+    template space, each on its own scan."""
+    s = TrackingSettings() if settings is None else settings
+    if s.patch < 3 or s.patch % 2 == 0:
+        raise InputError(
+            f"the tracking patch should be an odd number of samples >= 3, got {s.patch}"
+        )
+    for name in ("spacing_mm", "search_mm", "max_gap_mm"):
+        validate.scalar(name, getattr(s, name), positive=True)
+    nv = validate.points("neutral vertices", neutral_vertices)
+    ev = validate.points("expression vertices", expression_vertices, rows=len(nv))
+    ids = np.flatnonzero(validate.mask("candidates", candidates, len(nv)))
+    half = s.patch // 2
+    reach = int(round(s.search_mm / s.spacing_mm))
+    _, nu, nvv = tangent_frames(nv, faces)
+    _, eu, evv = tangent_frames(ev, faces)
+    kept_v, kept_t, kept_a, kept_d = [], [], [], []
+    for start in range(0, len(ids), s.batch):
+        b = ids[start : start + s.batch]
+        m = len(b)
+        # The neutral's patch around each vertex.
+        pts = _grid(nv[b], nu[b], nvv[b], half, s.spacing_mm).reshape(-1, 3)
+        col, found = neutral.read(pts, s.max_gap_mm)
+        patch = col.reshape(m, s.patch, s.patch, 3)
+        whole = found.reshape(m, -1).all(axis=1)
+        tmpl, contrast = _normalised(patch, (1, 2), 3)
+        # The expression's colour over the search square.
+        g = 2 * (reach + half) + 1
+        pts = _grid(ev[b], eu[b], evv[b], reach + half, s.spacing_mm).reshape(-1, 3)
+        col, found = expression.read(pts, s.max_gap_mm)
+        area = col.reshape(m, g, g, 3)
+        hole = ~found.reshape(m, g, g)
+        # Every offset's window (m, o, o, p, p, 3) against the neutral's patch.
+        win = np.lib.stride_tricks.sliding_window_view(area, (s.patch, s.patch), axis=(1, 2))
+        win = np.moveaxis(win, 3, 5)
+        win, _ = _normalised(win, (3, 4), 5)
+        scores = np.einsum("moapqc,mpqc->moa", win, tmpl, optimize=True)
+        holes = np.lib.stride_tricks.sliding_window_view(hole, (s.patch, s.patch), axis=(1, 2))
+        scores = np.where(holes.any(axis=(3, 4)), -1.0, scores)
+        o = scores.shape[1]
+        flat = scores.reshape(m, -1)
+        best = flat.argmax(axis=1)
+        bi, bj = np.divmod(best, o)
+        top = flat[np.arange(m), best]
+        # The best offset not next to the peak: a pattern that repeats, or an edge to slide on.
+        ii, jj = np.meshgrid(np.arange(o), np.arange(o), indexing="ij")
+        near = (np.abs(ii[None] - bi[:, None, None]) <= 1) & (
+            np.abs(jj[None] - bj[:, None, None]) <= 1
+        )
+        second = np.where(near, -1.0, scores).reshape(m, -1).max(axis=1)
+        ok = (
+            whole
+            & (contrast >= s.min_contrast)
+            & (top >= s.min_agreement)
+            & (top - second >= s.min_margin)
+        )
+        if not ok.any():
+            continue
+        fi, fj = _peak_offset(scores, bi, bj)
+        a = (fi - reach) * s.spacing_mm
+        c = (fj - reach) * s.spacing_mm
+        goal = ev[b] + a[:, None] * eu[b] + c[:, None] * evv[b]
+        hits = expression.surface.bvh.closest_points(goal[ok], s.max_gap_mm)
+        on = np.asarray(hits.triangle) >= 0
+        sel = np.flatnonzero(ok)[on]
+        kept_v.append(b[sel])
+        kept_t.append(np.asarray(hits.points)[on])
+        kept_a.append(top[sel])
+        kept_d.append(np.hypot(a, c)[sel])
+    cat = lambda xs, shape: np.concatenate(xs) if xs else np.zeros(shape)  # noqa: E731
+    return SkinTracks(
+        cat(kept_v, (0,)).astype(np.int64),
+        cat(kept_t, (0, 3)),
+        cat(kept_a, (0,)),
+        cat(kept_d, (0,)),
+        len(ids),
+    )

@@ -1,0 +1,111 @@
+"""The skin followed by its colour: a known slide of a coloured sheet found to a fraction of a
+sample, nothing followed where there is no pattern, and on the shipped person off the model's
+span (data/people/O1), the motion of a big smile fitted from the neutral, with and without."""
+
+import numpy as np
+import pytest
+from conftest import OFF_SPAN
+
+from mimic.operators import FitOptions, fit
+from mimic.operators.dense import ScanSurface
+from mimic.operators.evaluate import scanned_mask
+from mimic.operators.expression import motion_vectors
+from mimic.operators.skin_tracking import ColouredSurface, TrackingSettings, track_skin
+
+
+def _sheet(n=81, spacing=0.5):
+    """A flat square sheet (z = 0) of n x n vertices, `spacing` mm apart, centred on 0."""
+    k = (np.arange(n) - n // 2) * spacing
+    x, y = np.meshgrid(k, k, indexing="ij")
+    v = np.stack([x.ravel(), y.ravel(), np.zeros(n * n)], axis=1)
+    i = np.arange(n - 1)
+    a = (i[:, None] * n + i[None, :]).ravel()
+    faces = np.concatenate([np.stack([a, a + n, a + 1], 1), np.stack([a + 1, a + n, a + n + 1], 1)])
+    return v, faces.astype(np.int32)
+
+
+def _pattern(points, seed=1):
+    """Skin-like colour: a tone with dark spots of 1-2 mm, a function of the position."""
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(-20, 20, (120, 2))
+    radii = rng.uniform(1.0, 2.0, 120)
+    d2 = ((points[:, None, :2] - centres[None]) ** 2).sum(-1)
+    shade = 1.0 - 0.4 * np.exp(-d2 / (2 * radii**2)).sum(1)
+    return np.clip(np.outer(shade, [200.0, 150.0, 120.0]), 0, 255).astype(np.uint8)
+
+
+@pytest.fixture(scope="module")
+def sheets():
+    v, f = _sheet()
+    slide = np.array([2.3, -1.1, 0.0])
+    neutral = ColouredSurface(ScanSurface(v, f), _pattern(v))
+    # The expression: the same sheet, its skin slid by `slide` (its colour read where it came from).
+    expression = ColouredSurface(ScanSurface(v, f), _pattern(v - slide))
+    # A coarse "fitted head" on it: vertices 2 mm apart over the middle of the sheet.
+    hv, hf = _sheet(9, 2.0)
+    return neutral, expression, hv, hf, slide
+
+
+def test_a_known_slide_is_found_to_a_fraction_of_a_sample(sheets):
+    neutral, expression, hv, hf, slide = sheets
+    tracks = track_skin(neutral, hv, expression, hv, hf, np.ones(len(hv), bool))
+    assert len(tracks.vertices) > 0.5 * len(hv)
+    err = np.linalg.norm(tracks.targets - (hv[tracks.vertices] + slide), axis=1)
+    assert np.median(err) < 0.2 and err.max() < 0.6
+    assert np.median(tracks.slide_mm) == pytest.approx(np.linalg.norm(slide), abs=0.2)
+
+
+def test_where_the_skin_has_no_pattern_nothing_is_followed(sheets):
+    _, expression, hv, hf, _ = sheets
+    v, f = _sheet()
+    plain = ColouredSurface(ScanSurface(v, f), np.full((len(v), 3), 180, np.uint8))
+    tracks = track_skin(plain, hv, expression, hv, hf, np.ones(len(hv), bool))
+    assert len(tracks.vertices) == 0 and tracks.candidates == len(hv)
+
+
+def test_bad_tracking_settings_are_refused(sheets):
+    neutral, expression, hv, hf, _ = sheets
+    with pytest.raises(ValueError, match="odd number"):
+        track_skin(
+            neutral, hv, expression, hv, hf, np.ones(len(hv), bool), TrackingSettings(patch=6)
+        )
+    with pytest.raises(ValueError, match="colours should be one RGB per scan vertex"):
+        ColouredSurface(neutral.surface, np.zeros((3, 3)))
+
+
+def _moving_error(template, neutral, expression, neutral_data, expression_data):
+    turn = neutral_data.scan_from_model[:3, :3]
+    true = expression_data.expression_offsets @ turn.T
+    seen = scanned_mask(neutral_data.mesh, neutral_data.truth) & scanned_mask(
+        expression_data.mesh, expression_data.truth
+    )
+    m = template.regions["face"] & seen
+    moving = np.linalg.norm(true, axis=1)[m] > 3.0
+    mv = motion_vectors(neutral, expression, template).vectors
+    err = np.linalg.norm(mv - true, axis=1)[m]
+    return float(np.median(err)), float(np.median(err[moving]))
+
+
+def test_colour_follows_the_sliding_skin_of_a_smile_off_the_span(fitted, scan_data, template):
+    assert (OFF_SPAN / "O1_big_smile.ply.xz").exists()
+    n, e = scan_data("O1_neutral"), scan_data("O1_big_smile")
+    assert n.mesh.colours is not None and e.mesh.colours is not None
+    neutral = fitted("O1_neutral").vertices_in("scan")
+    plain = fit(e.mesh, e.landmarks, template, FitOptions(neutral=neutral))
+    tracked = fit(e.mesh, e.landmarks, template, FitOptions(neutral=neutral, neutral_scan=n.mesh))
+    assert "track" in tracked.stages and "track" not in plain.stages
+    assert len(tracked.tracks.vertices) > 2000
+    all_plain, moving_plain = _moving_error(template, neutral, plain.vertices_in("scan"), n, e)
+    all_tracked, moving_tracked = _moving_error(
+        template, neutral, tracked.vertices_in("scan"), n, e
+    )
+    # Where the face moves, colour roughly halves the error (docs/fidelity.md); the still parts
+    # stay as they were.
+    assert moving_tracked < 0.9 and moving_tracked < 0.65 * moving_plain
+    assert all_tracked < all_plain + 0.05
+
+
+def test_a_neutral_scan_without_its_neutral_is_refused(scan_data, template):
+    n, e = scan_data("O1_neutral"), scan_data("O1_big_smile")
+    with pytest.raises(ValueError, match="neutral scan is given without the neutral"):
+        fit(e.mesh, e.landmarks, template, FitOptions(neutral_scan=n.mesh))
