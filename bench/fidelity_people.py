@@ -69,15 +69,23 @@ def main(name):
             seen = seen_n & scanned_mask(scan, truth["skin"].astype(np.float64), 1.0 / mm)
             m = face & seen
             moving = np.linalg.norm(true, axis=1)[m] * mm > 3.0
-            for method in METHODS_IN_ORDER:
-                r = fit(scan, lm, t, FitOptions(method=method, neutral=neutrals[method]))
+            runs = [(method, None) for method in METHODS_IN_ORDER]
+            if scan.colours is not None and scan_n.colours is not None:
+                # With the neutral's scan, the skin followed by its colour (stage "track").
+                runs += [(method, scan_n) for method in METHODS_IN_ORDER if method != "thesis"]
+            for method, neutral_scan in runs:
+                options = FitOptions(
+                    method=method, neutral=neutrals[method], neutral_scan=neutral_scan
+                )
+                r = fit(scan, lm, t, options)
                 mv = motion_vectors(neutrals[method], r.vertices_in("scan"), t).vectors
                 err = mm * np.linalg.norm(mv - true, axis=1)[m]
                 motion.append(
                     {
                         "person": p,
                         "expression": e,
-                        "method": method,
+                        "method": method + (" + colour" if neutral_scan is not None else ""),
+                        "fit_s": sum(r.timings_ms.values()) / 1e3,
                         "median": float(np.median(err)),
                         "p95": float(np.percentile(err, 95)),
                         "moving_median": float(np.median(err[moving])) if moving.any() else None,
