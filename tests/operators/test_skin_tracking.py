@@ -41,7 +41,7 @@ def sheets():
     neutral = ColouredSurface(ScanSurface(v, f), _pattern(v))
     # The expression: the same sheet, its skin slid by `slide` (its colour read where it came from).
     expression = ColouredSurface(ScanSurface(v, f), _pattern(v - slide))
-    # A coarse "fitted head" on it: vertices 2 mm apart over the middle of the sheet.
+    # A coarse "fitted head" on it: a sparser grid over the middle of the sheet.
     hv, hf = _sheet(9, 2.0)
     return neutral, expression, hv, hf, slide
 
