@@ -21,6 +21,8 @@ tier() {
   if "$@"; then echo "=== $name: passed ($((SECONDS - t0)) s)"; else failed+=("$name"); echo "=== $name: FAILED"; fi
 }
 tier "core (ctest)" ctest --test-dir "$build" --output-on-failure -j 2
+# The batch's Dask test may not skip where Dask is installed by install-deps or tools/venv.
+export MIMIC_REQUIRE_DASK=1
 tier "pipeline (pytest, /usr/bin/python3)" /usr/bin/python3 -m pytest tests/operators -q -p no:cacheprovider
 numpy2_python=$(tools/venv numpy2) || failed+=("NumPy 2 set-up")
 [ -n "${numpy2_python:-}" ] && tier "pipeline (pytest, NumPy 2)" "$numpy2_python" -m pytest tests/operators -q -p no:cacheprovider

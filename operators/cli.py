@@ -10,7 +10,6 @@ with failed items; 1 a bug, with its traceback.
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import re
 import sys
@@ -24,7 +23,7 @@ from . import validate
 from ._native import core
 from .analysis import DEFAULT_MIN_MOTION_MM
 from .errors import EXIT_BUG, EXIT_OK, EXIT_POOR, InputError, classify
-from .expression import CLONE_METHODS, DEFAULT_CLONE, clone, motion_vectors
+from .expression import CLONE_METHODS, DEFAULT_CLONE, clone, motion_file, motion_vectors
 from .fit import DEFAULT_METHOD, METHODS, UNTIL, FitOptions, check_landmarks_on_scan, fit
 from .landmarks import read_landmarks
 from .mesh_io import Mesh, read_mesh, write_mesh
@@ -238,6 +237,68 @@ def build_parser() -> argparse.ArgumentParser:
         "--template", "-t", default=None, help="template (default: recorded in the files)"
     )
 
+    b = sub.add_parser(
+        "batch",
+        help="fit, compare and analyse a whole database of people",
+        description="Fits every neutral, then every expression from its neutral, computes the "
+        "motion vectors, clones every expression onto every other person's neutral, analyses "
+        "every expression and compares the people. Resumable: an item is redone only when an "
+        "input's content or an option changed.",
+    )
+    b.add_argument(
+        "database",
+        type=Path,
+        help="a folder of PERSON/EXPRESSION.ply or PERSON_EXPRESSION.ply scans with their "
+        "_landmarks.json, or a database.csv/.json manifest",
+    )
+    b.add_argument("--out", "-o", type=Path, required=True, help="the folder to write into")
+    b.add_argument(
+        "--jobs", "-j", type=int, default=1, help="items run at once on this machine (default 1)"
+    )
+    b.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, tcp://HOST:PORT")
+    b.add_argument(
+        "--subdivisions",
+        "-s",
+        type=int,
+        default=0,
+        choices=range(4),
+        metavar="N",
+        help="Loop subdivision level 0-3 of every head (default 0)",
+    )
+    b.add_argument("--method", choices=sorted(METHODS), default=None, help="fitting method")
+    b.add_argument(
+        "--clone-method",
+        choices=CLONE_METHODS,
+        default=DEFAULT_CLONE,
+        help=f"cloning method of the exchange (default {DEFAULT_CLONE})",
+    )
+    b.add_argument("--no-exchange", action="store_true", help="no clones between people")
+    b.add_argument(
+        "--no-tracking",
+        action="store_true",
+        help="do not follow the skin's colour from each neutral's scan to its expressions",
+    )
+    b.add_argument("--only", metavar="PERSON,...", help="run only these people's items")
+    b.add_argument("--no-figures", action="store_true", help="no plots")
+    b.add_argument("--force", action="store_true", help="redo every item, even up to date ones")
+    b.add_argument(
+        "--min-motion-mm",
+        type=float,
+        default=None,
+        help=f"in-plane motion below this is still (default {DEFAULT_MIN_MOTION_MM:g})",
+    )
+    b.add_argument(
+        "--blend",
+        type=Path,
+        help="inside Blender: also save a scene of every head, expression key and analysis map",
+    )
+    b.add_argument(
+        "--accept-poor",
+        action="store_true",
+        help="exit 0 when fits are judged poor but nothing failed (exit 3)",
+    )
+    b.add_argument("--quiet", "-q", action="store_true", help="no progress")
+
     s = sub.add_parser("subdivide", help="Loop-subdivide a triangle mesh")
     s.add_argument("mesh", type=Path)
     s.add_argument("--level", type=int, required=True, choices=range(4), metavar="N")
@@ -257,6 +318,7 @@ def main(argv: list[str] | None = None) -> int:
         "expression": _expression,
         "clone": _clone,
         "analyse": _analyse,
+        "batch": _batch,
     }[args.command]
     try:
         return command(args)
@@ -404,17 +466,7 @@ def _expression(args) -> int:
         stabilise=not args.no_stabilise,
         confine=not args.whole_head,
     )
-    t = mv.stabilisation
-    buffer = io.BytesIO()
-    np.savez_compressed(
-        buffer,
-        motion_vectors=mv.vectors,
-        unstabilised=mv.unstabilised,
-        stabilisation=np.asarray(t.matrix()),
-        template=template.name,
-        level=mv.level,
-    )
-    write_atomic(args.out, buffer.getvalue())
+    write_atomic(args.out, motion_file(mv))
     d = mv.as_dict()
     print(
         f"{args.out}: {d['vertices']} motion vectors in the neutral's frame; length median "
@@ -623,6 +675,53 @@ def _plain_json(x):
     if isinstance(x, float) and not np.isfinite(x):
         return None
     return x
+
+
+def _batch(args) -> int:
+    from .batch import BatchOptions, BatchProgress, describe, run_batch
+    from .database import read_database
+    from .errors import EXIT_OK, EXIT_POOR
+
+    if args.blend is not None and "bpy" not in sys.modules:
+        raise InputError(
+            "--blend needs Blender: run blender -b --python mimic -- batch ... --blend FILE"
+        )
+    if args.blend is not None:
+        check_outputs({"--blend": args.blend})
+    database = read_database(args.database)
+    only = [p.strip() for p in args.only.split(",") if p.strip()] if args.only else None
+    options = BatchOptions(
+        method=args.method,
+        subdivisions=args.subdivisions,
+        clone_method=args.clone_method,
+        exchange=not args.no_exchange,
+        tracking=not args.no_tracking,
+        min_motion_mm=args.min_motion_mm,
+        figures=not args.no_figures,
+        force=args.force,
+        only=only,
+    )
+    if only:
+        database.only(only)  # names an unknown person before any work
+    result = run_batch(
+        database,
+        args.out,
+        options,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        progress=None if args.quiet else BatchProgress(),
+    )
+    print(describe(result, args.out))
+    if args.blend is not None and not result.stopped:
+        from importlib import import_module
+
+        scene = import_module(__package__.rpartition(".")[0] + ".database_scene")
+        scene.build_scene(args.out, args.blend)
+        print(f"{args.blend}: the database's scene")
+    code = result.exit_code
+    if result.stopped:
+        return 130
+    return EXIT_OK if code == EXIT_POOR and args.accept_poor else code
 
 
 def _register(args) -> int:

@@ -20,6 +20,7 @@ Methods of cloning:
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -160,6 +161,22 @@ def motion_vectors(
     if confine:
         vectors = confine_motion(template, level, vectors)
     return MotionResult(vectors, e - n, mv.stabilisation, level, template.name)
+
+
+def motion_file(mv: MotionResult) -> bytes:
+    """The .npz file of motion vectors that ``./mimic expression`` and the batch write:
+    `motion_vectors` (N,3) in the neutral's frame, `unstabilised`, the `stabilisation` matrix,
+    the `template` and the subdivision `level`."""
+    buffer = io.BytesIO()
+    np.savez_compressed(
+        buffer,
+        motion_vectors=mv.vectors,
+        unstabilised=mv.unstabilised,
+        stabilisation=np.asarray(mv.stabilisation.matrix()),
+        template=mv.template,
+        level=mv.level,
+    )
+    return buffer.getvalue()
 
 
 @dataclass

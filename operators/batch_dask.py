@@ -1,0 +1,102 @@
+"""The batch's items on a Dask distributed cluster (``--scheduler tcp://HOST:PORT``).
+
+The whole graph is submitted at once, each item a task whose arguments are the futures of the
+items it needs, so the order (neutral, expressions, motion, clones and analysis, comparison) is the
+graph's and the scheduler places the work. The workers run `batch.run_item`, read the inputs and
+write the outputs at the paths the coordinator gives, which they must share with it, and return
+the records, which only the coordinator writes down.
+
+Workers need Mimic on their Python path (start them with ``PYTHONPATH=<build folder> dask worker
+...``) and should run one task per core (``--nthreads 1``; the core's OpenMP threads are set by
+``OMP_NUM_THREADS`` in the worker's environment).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import uuid
+from pathlib import Path
+
+from .errors import InputError, ResourceError
+
+CONNECT_TIMEOUT_S = 20
+WORKER_WAIT_S = 60
+
+
+def run_on_dask(address: str, items: list[dict], previous: dict, finished, out: Path) -> None:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise InputError(
+            "--scheduler needs Dask distributed for this Python (Debian: python3-distributed; "
+            "pip: distributed)"
+        ) from None
+    from .batch import BLOCKED, run_item
+    from .errors import EXIT_RESOURCE
+
+    if "://" not in address:
+        address = f"tcp://{address}"
+    try:
+        client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+    except (OSError, TimeoutError) as e:
+        raise InputError(
+            f"--scheduler {address}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s ({e})"
+        ) from None
+    try:
+        try:
+            client.wait_for_workers(1, timeout=WORKER_WAIT_S)
+        except TimeoutError:
+            raise ResourceError(
+                f"--scheduler {address}: the scheduler has no workers after {WORKER_WAIT_S} s"
+            ) from None
+        # Every worker must import Mimic and write into OUT; asked with builtins and plain
+        # functions, which a worker without Mimic can still run.
+        found = client.run(importlib.util.find_spec, "mimic.operators.batch")
+        lacking = sorted(w for w, spec in found.items() if spec is None)
+        if lacking:
+            raise InputError(
+                f"--scheduler {address}: the workers {', '.join(lacking)} cannot import mimic; "
+                "start them with PYTHONPATH set to the folder that holds mimic/ (build/)"
+            )
+        writable = client.run(os.access, str(out), os.W_OK)
+        blind = sorted(w for w, ok in writable.items() if not ok)
+        if blind:
+            raise InputError(
+                f"--scheduler {address}: the workers {', '.join(blind)} cannot write {out}; "
+                "give an --out on a file system every worker shares"
+            )
+        token = uuid.uuid4().hex[:8]
+        futures = {}
+        for spec in items:
+            deps = [futures[d] for d in spec["deps"]]
+            futures[spec["id"]] = client.submit(
+                run_item,
+                spec,
+                previous.get(spec["id"]),
+                *deps,
+                key=f"mimic-{spec['id']}-{token}",
+                pure=False,
+            )
+        ids = {f.key: i for i, f in futures.items()}
+        for future in as_completed(list(futures.values()), loop=client.loop):
+            try:
+                record = future.result()
+            except Exception as e:  # noqa: BLE001 - a worker died, or a dependency's did
+                spec = next(s for s in items if s["id"] == ids[future.key])
+                record = {
+                    "id": spec["id"],
+                    "kind": spec["kind"],
+                    "person": spec.get("person"),
+                    "expression": spec.get("expression"),
+                    "target": spec.get("target"),
+                    "status": BLOCKED,
+                    "code": EXIT_RESOURCE,
+                    "message": f"the cluster lost it: {type(e).__name__}: {e}",
+                    "outputs": {},
+                    "figures": {},
+                    "ran": False,
+                }
+            finished(record)
+    finally:
+        client.close()
