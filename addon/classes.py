@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import analysis_ops, expression_ops, ops, properties, ui
+from . import analysis_ops, database_ops, expression_ops, ops, properties, ui
 
 classes = (
     properties.MimicSettings,
@@ -17,10 +17,12 @@ classes = (
     expression_ops.MIMIC_OT_exchange_expressions,
     analysis_ops.MIMIC_OT_analyse_expression,
     analysis_ops.MIMIC_OT_motion_arrows,
+    database_ops.MIMIC_OT_run_batch,
     ui.VIEW3D_PT_mimic_fit,
     ui.VIEW3D_PT_mimic_landmarks,
     ui.VIEW3D_PT_mimic_expressions,
     ui.VIEW3D_PT_mimic_analysis,
+    ui.VIEW3D_PT_mimic_database,
 )
 
 

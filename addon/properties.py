@@ -35,6 +35,34 @@ def _landmark_set_items(self, context):
 
 
 class MimicSettings(bpy.types.PropertyGroup):
+    database_path: bpy.props.StringProperty(
+        name="Database",
+        subtype="DIR_PATH",
+        description="A folder of PERSON/EXPRESSION.ply or PERSON_EXPRESSION.ply scans with "
+        "their landmark files, or one holding a database.csv manifest",
+    )
+    database_out: bpy.props.StringProperty(
+        name="Output",
+        subtype="DIR_PATH",
+        description="The folder the batch writes into; run again, it redoes only what changed",
+    )
+    database_jobs: bpy.props.IntProperty(
+        name="Jobs", min=1, max=64, default=1, description="Items run at once on this machine"
+    )
+    database_scheduler: bpy.props.StringProperty(
+        name="Cluster",
+        description="A Dask scheduler's address (tcp://HOST:PORT) to run on; empty: this machine",
+    )
+    database_subdivisions: bpy.props.IntProperty(
+        name="Subdivisions",
+        min=0,
+        max=3,
+        default=0,
+        description="Loop subdivision level of every head",
+    )
+    database_figures: bpy.props.BoolProperty(
+        name="Figures", default=True, description="Plot the comparison's figures"
+    )
     template: bpy.props.StringProperty(
         name="Template",
         default=DEFAULT_TEMPLATE,

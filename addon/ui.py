@@ -141,3 +141,23 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
         if record.get("symmetry") is not None:
             box.separator()
             box.label(text=f"symmetry {record['symmetry']:.2f}")
+
+
+class VIEW3D_PT_mimic_database(_MimicPanel, bpy.types.Panel):
+    bl_label = "Database"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        settings = context.scene.mimic
+        col = layout.column()
+        col.label(text="Scans and landmarks:")
+        col.prop(settings, "database_path", text="")
+        col.label(text="Write into:")
+        col.prop(settings, "database_out", text="")
+        row = layout.row(align=True)
+        row.prop(settings, "database_jobs")
+        row.prop(settings, "database_subdivisions", text="Level")
+        layout.prop(settings, "database_scheduler")
+        layout.prop(settings, "database_figures")
+        layout.operator("mimic.run_batch", icon="COMMUNITY")

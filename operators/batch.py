@@ -776,7 +776,7 @@ def _run_pool(items, previous, finished, jobs, should_stop) -> bool:
     os.environ["OMP_NUM_THREADS"] = str(threads)
     context = multiprocessing.get_context("spawn")
     if "bpy" in sys.modules:  # inside Blender, workers are plain Pythons, not more Blenders
-        context.set_executable(_python_for_workers())
+        context.set_executable(worker_python())
     by_id = {i["id"]: i for i in items}
     waiting = {i["id"]: set(i["deps"]) for i in items}
     done: dict[str, dict] = {}
@@ -819,7 +819,7 @@ class _WorkerDied(RuntimeError):
     pass
 
 
-def _python_for_workers() -> str:
+def worker_python() -> str:
     """A Python with the same standard library as the running one (Blender's own, or the
     system's it links to)."""
     import shutil

@@ -763,3 +763,7 @@ def _templates(args) -> int:
             f"{', '.join(sorted(t.regions))}"
         )
     return 0
+
+
+if __name__ == "__main__":  # python -m mimic.operators.cli (the add-on's Database panel)
+    sys.exit(main())

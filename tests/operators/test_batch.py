@@ -432,3 +432,43 @@ def test_a_scheduler_that_does_not_answer_is_named(reference, tmp_path):
             run_batch(read_database(db), tmp_path / "out", QUICK, scheduler=address)
     finally:
         batch_dask.CONNECT_TIMEOUT_S = saved
+
+
+def test_inside_blender_the_batch_also_saves_the_scene(reference, tmp_path):
+    from conftest import run_blender
+
+    db, out, _ = reference
+    mine = tmp_path / "out"
+    shutil.copytree(out, mine)
+    blend = mine / "database.blend"
+    r = run_blender(
+        "--python",
+        MIMIC,
+        "--",
+        "batch",
+        str(db),
+        "--out",
+        str(mine),
+        "--no-figures",
+        "-q",
+        "--blend",
+        str(blend),
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "nothing was redone" in r.stdout and blend.is_file()
+    assert not list(mine.glob(f"{TEMP_PREFIX}*"))
+    probe = (
+        "import bpy, json; print('SCENE', json.dumps({o.name: [[c.name for c in o.users_collection], "
+        "[k.name for k in o.data.shape_keys.key_blocks], len(o.data.color_attributes)] "
+        "for o in bpy.data.objects}))"
+    )
+    r = run_blender(str(blend), "--python-expr", probe)
+    scene = json.loads(next(line for line in r.stdout.splitlines() if line.startswith("SCENE"))[6:])
+    assert scene == {
+        "S1_neutral": [["S1"], ["Basis", "big_smile", "big_smile from S2"], 10],
+        "S2_neutral": [["S2"], ["Basis", "big_smile", "big_smile from S1"], 10],
+    }
+    # Without Blender, --blend is refused before any work.
+    r = batch_cli(db, "--out", tmp_path / "o2", "--blend", tmp_path / "x.blend")
+    assert r.returncode == EXIT_INPUT and "--blend needs Blender" in r.stderr
+    assert not (tmp_path / "o2").exists()
