@@ -458,9 +458,9 @@ def test_inside_blender_the_batch_also_saves_the_scene(reference, tmp_path):
     assert "nothing was redone" in r.stdout and blend.is_file()
     assert not list(mine.glob(f"{TEMP_PREFIX}*"))
     probe = (
-        "import bpy, json; print('SCENE', json.dumps({o.name: [[c.name for c in o.users_collection], "
-        "[k.name for k in o.data.shape_keys.key_blocks], len(o.data.color_attributes)] "
-        "for o in bpy.data.objects}))"
+        "import bpy, json; print('SCENE', json.dumps({o.name: "
+        "[[c.name for c in o.users_collection], [k.name for k in o.data.shape_keys.key_blocks], "
+        "len(o.data.color_attributes)] for o in bpy.data.objects}))"
     )
     r = run_blender(str(blend), "--python-expr", probe)
     scene = json.loads(next(line for line in r.stdout.splitlines() if line.startswith("SCENE"))[6:])
