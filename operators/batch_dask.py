@@ -8,13 +8,17 @@ the records, which only the coordinator writes down.
 
 Workers need Mimic on their Python path (start them with ``PYTHONPATH=<build folder> dask worker
 ...``) and should run one task per core (``--nthreads 1``; the core's OpenMP threads are set by
-``OMP_NUM_THREADS`` in the worker's environment).
+``OMP_NUM_THREADS`` in the worker's environment, OpenBLAS's by ``OPENBLAS_NUM_THREADS=1``).
+Dask's statistical profiler, on by default, samples every running task's stack many times a
+second, which costs these Python-heavy tasks dearly (bench/run database); the batch says so when
+the workers run it.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import os
+import sys
 import uuid
 from pathlib import Path
 
@@ -26,6 +30,7 @@ WORKER_WAIT_S = 60
 
 def run_on_dask(address: str, items: list[dict], previous: dict, finished, out: Path) -> None:
     try:
+        import dask
         from distributed import Client, as_completed
     except ImportError:
         raise InputError(
@@ -65,6 +70,14 @@ def run_on_dask(address: str, items: list[dict], previous: dict, finished, out: 
             raise InputError(
                 f"--scheduler {address}: the workers {', '.join(blind)} cannot write {out}; "
                 "give an --out on a file system every worker shares"
+            )
+        profiling = client.run(dask.config.get, "distributed.worker.profile.enabled", True)
+        if any(v not in (False, "False", "false") for v in profiling.values()):
+            print(
+                "mimic batch: note: the Dask workers sample their tasks' stacks (Dask's "
+                "profiler), which slows this work markedly; start them with "
+                "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False",
+                file=sys.stderr,
             )
         token = uuid.uuid4().hex[:8]
         futures = {}

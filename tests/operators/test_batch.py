@@ -355,7 +355,13 @@ def test_a_local_dask_cluster_gives_the_same_heads(reference, tmp_path):
     db, out, _ = reference
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = {**os.environ, "PYTHONPATH": str(BUILD), "OMP_NUM_THREADS": "1"}
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(BUILD),
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+        "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
+    }
     logs = tmp_path / "logs"
     logs.mkdir()
     processes = []
