@@ -34,6 +34,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from .analysis_sheets import can_render, sheet_names
 from .database import NEUTRAL, Database
 from .errors import EXIT_BUG, EXIT_INPUT, InputError, classify, expected_errors
 from .outputs import TEMP_PREFIX, write_atomic
@@ -194,7 +195,7 @@ def plan_items(database: Database, out: Path, options: BatchOptions) -> list[dic
             if not options.exchange:
                 continue
             for other, theirs in people.items():
-                if other == person or NEUTRAL not in theirs:
+                if other == person or other not in chosen or NEUTRAL not in theirs:
                     continue
                 if (theirs[NEUTRAL].template or DEFAULT_TEMPLATE) != template["template"]:
                     continue  # heads of two templates share no mesh
@@ -228,6 +229,20 @@ def plan_items(database: Database, out: Path, options: BatchOptions) -> list[dic
             for e in expressions:
                 files[f"rose_{e}"] = f"figures/rose_{e}.png"
                 files[f"lengths_{e}"] = f"figures/lengths_{e}.png"
+        if options.figures and can_render() is None:
+            items.append(
+                spec(
+                    "sheets",
+                    "sheets",
+                    None,
+                    None,
+                    {},
+                    {stem: f"figures/sheets/{stem}.png" for stem, *_ in sheet_names()},
+                    {"length_scale_mm": options.length_scale_mm},
+                    [a["id"] for a in analyses],
+                    partial_ok=True,
+                )
+            )
         items.append(
             spec(
                 "comparison",
@@ -493,17 +508,16 @@ def _analysis_work(spec, deps):
     return DONE, message, figures, list(spec["files"].values())
 
 
-def _comparison_work(spec, deps):
-    from .analysis import compare, comparison_csv, csv_bytes, csv_rows
-
-    out, o = Path(spec["out"]), spec["options"]
+def _finished_analyses(spec, deps) -> tuple[list, list]:
+    """The analyses of the finished analysis items among `deps`, recomputed from the outputs
+    their records name, and the ids of those that did not finish."""
+    out = Path(spec["out"])
     analyses, missing = [], []
     for d in deps.values():
         if d["status"] not in FINISHED:
             missing.append(d["id"])
             continue
         doc = json.loads((out / d["files"]["analysis"]).read_text())
-        # The analysis's inputs are the outputs its own record names.
         person, expression = d["person"], d["expression"]
         sub = {
             f"fit/{person}/{NEUTRAL}": {"files": {"head": doc["neutral"]}},
@@ -511,18 +525,20 @@ def _comparison_work(spec, deps):
                 "files": {"motion": f"motion/{person}/{expression}.npz"}
             },
         }
-        a = _analyse(
-            {**spec, "options": {"template": doc["template"]}},
-            sub,
-            person,
-            expression,
-            o["min_motion_mm"],
-        )
-        analyses.append(a)
+        analysis_spec = {**spec, "options": {"template": doc["template"]}}
+        analyses.append(_analyse(analysis_spec, sub, person, expression, doc["min_motion_mm"]))
+    return analyses, sorted(missing)
+
+
+def _comparison_work(spec, deps):
+    from .analysis import compare, comparison_csv, csv_bytes, csv_rows
+
+    out, o = Path(spec["out"]), spec["options"]
+    analyses, missing = _finished_analyses(spec, deps)
     if not analyses:
         raise InputError("no expression was analysed, so there is nothing to compare")
     comparison = compare(analyses)
-    comparison["missing"] = sorted(missing)
+    comparison["missing"] = missing
     files = spec["files"]
     write_atomic(out / files["muscles"], csv_bytes([r for a in analyses for r in csv_rows(a)]))
     write_atomic(
@@ -532,7 +548,7 @@ def _comparison_work(spec, deps):
     written = [files["comparison"], files["comparison_csv"], files["muscles"]]
     message = f"{len(analyses)} expressions compared, {len(comparison['conclusions'])} conclusions"
     if missing:
-        message += f"; without {', '.join(sorted(missing))}, which did not finish"
+        message += f"; without {', '.join(missing)}, which did not finish"
     if o["figures"]:
         import importlib.util
 
@@ -547,6 +563,38 @@ def _comparison_work(spec, deps):
                 lengths(comparison, out / files[f"lengths_{expression}"], expression)
                 written += [files[f"rose_{expression}"], files[f"lengths_{expression}"]]
     return DONE, message, {"conclusions": comparison["conclusions"]}, written
+
+
+def _sheets_work(spec, deps):
+    from .analysis_sheets import neutral_in_template_axes, render_sheets
+    from .mesh_io import read_mesh
+
+    out = Path(spec["out"])
+    analyses, missing = _finished_analyses(spec, deps)
+    if not analyses:
+        raise InputError("no expression was analysed, so there is nothing to draw")
+    template = analyses[0].template
+    neutrals = {}
+    for a in analyses:
+        if a.person not in neutrals:
+            head = read_mesh(out / a.neutral)
+            neutrals[a.person] = neutral_in_template_axes(head.vertices, template, head.meta)
+    folder = out / Path(next(iter(spec["files"].values()))).parent
+    result = render_sheets(
+        {(a.person, a.expression): a for a in analyses},
+        neutrals,
+        template,
+        folder,
+        length_scale_mm=spec["options"]["length_scale_mm"],
+    )
+    written = [spec["files"][Path(name).stem] for name in result["sheets"]]
+    message = (
+        f"{len(written)} sheets of {result['people']} people and {result['expressions']} "
+        f"expressions, lengths red at {result['length_scale_mm']:.1f} mm"
+    )
+    if missing:
+        message += f"; without {', '.join(missing)}, which did not finish"
+    return DONE, message, {"length_scale_mm": result["length_scale_mm"]}, written
 
 
 @functools.lru_cache(maxsize=2)
@@ -587,6 +635,7 @@ _WORK: dict[str, Callable] = {
     "analysis": _analysis_work,
     "clone": _clone_work,
     "comparison": _comparison_work,
+    "sheets": _sheets_work,
 }
 
 
@@ -855,13 +904,14 @@ def write_records(
         "stopped": result.stopped,
         "counts": {**counts, "ran": result.ran, "up_to_date": result.up_to_date},
         "temporaries_cleared": cleared,
+        "sheets_not_drawn": can_render() if options.figures else "--no-figures",
         "items": items,
     }
     write_atomic(out / RECORD_NAME, (json.dumps(doc, indent=1) + "\n").encode())
     write_atomic(out / SUMMARY_NAME, summary_markdown(doc).encode())
 
 
-_KIND_ORDER = {"fit": 0, "motion": 1, "analysis": 2, "clone": 3, "comparison": 4}
+_KIND_ORDER = {"fit": 0, "motion": 1, "analysis": 2, "clone": 3, "comparison": 4, "sheets": 5}
 
 
 def _order(item_id: str):
@@ -986,6 +1036,16 @@ def summary_markdown(doc: dict) -> str:
         figures = sorted(p for p in comparison.get("outputs", {}) if p.startswith("figures/"))
         if figures:
             lines += ["", "## Figures", ""] + [f"![{Path(p).stem}]({p})" for p in figures]
+    sheets = next((r for r in items if r["kind"] == "sheets" and r["status"] in FINISHED), None)
+    if sheets:
+        names = sorted(sheets.get("outputs", {}))
+        lines += ["", "## Figure sheets", "", "The thesis's figures 4.5-4.26, one sheet each:", ""]
+        lines += [f"- [{Path(p).stem.replace('_', ' ')}]({p})" for p in names]
+        face = "figures/sheets/face_quadrants_xy.png"
+        if face in names:
+            lines += ["", f"![quadrants of the motion on the front plane]({face})"]
+    elif doc.get("sheets_not_drawn"):
+        lines += ["", f"No figure sheets: {doc['sheets_not_drawn']}."]
     clones = [r for r in items if r["kind"] == "clone"]
     if clones:
         ok = sum(r["status"] in FINISHED for r in clones)

@@ -21,9 +21,7 @@ from mathutils import Matrix, Vector
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", os.path.join(HERE, "..", "build")))
-sys.path.insert(0, HERE)
-from blender_scene import front_camera, mesh_object, workbench_scene  # noqa: E402
-
+from mimic.blender_scene import front_camera, mesh_object, workbench_scene  # noqa: E402
 from mimic.operators import read_mesh  # noqa: E402
 
 YAW = {"front": 0.0, "three_quarter": -35.0, "side": -90.0}

@@ -478,3 +478,112 @@ def test_inside_blender_the_batch_also_saves_the_scene(reference, tmp_path):
     r = batch_cli(db, "--out", tmp_path / "o2", "--blend", tmp_path / "x.blend")
     assert r.returncode == EXIT_INPUT and "--blend needs Blender" in r.stderr
     assert not (tmp_path / "o2").exists()
+
+
+def test_only_runs_the_chosen_people_and_keeps_the_others(reference, tmp_path):
+    db, out, _ = reference
+    mine = tmp_path / "out"
+    only = run_batch(read_database(db), mine, BatchOptions(figures=False, only=["S1"]))
+    assert sorted(only.records) == [
+        "analysis/S1/big_smile",
+        "fit/S1/big_smile",
+        "fit/S1/neutral",
+        "motion/S1/big_smile",
+    ]
+    whole = run_batch(read_database(db), mine, QUICK)
+    ran = sorted(k for k, r in whole.records.items() if r["ran"])
+    assert len(ran) == SMALL_ITEMS - 4 and not any(k.startswith("fit/S1") for k in ran)
+    assert head_files(mine) == head_files(out)
+
+
+def test_ctrl_c_stops_cleanly_and_the_next_run_continues(reference, tmp_path):
+    db, out, _ = reference
+    mine = tmp_path / "out"
+    p = subprocess.Popen(
+        [sys.executable, MIMIC, "batch", str(db), "--out", str(mine), "--no-figures", "-q"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    journal = mine / JOURNAL_NAME
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (journal.exists() and journal.read_text()):
+        time.sleep(0.02)
+    p.send_signal(signal.SIGINT)
+    stdout, _ = p.communicate(timeout=120)
+    assert p.returncode == 130
+    assert "stopped before the end: run the same command again to continue" in stdout
+    doc = json.loads((mine / "database.json").read_text())
+    assert doc["stopped"] and 1 <= len(doc["items"]) < SMALL_ITEMS
+    assert "stopped before the end" in (mine / "summary.md").read_text()
+    again = run_batch(read_database(db), mine, QUICK)
+    assert again.up_to_date == len(doc["items"]) and not again.stopped
+    assert head_files(mine) == head_files(out)
+
+
+def test_the_progress_bar_counts_items_and_estimates_the_time_left():
+    import io
+
+    from mimic.operators.batch import BatchProgress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    stream = Terminal()
+    bar = BatchProgress(stream, width=10)
+    record = {
+        "id": "fit/S1/neutral",
+        "status": DONE,
+        "ran": True,
+        "seconds": 1.5,
+        "message": "fitted well",
+    }
+    bar(record, {"total": 4, "done": 1, "failed": 0, "ran": 1, "up_to_date": 0})
+    text = stream.getvalue()
+    assert "   done fit/S1/neutral (1.5 s): fitted well\n" in text
+    assert "[##--------] 1/4 · 0 failed · 3 left · about" in text
+    failed = {
+        "id": "fit/S2/neutral",
+        "status": FAILED,
+        "ran": True,
+        "seconds": 0.1,
+        "message": "S2_neutral.ply: the mesh is empty\nmore",
+    }
+    bar(failed, {"total": 4, "done": 4, "failed": 1, "ran": 2, "up_to_date": 2})
+    assert (
+        " FAILED fit/S2/neutral (0.1 s): S2_neutral.ply: the mesh is empty\n" in stream.getvalue()
+    )
+    assert stream.getvalue().endswith("[##########] 4/4 · 1 failed · 0 left\n")
+    log = io.StringIO()  # not a terminal: plain lines, no bar
+    BatchProgress(log)(record, {"total": 4, "done": 1, "failed": 0, "ran": 1, "up_to_date": 0})
+    assert log.getvalue() == "   done fit/S1/neutral (1.5 s): fitted well\n"
+
+
+def test_a_manifest_s_units_reach_the_fit(tmp_path):
+    """The manifest says the S1 scan is in metres: the fit then finds a head a thousand times
+    the template's size and judges it poor, where the landmark file's own units fit well."""
+    rows = [
+        "person,expression,scan,landmarks,units",
+        f"S1,neutral,{SCANS}/S1_neutral.ply.xz,{SCANS}/S1_neutral_landmarks.json,m",
+    ]
+    (tmp_path / "database.csv").write_text("\n".join(rows) + "\n")
+    result = run_batch(read_database(tmp_path / "database.csv"), tmp_path / "out", QUICK)
+    record = result.records["fit/S1/neutral"]
+    assert record["status"] in ("poor", FAILED), record
+    assert "size" in record["message"] or "unit" in record["message"], record["message"]
+
+
+def test_with_figures_the_graph_draws_the_thesis_s_sheets(reference):
+    from mimic.operators.analysis_sheets import can_render
+
+    db, out, _ = reference
+    items = {i["id"]: i for i in plan_items(read_database(db), out, BatchOptions())}
+    assert items["comparison"]["files"]["rose_big_smile"] == "figures/rose_big_smile.png"
+    if can_render() is None:
+        sheets = items["sheets"]
+        assert len(sheets["files"]) == 25  # the face's 10 maps and 3 for each of 5 muscles
+        assert sheets["files"]["face_quadrants_xy"] == "figures/sheets/face_quadrants_xy.png"
+        assert set(sheets["deps"]) == {"analysis/S1/big_smile", "analysis/S2/big_smile"}
+    else:
+        assert "sheets" not in items

@@ -1,8 +1,9 @@
 """Renders grids of coloured heads with Workbench: one scene, the heads built once, each sheet a
 set of vertex colours rendered to its own PNG (titles, legends and captions are drawn around it
-by tools/figure_analysis.py, which runs this):
+by operators/analysis_sheets.py, which runs this in a background Blender; it is a script, not a
+module of the add-on):
 
-    blender -b --factory-startup --python tools/render_sheets.py -- SPEC.json
+    blender -b --factory-startup --python mimic/render_sheets.py -- SPEC.json
 
 SPEC.json: {"meshes": [{"vertices": "v.npy", "faces": "f.npy"}, ...] (template axes, mm),
             "panels": [{"mesh": 0, "view": "front" | "left" | "right", "row": 0, "col": 0}, ...],
