@@ -129,7 +129,6 @@ def start_cluster(tmp: Path):
         "PYTHONPATH": str(BUILD),
         "OMP_NUM_THREADS": "1",
         "OPENBLAS_NUM_THREADS": "1",
-        "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
     }
     t0 = time.perf_counter()
     procs = [

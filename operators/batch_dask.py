@@ -9,16 +9,13 @@ the records, which only the coordinator writes down.
 Workers need Mimic on their Python path (start them with ``PYTHONPATH=<build folder> dask worker
 ...``) and should run one task per core (``--nthreads 1``; the core's OpenMP threads are set by
 ``OMP_NUM_THREADS`` in the worker's environment, OpenBLAS's by ``OPENBLAS_NUM_THREADS=1``).
-Dask's statistical profiler, on by default, samples every running task's stack many times a
-second, which costs these Python-heavy tasks dearly (bench/run database); the batch says so when
-the workers run it.
+The batch gives the workers' malloc room for the fits' arrays (roomy_malloc).
 """
 
 from __future__ import annotations
 
 import importlib.util
 import os
-import sys
 import uuid
 from pathlib import Path
 
@@ -28,9 +25,38 @@ CONNECT_TIMEOUT_S = 20
 WORKER_WAIT_S = 60
 
 
+#: glibc's mallopt parameters, and the values the batch's workers get (see roomy_malloc).
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+TRIM_THRESHOLD_BYTES = 64 << 20
+MMAP_THRESHOLD_BYTES = 32 << 20
+
+
+def roomy_malloc() -> bool:
+    """Lets a Dask worker's malloc keep the memory a fit frees for the next array.
+
+    Dask's nanny starts each worker with a low MALLOC_TRIM_THRESHOLD_, to give freed memory back
+    to the system at once. Setting it also fixes glibc's mmap threshold at its smallest, so every
+    array of a fit is a fresh mmap, zeroed page by page, and unmapped again: the fits ran markedly
+    slower on the workers than in a process pool (bench/run database). This restores room for
+    them in this worker process; memory is still given back, in larger steps."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("c")
+    if not name:
+        return False
+    try:
+        libc = ctypes.CDLL(name)
+        return bool(
+            libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+            and libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
+        )
+    except (OSError, AttributeError):
+        return False
+
+
 def run_on_dask(address: str, items: list[dict], previous: dict, finished, out: Path) -> None:
     try:
-        import dask
         from distributed import Client, as_completed
     except ImportError:
         raise InputError(
@@ -71,14 +97,7 @@ def run_on_dask(address: str, items: list[dict], previous: dict, finished, out: 
                 f"--scheduler {address}: the workers {', '.join(blind)} cannot write {out}; "
                 "give an --out on a file system every worker shares"
             )
-        profiling = client.run(dask.config.get, "distributed.worker.profile.enabled", True)
-        if any(v not in (False, "False", "false") for v in profiling.values()):
-            print(
-                "mimic batch: note: the Dask workers sample their tasks' stacks (Dask's "
-                "profiler), which slows this work markedly; start them with "
-                "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False",
-                file=sys.stderr,
-            )
+        client.run(roomy_malloc)
         token = uuid.uuid4().hex[:8]
         futures = {}
         for spec in items:

@@ -360,7 +360,6 @@ def test_a_local_dask_cluster_gives_the_same_heads(reference, tmp_path):
         "PYTHONPATH": str(BUILD),
         "OMP_NUM_THREADS": "1",
         "OPENBLAS_NUM_THREADS": "1",
-        "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
     }
     logs = tmp_path / "logs"
     logs.mkdir()
@@ -587,3 +586,13 @@ def test_with_figures_the_graph_draws_the_thesis_s_sheets(reference):
         assert set(sheets["deps"]) == {"analysis/S1/big_smile", "analysis/S2/big_smile"}
     else:
         assert "sheets" not in items
+
+
+def test_the_workers_malloc_is_given_room():
+    import platform
+
+    from mimic.operators.batch_dask import roomy_malloc
+
+    if platform.libc_ver()[0] != "glibc":
+        pytest.skip("mallopt is glibc's")
+    assert roomy_malloc()
