@@ -7,6 +7,7 @@ from . import analysis_ops, database_ops, expression_ops, ops, properties, ui
 classes = (
     properties.MimicSettings,
     ops.MIMIC_OT_fit_template,
+    ops.MIMIC_OT_fit_error_shading,
     ops.MIMIC_OT_add_generic_head,
     ops.MIMIC_OT_import_landmarks,
     ops.MIMIC_OT_export_landmarks,
@@ -18,8 +19,8 @@ classes = (
     analysis_ops.MIMIC_OT_analyse_expression,
     analysis_ops.MIMIC_OT_motion_arrows,
     database_ops.MIMIC_OT_run_batch,
-    ui.VIEW3D_PT_mimic_fit,
     ui.VIEW3D_PT_mimic_landmarks,
+    ui.VIEW3D_PT_mimic_fit,
     ui.VIEW3D_PT_mimic_expressions,
     ui.VIEW3D_PT_mimic_analysis,
     ui.VIEW3D_PT_mimic_database,

@@ -12,7 +12,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 from . import blender_mesh, landmark_objects, shape_keys
 from .operators import Landmarks, Mesh, read_landmarks, read_mesh, write_landmarks
 from .operators.errors import InputError, expected_errors
-from .operators.fit import FitOptions, fit
+from .operators.fit import DEFAULT_METHOD, METHODS, FitOptions, fit
 from .operators.landmarks import choose_frame
 from .operators.quality import error_colours, measure
 from .operators.report import fit_report
@@ -61,97 +61,271 @@ def _scan_landmarks(settings, scan, vertices):
     return landmarks_in_mesh_frame(lm, vertices, settings.landmark_axes)
 
 
+#: The fitting methods as an artist reads them.
+METHOD_LABELS = {
+    "model": "Morphable model",
+    "nicp": "Non-rigid ICP",
+    "thesis": "Thesis (2015)",
+}
+#: The error map's full scale: red at this distance from the scan and beyond.
+ERROR_FULL_SCALE_MM = 2.0
+
+
+def method_items():
+    return [(m.name, METHOD_LABELS.get(m.name, m.name), m.description) for m in METHODS.values()]
+
+
+_set_items = []  # Blender needs the enum's strings to outlive the callback
+
+
+def _fit_landmark_set_items(self, context):
+    try:
+        sets = _template(context).landmark_sets
+    except _ERRORS:
+        sets = {}
+    _set_items[:] = [("ALL", "All in the file", "Every landmark the template knows")] + [
+        (name, f"{name} ({len(names)})", f"Only the {len(names)} landmarks of {name}")
+        for name, names in sets.items()
+    ]
+    return _set_items
+
+
+#: Events a modal fit lets through: looking around, not editing.
+_NAVIGATION = {
+    "MIDDLEMOUSE",
+    "WHEELUPMOUSE",
+    "WHEELDOWNMOUSE",
+    "TRACKPADPAN",
+    "TRACKPADZOOM",
+    "MOUSEMOVE",
+    "INBETWEEN_MOUSEMOVE",
+    "NDOF_MOTION",
+}
+
+
+class FitCancelled(Exception):
+    """Esc during a fit: nothing was made."""
+
+
+class _FitJob:
+    """A fit's inputs, read from the scene in the main thread; `compute` needs no bpy and runs in
+    a worker thread for the modal operator."""
+
+    def __init__(self, context, method, subdivisions, landmark_set):
+        settings = context.scene.mimic
+        scan_obj = context.active_object
+        if scan_obj is None or scan_obj.type != "MESH":
+            raise InputError("select the scan mesh to fit")
+        if scan_obj.get(shape_keys.TEMPLATE_PROPERTY):
+            what = "the generic head" if not scan_obj.get("mimic_fit") else "a fitted head"
+            raise InputError(
+                f"{scan_obj.name!r} is {what}, not a scan: select the scan you imported (a head "
+                "Mimic made is already on the template's mesh)"
+            )
+        self.scan_obj = scan_obj
+        self.vertices, self.tris = blender_mesh.mesh_arrays(scan_obj)
+        self.lm, self.axes = _scan_landmarks(settings, scan_obj, self.vertices)
+        self.template = _template(context)
+        neutral_obj = settings.neutral_object
+        if neutral_obj is not None and neutral_obj.name not in context.scene.objects:
+            neutral_obj = None  # deleted since it was chosen
+        if neutral_obj == scan_obj:
+            raise InputError(
+                f"{scan_obj.name} cannot be fitted from itself: choose the "
+                'person\'s fitted neutral under "From neutral", or none'
+            )
+        self.neutral_obj = neutral_obj
+        neutral = (
+            None
+            if neutral_obj is None
+            else shape_keys.world_vertices_in(
+                scan_obj, neutral_obj, shape_keys.neutral_vertices(neutral_obj)
+            )
+        )
+        names = [n for n in self.lm.names if n in self.template.landmark_names]
+        if landmark_set != "ALL":
+            wanted = set(self.template.landmark_sets.get(landmark_set, ()))
+            names = [n for n in names if n in wanted]
+        self.options = FitOptions(
+            method=method, subdivisions=subdivisions, landmarks_used=names, neutral=neutral
+        )
+        self.progress = (0.0, "starting")
+        self.cancel = False
+        self.outcome = None  # (result, quality, verdict) or the exception
+
+    def report_progress(self, stage, fraction):
+        self.progress = (fraction, stage)
+        if self.cancel:
+            raise FitCancelled()
+
+    def compute(self):
+        scan = Mesh(self.vertices, self.tris)
+        result = fit(scan, self.lm, self.template, self.options, self.report_progress)
+        quality = measure(result) if result.scan_surface is not None else None
+        # The verdict the command line gives (exit 3), from the same report.
+        verdict = (
+            judge(fit_report(result, frame="scan", scan=scan, quality=quality))
+            if quality is not None
+            else None
+        )
+        return result, quality, verdict
+
+    def run_in_thread(self):
+        try:
+            self.outcome = self.compute()
+        except BaseException as e:  # noqa: BLE001 - handed to the main thread
+            self.outcome = e
+
+
 class MIMIC_OT_fit_template(bpy.types.Operator):
-    """Fit the generic head to the active scan, guided by its landmarks"""
+    """Fit the generic head to the active scan, guided by its landmarks (Esc stops a fit)"""
 
     bl_idname = "mimic.fit_template"
     bl_label = "Fit Template to Scan"
     bl_options = {"REGISTER", "UNDO"}
 
+    method: bpy.props.EnumProperty(name="Method", items=method_items(), default=DEFAULT_METHOD)
+    subdivisions: bpy.props.IntProperty(
+        name="Level", min=0, max=3, default=0, description="Loop subdivision level of the head"
+    )
+    landmark_set: bpy.props.EnumProperty(
+        name="Landmarks",
+        items=_fit_landmark_set_items,
+        description="The landmarks that drive the fit",
+    )
+
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return obj is not None and obj.type == "MESH"
+        if obj is None or obj.type != "MESH":
+            cls.poll_message_set("Select the scan mesh to fit")
+            return False
+        return True
+
+    def _settings_from_panel(self, context):
+        settings = context.scene.mimic
+        self.method = settings.method
+        self.subdivisions = settings.subdivisions
 
     def execute(self, context):
+        # A script's call takes what it does not set from the panel's settings; a redo, from
+        # the Adjust Last Operation panel, its own.
         settings = context.scene.mimic
-        scan_obj = context.active_object
+        if not self.properties.is_property_set("method"):
+            self.method = settings.method
+        if not self.properties.is_property_set("subdivisions"):
+            self.subdivisions = settings.subdivisions
         try:
-            vertices, tris = blender_mesh.mesh_arrays(scan_obj)
-            lm, axes = _scan_landmarks(settings, scan_obj, vertices)
-            template = _template(context)
-            neutral_obj = settings.neutral_object
-            if neutral_obj is not None and neutral_obj.name not in context.scene.objects:
-                neutral_obj = None  # deleted since it was chosen
-            if neutral_obj == scan_obj:
-                raise InputError(
-                    f"{scan_obj.name} cannot be fitted from itself: choose the "
-                    'person\'s fitted neutral under "From neutral", or none'
-                )
-            neutral = (
-                None
-                if neutral_obj is None
-                else shape_keys.world_vertices_in(
-                    scan_obj, neutral_obj, shape_keys.neutral_vertices(neutral_obj)
-                )
-            )
-            options = FitOptions(
-                method=settings.method,
-                subdivisions=settings.subdivisions,
-                landmarks_used=[n for n in lm.names if n in template.landmark_names],
-                neutral=neutral,
-            )
+            job = _FitJob(context, self.method, self.subdivisions, self.landmark_set or "ALL")
             with WindowProgress(context) as progress:
-                result = fit(Mesh(vertices, tris), lm, template, options, progress)
-            fitted = result.vertices_in("scan")
-            quality = measure(result) if result.scan_surface is not None else None
-            # The verdict the command line gives (exit 3), from the same report.
-            verdict = (
-                judge(fit_report(result, frame="scan", scan=Mesh(vertices, tris), quality=quality))
-                if quality is not None
-                else None
-            )
-            collection = (
-                scan_obj.users_collection[0]
-                if scan_obj.users_collection
-                else context.scene.collection
-            )
-            obj = blender_mesh.new_mesh_object(
-                f"{scan_obj.name} fitted",
-                fitted,
-                result.faces,
-                collection,
-                scan_obj.matrix_world.copy(),
-            )
-            if quality is not None:
-                try:
-                    # Distances in the scan's units, like the mesh itself.
-                    error = quality.fit_to_scan / result.registration.scale
-                    blender_mesh.set_point_floats(
-                        obj.data, "fit_error_distance", np.where(np.isfinite(error), error, -1.0)
-                    )
-                    blender_mesh.set_point_colours(
-                        obj.data, "fit_error", error_colours(quality.fit_to_scan)
-                    )
-                except Exception:
-                    blender_mesh.remove_object(obj)
-                    raise
+                job.report_progress = progress
+                outcome = job.compute()
+            return self._apply(context, job, outcome)
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+
+    def invoke(self, context, event):
+        self._settings_from_panel(context)
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        try:
+            self._job = _FitJob(context, self.method, self.subdivisions, self.landmark_set or "ALL")
+        except _ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        import threading
+
+        self._thread = threading.Thread(target=self._job.run_in_thread, daemon=True)
+        self._thread.start()
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.progress_begin(0, 100)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _status(self, context, text):
+        if context.area is not None:
+            context.area.header_text_set(text)
+        if context.workspace is not None:
+            context.workspace.status_text_set(text)
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._job.cancel = True
+            self._status(context, "Mimic: stopping the fit...")
+        if event.type != "TIMER":
+            # The view can be turned while the head is fitted; the scene cannot be edited.
+            return {"PASS_THROUGH"} if event.type in _NAVIGATION else {"RUNNING_MODAL"}
+        fraction, stage = self._job.progress
+        context.window_manager.progress_update(int(round(100 * fraction)))
+        if self._thread.is_alive():
+            self._status(
+                context,
+                f"Fitting {self._job.scan_obj.name}: {stage} {100 * fraction:.0f}%; Esc stops",
+            )
+            return {"RUNNING_MODAL"}
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        self._status(context, None)
+        outcome = self._job.outcome
+        if isinstance(outcome, FitCancelled):
+            self.report({"INFO"}, "Fit stopped; the scene is as it was")
+            return {"CANCELLED"}
+        if isinstance(outcome, _ERRORS):
+            self.report({"ERROR"}, str(outcome))
+            return {"CANCELLED"}
+        if isinstance(outcome, BaseException):
+            raise outcome
+        try:
+            return self._apply(context, self._job, outcome)
+        except _ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+
+    def _apply(self, context, job, outcome):
+        result, quality, verdict = outcome
+        scan_obj = job.scan_obj
+        fitted = result.vertices_in("scan")
+        collection = (
+            scan_obj.users_collection[0] if scan_obj.users_collection else context.scene.collection
+        )
+        obj = blender_mesh.new_mesh_object(
+            f"{scan_obj.name} fitted",
+            fitted,
+            result.faces,
+            collection,
+            scan_obj.matrix_world.copy(),
+        )
+        if quality is not None:
+            try:
+                # Distances in the scan's units, like the mesh itself.
+                error = quality.fit_to_scan / result.registration.scale
+                blender_mesh.set_point_floats(
+                    obj.data, "fit_error_distance", np.where(np.isfinite(error), error, -1.0)
+                )
+                blender_mesh.set_point_colours(
+                    obj.data, "fit_error", error_colours(quality.fit_to_scan, ERROR_FULL_SCALE_MM)
+                )
+            except Exception:
+                blender_mesh.remove_object(obj)
+                raise
         reg = result.registration
         outliers = result.landmark_check.inconsistent if result.landmark_check else []
+        neutral_obj = job.neutral_obj
         info = {
             "scan": scan_obj.name,
             "method": result.method.name,
             "subdivisions": result.level,
             "mm_per_unit": result.pose_in("scan")[1],
             "template": result.template.name,
-            "landmark_axes": axes,
+            "landmark_axes": job.axes,
             "landmarks_used": list(result.scan_landmarks.names),
             "scale_mm_per_unit": reg.scale,
             "outliers": outliers,
             "from_neutral": neutral_obj.name if neutral_obj is not None else None,
+            "error_full_scale_mm": ERROR_FULL_SCALE_MM,
         }
         if quality is not None:
             info["quality"] = quality.as_dict()
@@ -171,6 +345,8 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         if neutral_obj is not None:
             obj[shape_keys.PERSON_PROPERTY] = shape_keys.person_name(neutral_obj)
         blender_mesh.select_only(context, obj)
+        if quality is not None:
+            show_fit_error(context, obj)
         msg = (
             f"Fitted {obj.name}: {len(fitted)} vertices from {len(result.scan_landmarks)} "
             f"landmarks, scale {reg.scale:.4g} mm per unit"
@@ -184,6 +360,50 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             msg += f"; {verdict.summary}"
         poor = verdict is not None and not verdict.ok
         self.report({"WARNING"} if outliers or reg.warnings or poor else {"INFO"}, msg)
+        return {"FINISHED"}
+
+
+def _view3d_shadings(context):
+    """The shading of every 3D view of every workspace's screen."""
+    for screen in bpy.data.screens:
+        for area in screen.areas:
+            if area.type == "VIEW_3D":
+                yield area.spaces.active.shading
+
+
+def show_fit_error(context, obj) -> None:
+    """The viewport shows `obj`'s fit_error colours in solid mode (Blender 3.4 and 4.x)."""
+    attrs = obj.data.color_attributes
+    if "fit_error" in attrs:
+        attrs.active_color = attrs["fit_error"]
+    for shading in _view3d_shadings(context):
+        shading.type = "SOLID"
+        shading.color_type = "VERTEX"
+
+
+class MIMIC_OT_fit_error_shading(bpy.types.Operator):
+    """Show the fitted head's distance to the scan in the viewport, or go back to plain shading"""
+
+    bl_idname = "mimic.fit_error_shading"
+    bl_label = "Show Fit Error"
+    bl_options = {"REGISTER"}
+
+    show: bpy.props.BoolProperty(name="Show", default=True)
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        if obj is None or obj.type != "MESH" or "fit_error" not in obj.data.color_attributes:
+            cls.poll_message_set("Select a head fitted in Blender (it holds the fit's error)")
+            return False
+        return True
+
+    def execute(self, context):
+        if self.show:
+            show_fit_error(context, context.active_object)
+        else:
+            for shading in _view3d_shadings(context):
+                shading.color_type = "MATERIAL"
         return {"FINISHED"}
 
 

@@ -4,8 +4,9 @@ import bpy
 
 from .analysis_ops import map_property, plane_property, region_property
 from .expression_ops import intensity_property, method_property
-from .operators.fit import DEFAULT_METHOD, METHODS
+from .operators.fit import DEFAULT_METHOD
 from .operators.template import DEFAULT_TEMPLATE, load_template
+from .ops import method_items
 
 AXES = [
     ("AUTO", "Auto", "Use whichever of the two conventions puts the landmarks on the scan"),
@@ -82,12 +83,12 @@ class MimicSettings(bpy.types.PropertyGroup):
     )
     method: bpy.props.EnumProperty(
         name="Method",
-        items=[(m.name, m.name, m.description) for m in METHODS.values()],
+        items=method_items(),
         default=DEFAULT_METHOD,
         description="Fitting method",
     )
     subdivisions: bpy.props.IntProperty(
-        name="Subdivisions",
+        name="Level",
         min=0,
         max=3,
         default=0,

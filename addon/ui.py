@@ -13,48 +13,117 @@ class _MimicPanel:
     bl_category = "Mimic"
 
 
-class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
-    bl_label = "Fit Template"
-
-    def draw(self, context):
-        layout = self.layout
-        settings = context.scene.mimic
-        obj = context.active_object
-        layout.label(
-            text=f"Scan: {obj.name}" if obj and obj.type == "MESH" else "Select a scan mesh",
-            icon="MESH_DATA",
-        )
-        layout.prop(settings, "template")
-        layout.prop(settings, "landmark_source")
-        layout.prop(settings, "landmarks_path")
-        layout.prop(settings, "landmark_axes")
-        layout.prop(settings, "method")
-        layout.prop(settings, "subdivisions")
-        layout.prop(settings, "neutral_object")
-        layout.operator("mimic.fit_template", icon="MOD_SHRINKWRAP")
-        row = layout.row(align=True)
-        row.operator("mimic.add_generic_head", icon="USER")
-        row.operator("mimic.import_head", icon="IMPORT")
+def _is_scan(obj) -> bool:
+    return obj is not None and obj.type == "MESH" and not obj.get(shape_keys.TEMPLATE_PROPERTY)
 
 
 class VIEW3D_PT_mimic_landmarks(_MimicPanel, bpy.types.Panel):
-    bl_label = "Landmarks"
+    bl_label = "1 Scan and Landmarks"
 
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic
         obj = context.active_object
-        count = len(landmark_objects.landmark_empties(obj)) if obj else 0
-        layout.label(text=f"{count} landmarks on {obj.name}" if obj else "No active object")
+        if _is_scan(obj):
+            count = len(landmark_objects.landmark_empties(obj))
+            layout.label(text=obj.name, icon="MESH_DATA")
+            layout.label(text=f"{count} landmarks placed on it")
+        else:
+            layout.label(text="Select the scan mesh", icon="INFO")
         row = layout.row(align=True)
-        row.operator("mimic.import_landmarks", icon="IMPORT")
-        row.operator("mimic.export_landmarks", icon="EXPORT")
-        layout.prop(settings, "placement_set")
-        layout.operator("mimic.place_landmarks", icon="PIVOT_CURSOR")
+        row.operator("mimic.import_landmarks", text="Import", icon="IMPORT")
+        row.operator("mimic.export_landmarks", text="Export", icon="EXPORT")
+        col = layout.column()
+        col.label(text="Place the set:")
+        col.prop(settings, "placement_set", text="")
+        col.operator("mimic.place_landmarks", text="Place Landmarks", icon="PIVOT_CURSOR")
+        col = layout.column(align=True)
+        col.operator("mimic.add_generic_head", text="Add Generic Head", icon="USER")
+        col.operator("mimic.import_head", text="Import Fitted Heads", icon="IMPORT")
+
+
+def error_legend(full_scale_mm: float):
+    """What each colour of fit_error means (operators.quality.error_colours's stops)."""
+    return (
+        ("blue: on the scan", "COLORSET_04_VEC"),
+        (
+            f"green {full_scale_mm / 3:.1f}, yellow {2 * full_scale_mm / 3:.1f} mm",
+            "COLORSET_03_VEC",
+        ),
+        (f"red: {full_scale_mm:g} mm or more", "COLORSET_01_VEC"),
+        ("grey: no scan there", "COLORSET_13_VEC"),
+    )
+
+
+class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
+    bl_label = "2 Fit"
+
+    def draw(self, context):
+        import json
+
+        layout = self.layout
+        settings = context.scene.mimic
+        obj = context.active_object
+        col = layout.column()
+        col.label(text="Template:")
+        col.prop(settings, "template", text="")
+        col.label(text="Landmarks from:")
+        col.prop(settings, "landmark_source", text="")
+        if settings.landmark_source != "OBJECTS":
+            col.prop(settings, "landmarks_path", text="")
+            col.prop(settings, "landmark_axes", text="Axes")
+        col.prop(settings, "method", text="")
+        col.prop(settings, "subdivisions")
+        col.label(text="Expression from neutral:")
+        col.prop(settings, "neutral_object", text="")
+        layout.operator("mimic.fit_template", text="Fit to Scan", icon="MOD_SHRINKWRAP")
+        try:
+            info = json.loads(obj.get("mimic_fit", "")) if obj is not None else None
+        except (TypeError, ValueError):
+            info = None
+        if not info:
+            return
+        box = layout.box().column(align=True)
+        verdict = info.get("verdict") or {}
+        good = verdict.get("ok", True)
+        box.label(
+            text="Fitted well" if good else "Fitted badly", icon="CHECKMARK" if good else "ERROR"
+        )
+        figures = verdict.get("figures", {})
+        if "scan_to_fit_median_mm" in figures:
+            box.label(text=f"scan to head: {figures['scan_to_fit_median_mm']:.2f} mm")
+        if "fit_to_scan_median_mm" in figures:
+            box.label(text=f"head to scan: {figures['fit_to_scan_median_mm']:.2f} mm")
+        if "landmark_median_mm" in figures:
+            used, median = figures.get("landmarks", 0), figures["landmark_median_mm"]
+            box.label(text=f"{used} landmarks: {median:.2f} mm")
+        for problem in verdict.get("problems", [])[:3]:
+            for line in _wrap(problem, 32):
+                box.label(text=line)
+        if info.get("outliers"):
+            box.label(text=f"left out: {', '.join(info['outliers'])}")
+        if "fit_error" in obj.data.color_attributes:
+            legend = layout.box().column(align=True)
+            legend.label(text="Distance to the scan:")
+            for text, icon in error_legend(info.get("error_full_scale_mm", 2.0)):
+                legend.label(text=text, icon=icon)
+            legend.label(text="Red at the scan's edge is")
+            legend.label(text="the edge, not a bad fit.")
+            row = layout.row(align=True)
+            row.operator(
+                "mimic.fit_error_shading", text="Error", icon="SHADING_RENDERED"
+            ).show = True
+            row.operator("mimic.fit_error_shading", text="Plain", icon="SHADING_SOLID").show = False
+
+
+def _wrap(text: str, width: int) -> list:
+    import textwrap
+
+    return textwrap.wrap(text, width) or [""]
 
 
 class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
-    bl_label = "Expressions"
+    bl_label = "3 Expressions"
 
     def draw(self, context):
         layout = self.layout
@@ -87,7 +156,7 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
 
 
 class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
-    bl_label = "Analysis"
+    bl_label = "4 Analysis"
 
     def draw(self, context):
         import json
@@ -144,7 +213,7 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
 
 
 class VIEW3D_PT_mimic_database(_MimicPanel, bpy.types.Panel):
-    bl_label = "Database"
+    bl_label = "5 Database"
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):

@@ -115,3 +115,49 @@ def test_the_operator_needs_a_mesh():
     bpy.context.scene.collection.objects.link(empty)
     bpy.context.view_layer.objects.active = empty
     assert not bpy.ops.mimic.fit_template.poll()
+
+
+def test_a_head_mimic_made_is_refused_as_a_scan():
+    scan_object("S1_neutral")
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S1_neutral")
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    fitted = bpy.data.objects["S1_neutral fitted"]
+    _expect_failure(
+        "'S1_neutral fitted' is a fitted head, not a scan: select the scan you imported"
+    )
+    fitted.pop("mimic_fit")  # the generic head carries its template, but no fit
+    _expect_failure("'S1_neutral fitted' is the generic head, not a scan")
+
+
+def test_the_fit_s_settings_are_the_operator_s_own_for_redo():
+    scan_object("S2_small_smile")
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S2_small_smile")
+    assert bpy.ops.mimic.fit_template(method="nicp", landmark_set="ibug68") == {"FINISHED"}
+    info = json.loads(bpy.data.objects["S2_small_smile fitted"]["mimic_fit"])
+    assert info["method"] == "nicp" and len(info["landmarks_used"]) == 68
+    # Unset, they come from the panel's settings, as a script expects.
+    scan_object("S1_neutral")
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S1_neutral")
+    bpy.context.scene.mimic.method = "thesis"
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    assert json.loads(bpy.data.objects["S1_neutral fitted"]["mimic_fit"])["method"] == "thesis"
+
+
+def test_the_fit_error_is_shown_in_the_viewport_and_can_be_turned_off():
+    scan_object("S3_neutral")
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S3_neutral")
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    shadings = [
+        a.spaces.active.shading
+        for screen in bpy.data.screens
+        for a in screen.areas
+        if a.type == "VIEW_3D"
+    ]
+    assert shadings and all(s.color_type == "VERTEX" for s in shadings)
+    fitted = bpy.data.objects["S3_neutral fitted"]
+    assert fitted.data.color_attributes.active_color.name == "fit_error"
+    assert json.loads(fitted["mimic_fit"])["error_full_scale_mm"] == 2.0
+    assert bpy.ops.mimic.fit_error_shading(show=False) == {"FINISHED"}
+    assert all(s.color_type == "MATERIAL" for s in shadings)
+    bpy.context.view_layer.objects.active = bpy.data.objects["S3_neutral"]
+    assert not bpy.ops.mimic.fit_error_shading.poll()  # the scan has no fit error
