@@ -71,7 +71,8 @@ class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
         col.prop(settings, "landmark_source", text="")
         if settings.landmark_source != "OBJECTS":
             col.prop(settings, "landmarks_path", text="")
-            col.prop(settings, "landmark_axes", text="Axes")
+            col.label(text="Axes of the file:")
+            col.prop(settings, "landmark_axes", text="")
         col.prop(settings, "method", text="")
         col.prop(settings, "subdivisions")
         col.label(text="Expression from neutral:")
@@ -98,7 +99,7 @@ class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
             used, median = figures.get("landmarks", 0), figures["landmark_median_mm"]
             box.label(text=f"{used} landmarks: {median:.2f} mm")
         for problem in verdict.get("problems", [])[:3]:
-            for line in _wrap(problem, 32):
+            for line in _wrap(problem, _box_width(context)):
                 box.label(text=line)
         if info.get("outliers"):
             box.label(text=f"left out: {', '.join(info['outliers'])}")
@@ -116,10 +117,38 @@ class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
             row.operator("mimic.fit_error_shading", text="Plain", icon="SHADING_SOLID").show = False
 
 
-def _wrap(text: str, width: int) -> list:
-    import textwrap
+#: What the sidebar and a box take off the region's width before a label (tabs, margins,
+#: scroll bar, the box's padding), in pixels at ui_scale 1, and the sidebar's default width.
+_CHROME = 68
+_DEFAULT_SIDEBAR = 229
 
-    return textwrap.wrap(text, width) or [""]
+
+def _box_width(context) -> float:
+    scale = context.preferences.view.ui_scale
+    region = context.region
+    width = region.width if region is not None and region.type == "UI" else _DEFAULT_SIDEBAR * scale
+    return width - _CHROME * scale
+
+
+def _wrap(text: str, width_px: float) -> list:
+    """`text` in lines that each fit `width_px` in the UI font."""
+    import blf
+
+    scale = bpy.context.preferences.view.ui_scale
+    size = bpy.context.preferences.ui_styles[0].widget.points * scale
+    try:
+        blf.size(0, size)
+    except TypeError:  # Blender 3.4 wants the dpi
+        blf.size(0, size, 72)
+    lines, line = [], ""
+    for word in text.split():
+        candidate = f"{line} {word}".strip()
+        if line and blf.dimensions(0, candidate)[0] + 4 * scale > width_px:
+            lines.append(line)
+            line = word
+        else:
+            line = candidate
+    return lines + [line] if line else lines or [""]
 
 
 class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
@@ -132,17 +161,17 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
         obj = context.active_object
         if obj is not None and obj.type == "MESH":
             own = shape_keys.own_expressions(obj)
-            layout.label(
-                text=f"{shape_keys.person_name(obj)}: {len(own)} expression"
-                f"{'s' if len(own) != 1 else ''} of their own",
-                icon="SHAPEKEY_DATA",
-            )
+            col = layout.column(align=True)
+            col.label(text=shape_keys.person_name(obj), icon="SHAPEKEY_DATA")
+            col.label(text=f"{len(own)} expression{'s' if len(own) != 1 else ''} of their own")
         else:
             layout.label(text="Select fitted heads")
         col = layout.column(align=True)
-        col.operator("mimic.add_expression_key", icon="ADD")
-        col.label(text="Active: the neutral; selected: the expression")
-        layout.prop(settings, "clone_method")
+        col.operator("mimic.add_expression_key", text="Add as Shape Key", icon="ADD")
+        col.label(text="Active: the neutral")
+        col.label(text="Selected: the expression")
+        layout.label(text="Clone method:")
+        layout.prop(settings, "clone_method", text="")
         layout.prop(settings, "clone_intensity")
         for idname, icon in (
             ("mimic.clone_expression", "DUPLICATE"),
@@ -166,9 +195,11 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
         layout = self.layout
         settings = context.scene.mimic
         col = layout.column()
-        col.prop(settings, "analysis_show")
+        col.label(text="Show:")
+        col.prop(settings, "analysis_show", text="")
         col.prop(settings, "analysis_plane", expand=True)
-        col.prop(settings, "analysis_region")
+        col.label(text="Region:")
+        col.prop(settings, "analysis_region", text="")
         op = layout.operator("mimic.analyse_expression", icon="ORIENTATION_VIEW")
         op.show, op.plane, op.region = (
             settings.analysis_show,
@@ -227,6 +258,7 @@ class VIEW3D_PT_mimic_database(_MimicPanel, bpy.types.Panel):
         row = layout.row(align=True)
         row.prop(settings, "database_jobs")
         row.prop(settings, "database_subdivisions", text="Level")
-        layout.prop(settings, "database_scheduler")
+        layout.label(text="Dask cluster (optional):")
+        layout.prop(settings, "database_scheduler", text="")
         layout.prop(settings, "database_figures")
         layout.operator("mimic.run_batch", icon="COMMUNITY")
