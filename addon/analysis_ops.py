@@ -78,13 +78,8 @@ def _expression_vertices(context, neutral_obj, key: str):
 
 
 def _same_person(neutral_obj, other) -> bool:
-    """Whether `other` is an expression of the neutral's person: its recorded person, else a name
-    that starts with the person's."""
-    person = shape_keys.person_name(neutral_obj)
-    recorded = other.get(shape_keys.PERSON_PROPERTY)
-    if recorded is not None:
-        return recorded == person
-    return other.name == person or other.name.startswith((person + "_", person + " "))
+    """Whether `other` is a head of the neutral's person (their recorded persons, else names)."""
+    return shape_keys.person_name(other) == shape_keys.person_name(neutral_obj)
 
 
 def _head_record(obj) -> dict:

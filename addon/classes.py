@@ -31,9 +31,19 @@ def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Scene.mimic = bpy.props.PointerProperty(type=properties.MimicSettings)
+    # Who a head is and what it shows, stored in the object's "mimic_person" and
+    # "mimic_expression" properties (set from the file or the fit, editable in the panel).
+    bpy.types.Object.mimic_person = bpy.props.StringProperty(
+        name="Person", description="Whose head this is; keys and clones are named by it"
+    )
+    bpy.types.Object.mimic_expression = bpy.props.StringProperty(
+        name="Expression", description="What this head shows: neutral, big_smile, ..."
+    )
 
 
 def unregister():
+    del bpy.types.Object.mimic_expression
+    del bpy.types.Object.mimic_person
     del bpy.types.Scene.mimic
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

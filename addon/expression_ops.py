@@ -10,7 +10,13 @@ import numpy as np
 
 from . import shape_keys
 from .operators.errors import InputError, expected_errors
-from .operators.expression import CLONE_METHODS, DEFAULT_CLONE, Cloner, motion_vectors
+from .operators.expression import (
+    CLONE_METHODS,
+    DEFAULT_CLONE,
+    Cloner,
+    head_level,
+    motion_vectors,
+)
 from .operators.template import DEFAULT_TEMPLATE, template_of
 from .progress import WindowProgress
 
@@ -43,6 +49,63 @@ def shared_template(context, objects):
         {o.name: o.get(shape_keys.TEMPLATE_PROPERTY) for o in objects},
         default=context.scene.mimic.template or DEFAULT_TEMPLATE,
     )
+
+
+def check_heads(template, *objects) -> None:
+    """Each object is a head fitted to `template` (at any level); InputError naming the object
+    as the artist sees it otherwise."""
+    for obj in objects:
+        n = len(obj.data.vertices)
+        try:
+            head_level(template, shape_keys.neutral_vertices(obj), obj.name)
+        except InputError:
+            counts = ", ".join(
+                f"{template.at(k).subdivision.num_refined_vertices:,}" for k in range(3)
+            )
+            raise InputError(
+                f"{obj.name!r} has {n:,} vertices, so it is not a head fitted to {template.name} "
+                f"(those have {counts}, ...): fit it first, or select the fitted heads"
+            ) from None
+
+
+def check_own_expression(neutral_obj, expression_obj) -> None:
+    """The active head is a person's neutral and the selected one an expression of that person;
+    InputError saying what to select otherwise."""
+    person, shows = shape_keys.person_name(neutral_obj), shape_keys.expression_of(neutral_obj)
+    theirs, other = shape_keys.person_name(expression_obj), shape_keys.expression_of(expression_obj)
+    if shows != shape_keys.NEUTRAL and other == shape_keys.NEUTRAL:
+        active, selected = shape_keys.describe(neutral_obj), shape_keys.describe(expression_obj)
+        raise InputError(
+            f"{active} is active and {selected} is selected: make the neutral the active object "
+            "and select the expression"
+        )
+    if other == shape_keys.NEUTRAL:
+        raise InputError(
+            f"{shape_keys.describe(expression_obj)} is a neutral, not an expression: select the "
+            f"fitted expression of {person}"
+        )
+    if shows != shape_keys.NEUTRAL:
+        raise InputError(
+            f"{shape_keys.describe(neutral_obj)} is not a neutral: make {person}'s fitted neutral "
+            "the active object"
+        )
+    if person != theirs:
+        raise InputError(
+            f"{shape_keys.describe(expression_obj)} is not {person}'s: an expression goes on its "
+            f"own person's neutral; to put {theirs}'s {other.replace('_', ' ')} on {person}, "
+            "use Clone Expression"
+        )
+
+
+def clone_key_name(expression: str, person: str, method: str) -> str:
+    """The clone's key: one per expression, source person and method, so that methods can be
+    compared side by side (the default method's key has no suffix)."""
+    name = f"{expression} from {person}"
+    return name if method == DEFAULT_CLONE else f"{name} ({method})"
+
+
+#: A clone key's slider reaches past 1, to exaggerate.
+CLONE_SLIDER_MAX = 2.0
 
 
 def method_property():
@@ -78,6 +141,10 @@ class MIMIC_OT_add_expression_key(bpy.types.Operator):
 
     bl_idname = "mimic.add_expression_key"
     bl_label = "Add Expression as Shape Key"
+    bl_description = (
+        "Add the selected fitted expression to the active fitted neutral of the same person as a "
+        "shape key"
+    )
     bl_options = {"REGISTER", "UNDO"}
 
     name: bpy.props.StringProperty(
@@ -101,6 +168,8 @@ class MIMIC_OT_add_expression_key(bpy.types.Operator):
         neutral_obj, expression_obj = shape_keys.head_objects(context)
         try:
             template = shared_template(context, [neutral_obj, expression_obj])
+            check_heads(template, neutral_obj, expression_obj)
+            check_own_expression(neutral_obj, expression_obj)
             neutral = shape_keys.neutral_vertices(neutral_obj)
             expression = shape_keys.world_vertices_in(
                 neutral_obj, expression_obj, shape_keys.neutral_vertices(expression_obj)
@@ -157,14 +226,23 @@ class MIMIC_OT_clone_expression(bpy.types.Operator, _CloneSettings):
         expression = shape_keys.active_key_name(source)
         try:
             template = shared_template(context, [target, source])
+            check_heads(template, target, source)
+            person = shape_keys.person_name(source)
+            if person == shape_keys.person_name(target):
+                raise InputError(
+                    f"{shape_keys.describe(source)} and {shape_keys.describe(target)} are both "
+                    f"{person}'s: clone onto another person's neutral (use Add as Shape Key for "
+                    "a person's own expression)"
+                )
             source_expression, source_neutral = shape_keys.key_vertices(source, expression)
             cloner = Cloner(shape_keys.neutral_vertices(target), template)
             with WindowProgress(context, 1):
-                out = cloner.clone(
-                    source_neutral, source_expression, method=self.method, intensity=self.intensity
-                )
-            person = shape_keys.person_name(source)
-            name = f"{expression} from {person}"
+                # The key holds the whole motion; the intensity is its value.
+                out = cloner.clone(source_neutral, source_expression, method=self.method)
+            name = clone_key_name(expression, person, self.method)
+            replaced = (
+                target.data.shape_keys is not None and name in target.data.shape_keys.key_blocks
+            )
             writer = shape_keys.KeyWriter()
             writer.add(
                 target,
@@ -178,6 +256,8 @@ class MIMIC_OT_clone_expression(bpy.types.Operator, _CloneSettings):
                     "method": self.method,
                     "intensity": self.intensity,
                 },
+                value=self.intensity,
+                slider_max=CLONE_SLIDER_MAX,
             )
             writer.commit()
         except _ERRORS as e:
@@ -187,8 +267,8 @@ class MIMIC_OT_clone_expression(bpy.types.Operator, _CloneSettings):
         moved = np.linalg.norm(out - cloner.target_neutral, axis=1)
         self.report(
             {"INFO"},
-            f"Added {name!r} to {target.name} ({self.method}): motion median "
-            f"{np.median(moved):.2f}, max {moved.max():.2f}",
+            f"{'Replaced' if replaced else 'Added'} {name!r} on {target.name} ({self.method}, at "
+            f"{self.intensity:g}): motion median {np.median(moved):.2f}, max {moved.max():.2f}",
         )
         return {"FINISHED"}
 
@@ -209,13 +289,14 @@ class MIMIC_OT_exchange_expressions(bpy.types.Operator, _CloneSettings):
         heads = shape_keys.head_objects(context)
         try:
             template = shared_template(context, heads)
+            check_heads(template, *heads)
             people = {}
             for h in heads:
                 person = shape_keys.person_name(h)
                 if person in people:
                     raise InputError(
-                        f"{people[person].name} and {h.name} are both {person}: "
-                        "select one head per person"
+                        f"{shape_keys.describe(people[person])} and {shape_keys.describe(h)} are "
+                        f"both {person}'s: select each person's neutral once"
                     )
                 people[person] = h
             sources = {p: shape_keys.own_expressions(h) for p, h in people.items()}
@@ -240,12 +321,10 @@ class MIMIC_OT_exchange_expressions(bpy.types.Operator, _CloneSettings):
                             ).vectors,
                         )
                     sn, mv = motion[p, e]
-                    out = cloners[t].clone_motion(
-                        sn, mv, method=self.method, intensity=self.intensity
-                    )
+                    out = cloners[t].clone_motion(sn, mv, method=self.method)
                     writer.add(
                         people[t],
-                        f"{e} from {p}",
+                        clone_key_name(e, p, self.method),
                         out,
                         {
                             "kind": "clone",
@@ -255,6 +334,8 @@ class MIMIC_OT_exchange_expressions(bpy.types.Operator, _CloneSettings):
                             "method": self.method,
                             "intensity": self.intensity,
                         },
+                        value=self.intensity,
+                        slider_max=CLONE_SLIDER_MAX,
                     )
                     progress.step()
             writer.commit()

@@ -11,10 +11,12 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from . import blender_mesh, landmark_objects, shape_keys
 from .operators import Landmarks, Mesh, read_landmarks, read_mesh, write_landmarks
+from .operators.cli import person_and_expression
 from .operators.errors import InputError, expected_errors
 from .operators.fit import DEFAULT_METHOD, METHODS, FitOptions, fit
 from .operators.landmarks import choose_frame
 from .operators.quality import error_colours, measure
+from .operators.registration import register
 from .operators.report import fit_report
 from .operators.template import DEFAULT_TEMPLATE, load_template
 from .operators.verdict import judge
@@ -143,6 +145,13 @@ class _FitJob:
             )
         )
         names = [n for n in self.lm.names if n in self.template.landmark_names]
+        if self.lm.names and not names:
+            shown = ", ".join(repr(n) for n in self.lm.names[:3])
+            raise InputError(
+                f"none of the {len(self.lm.names)} landmark names of the file ({shown}, ...) is "
+                f"one the template {self.template.name} knows (ibug68_00 ... ibug68_67 and its "
+                "other points): see docs/landmarks.md, or place the landmarks in Blender"
+            )
         if landmark_set != "ALL":
             wanted = set(self.template.landmark_sets.get(landmark_set, ()))
             names = [n for n in names if n in wanted]
@@ -342,8 +351,16 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             }
         obj["mimic_fit"] = json.dumps(info)
         obj[shape_keys.TEMPLATE_PROPERTY] = result.template.name
+        # Who and what: the neutral's person, and what the scan's name says it shows.
+        scanned = shape_keys.expression_of(scan_obj)
         if neutral_obj is not None:
             obj[shape_keys.PERSON_PROPERTY] = shape_keys.person_name(neutral_obj)
+            obj[shape_keys.EXPRESSION_PROPERTY] = (
+                scanned if scanned != shape_keys.NEUTRAL else "expression"
+            )
+        else:
+            obj[shape_keys.PERSON_PROPERTY] = shape_keys.person_name(scan_obj)
+            obj[shape_keys.EXPRESSION_PROPERTY] = scanned
         blender_mesh.select_only(context, obj)
         if quality is not None:
             show_fit_error(context, obj)
@@ -449,17 +466,33 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
                     else mesh.vertices
                 )
                 name = path.name.split(".")[0]
+                # Who and what: as the file records it (./mimic fit writes both), else its name.
+                person, expression = person_and_expression(
+                    path, mesh.meta.get("person"), mesh.meta.get("expression")
+                )
+                if len(path.parent.name) and path.parent.name == mesh.meta.get("person"):
+                    name = f"{path.parent.name}_{name}"  # a batch's heads/PERSON/EXPRESSION.ply
                 heads.append(
-                    (name, v, mesh.faces, mesh.meta.get("template"), mesh.meta.get("mm_per_unit"))
+                    (
+                        name,
+                        v,
+                        mesh.faces,
+                        mesh.meta.get("template"),
+                        mesh.meta.get("mm_per_unit"),
+                        person or name,
+                        expression or shape_keys.NEUTRAL,
+                    )
                 )
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         made = []
         try:
-            for name, v, faces, template, mm_per_unit in heads:
+            for name, v, faces, template, mm_per_unit, person, expression in heads:
                 obj = blender_mesh.new_mesh_object(name, v, faces, collection)
                 made.append(obj)
+                obj[shape_keys.PERSON_PROPERTY] = person
+                obj[shape_keys.EXPRESSION_PROPERTY] = expression
                 if template:
                     obj[shape_keys.TEMPLATE_PROPERTY] = template
                 if mm_per_unit:
@@ -476,6 +509,48 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
             + ", ".join(o.name for o in made),
         )
         return {"FINISHED"}
+
+
+#: The generic head is stored in Blender's metres: the template's millimetres times this.
+_GENERIC_HEAD_SCALE = 0.001
+#: Beside the scan: the gap between the two, in head widths.
+_BESIDE = 1.3
+
+
+def _beside_the_scan(context, scan):
+    """(the generic head's matrix_world, a note): the template posed and sized as the scan's
+    person by the scan's landmarks (registration), moved one head width aside; without
+    landmarks, sized to the scan's bounding box and set beside it."""
+    from mathutils import Matrix
+
+    vertices = blender_mesh.coordinates(scan.data.vertices)
+    template = _template(context)
+    to_blend = Matrix(blender_mesh.Y_UP_TO_Z_UP.tolist())
+    try:
+        lm, _ = _scan_landmarks(context.scene.mimic, scan, vertices)
+        reg = register(lm, template)
+    except _ERRORS:
+        reg = None
+    if reg is not None:
+        # Head-local (Z up, metres) -> template (Y up, mm) -> scan local -> world.
+        to_template = Matrix(np.linalg.inv(reg.matrix).tolist())
+        local = to_template @ to_blend.inverted() @ Matrix.Scale(1 / _GENERIC_HEAD_SCALE, 4)
+        width = float(np.ptp(template.vertices[:, 0])) / reg.scale
+        aside = Matrix.Translation((_BESIDE * width, 0.0, 0.0))
+        return (
+            scan.matrix_world @ aside @ local,
+            f", posed and sized as {scan.name} by its landmarks",
+        )
+    size = float(np.linalg.norm(np.ptp(vertices, axis=0)))
+    ours = float(np.linalg.norm(np.ptp(template.vertices, axis=0))) * _GENERIC_HEAD_SCALE
+    centre = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+    aside = Matrix.Translation(
+        (centre[0] + _BESIDE * float(np.ptp(vertices[:, 0])), centre[1], centre[2])
+    )
+    return (
+        scan.matrix_world @ aside @ Matrix.Scale(size / ours, 4),
+        f", sized as {scan.name} and set beside it (no landmarks to pose it by)",
+    )
 
 
 class MIMIC_OT_add_generic_head(bpy.types.Operator):
@@ -498,12 +573,24 @@ class MIMIC_OT_add_generic_head(bpy.types.Operator):
         for o in objects:
             collection.objects.link(o)
         head = next((o for o in objects if o.type == "MESH"), None)
+        placed = ""
+        scan = context.active_object
+        if (
+            head is not None
+            and scan is not None
+            and scan.type == "MESH"
+            and not scan.get(shape_keys.TEMPLATE_PROPERTY)
+        ):
+            try:
+                head.matrix_world, placed = _beside_the_scan(context, scan)
+            except _ERRORS as e:
+                placed = f"; not placed on {scan.name} ({e})"
         if head is not None:
             blender_mesh.select_only(context, head)
         self.report(
             {"INFO"},
             f"Added {head.name if head else 'the generic head'} with "
-            f"{len(objects) - 1} landmarks",
+            f"{len(objects) - 1} landmarks{placed}",
         )
         return {"FINISHED"}
 

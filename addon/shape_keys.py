@@ -8,6 +8,7 @@ from another person and are never passed on again.
 """
 
 import json
+import re
 
 import numpy as np
 
@@ -15,9 +16,12 @@ from .blender_mesh import coordinates
 
 KEYS_PROPERTY = "mimic_shape_keys"
 PERSON_PROPERTY = "mimic_person"
+EXPRESSION_PROPERTY = "mimic_expression"
+NEUTRAL = "neutral"
+#: Blender's ".001" on a name that was taken already.
+_COPY = re.compile(r"\.\d{3}$")
 TEMPLATE_PROPERTY = "mimic_template"
 _SUFFIXES = (" fitted", "_fitted", ".fitted")
-_NEUTRAL_SUFFIXES = ("_neutral", " neutral", "-neutral")
 
 
 def _strip(name: str, suffixes) -> str:
@@ -27,20 +31,39 @@ def _strip(name: str, suffixes) -> str:
     return name
 
 
+def _base(name: str) -> str:
+    """A head's name without Blender's ".001" and without " fitted"."""
+    return _strip(_COPY.sub("", _strip(_COPY.sub("", name), _SUFFIXES)), _SUFFIXES)
+
+
 def person_name(obj) -> str:
-    """The person a head belongs to: its ``mimic_person`` property, else its name without
-    " fitted" and "_neutral" ("S1_neutral fitted" is S1)."""
-    return obj.get(PERSON_PROPERTY) or _strip(_strip(obj.name, _SUFFIXES), _NEUTRAL_SUFFIXES)
+    """The person a head belongs to: its recorded person (``mimic_person``, from its file, its
+    fit or the panel), else its name up to the first underscore ("S1_neutral fitted" and
+    "S1_big_smile.001" are S1's)."""
+    recorded = obj.get(PERSON_PROPERTY)
+    if recorded:
+        return recorded
+    return _base(obj.name).partition("_")[0] or obj.name
+
+
+def expression_of(obj) -> str:
+    """What a head shows: its recorded expression (``mimic_expression``), else its name after
+    the person's ("S1_big_smile fitted" shows big_smile; "S1 fitted" its neutral)."""
+    recorded = obj.get(EXPRESSION_PROPERTY)
+    if recorded:
+        return recorded
+    _, _, expression = _base(obj.name).partition("_")
+    return expression or NEUTRAL
 
 
 def expression_name(expression_obj, person: str) -> str:
-    """A key name for a fitted expression object: its name without " fitted" and without the
-    person's prefix ("S1_big_smile fitted" of S1 is big_smile)."""
-    name = _strip(expression_obj.name, _SUFFIXES)
-    for sep in ("_", " ", "-"):
-        if name.startswith(person + sep) and len(name) > len(person) + 1:
-            return name[len(person) + 1 :]
-    return name
+    """A key name for a fitted expression object: what it shows."""
+    return expression_of(expression_obj)
+
+
+def describe(obj) -> str:
+    """A head as the artist sees it: its object's name, and whose and what it is."""
+    return f"{obj.name!r} ({person_name(obj)}, {expression_of(obj).replace('_', ' ')})"
 
 
 def records(obj) -> dict:
@@ -92,7 +115,9 @@ class KeyWriter:
     def __init__(self):
         self.pending = []
 
-    def add(self, obj, name: str, vertices: np.ndarray, record: dict) -> None:
+    def add(
+        self, obj, name: str, vertices: np.ndarray, record: dict, value=None, slider_max=None
+    ) -> None:
         if len(vertices) != len(obj.data.vertices):
             raise ValueError(
                 f"the key {name!r} has {len(vertices)} vertices but {obj.name!r} has "
@@ -100,12 +125,13 @@ class KeyWriter:
             )
         if not np.all(np.isfinite(vertices)):
             raise ValueError(f"the key {name!r} for {obj.name!r} is not finite")
-        self.pending.append((obj, name, np.ascontiguousarray(vertices, np.float32).ravel(), record))
+        co = np.ascontiguousarray(vertices, np.float32).ravel()
+        self.pending.append((obj, name, co, record, value, slider_max))
 
     def commit(self) -> list:
         added_basis, added, overwritten, old_records = [], [], [], {}
         try:
-            for obj, name, co, record in self.pending:
+            for obj, name, co, record, value, slider_max in self.pending:
                 me = obj.data
                 if obj.name not in old_records:
                     old_records[obj.name] = (obj, obj.get(KEYS_PROPERTY))
@@ -115,20 +141,27 @@ class KeyWriter:
                 blocks = me.shape_keys.key_blocks
                 if name in blocks:
                     block = blocks[name]
-                    overwritten.append((block, coordinates(block.data)))
+                    overwritten.append(
+                        (block, coordinates(block.data), block.value, block.slider_max)
+                    )
                 else:
                     block = obj.shape_key_add(name=name, from_mix=False)
                     block.value = 0.0
                     added.append((obj, block))
                 block.relative_key = me.shape_keys.reference_key
                 block.data.foreach_set("co", co)
+                if slider_max is not None:
+                    block.slider_max = max(slider_max, block.slider_max)
+                if value is not None:
+                    block.value = value
                 recs = records(obj)
                 recs[name] = record
                 obj[KEYS_PROPERTY] = json.dumps(recs)
                 me.update()
         except Exception:
-            for block, co in overwritten:
+            for block, co, value, slider_max in overwritten:
                 block.data.foreach_set("co", np.ascontiguousarray(co, np.float32).ravel())
+                block.slider_max, block.value = slider_max, value
             for obj, block in reversed(added):
                 obj.shape_key_remove(block)
             for obj in added_basis:
@@ -139,7 +172,7 @@ class KeyWriter:
                 else:
                     obj[KEYS_PROPERTY] = value
             raise
-        return [(obj.name, name) for obj, name, _, _ in self.pending]
+        return [(p[0].name, p[1]) for p in self.pending]
 
 
 def head_objects(context):

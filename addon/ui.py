@@ -162,8 +162,13 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
         if obj is not None and obj.type == "MESH":
             own = shape_keys.own_expressions(obj)
             col = layout.column(align=True)
-            col.label(text=shape_keys.person_name(obj), icon="SHAPEKEY_DATA")
+            col.label(text=obj.name, icon="SHAPEKEY_DATA")
             col.label(text=f"{len(own)} expression{'s' if len(own) != 1 else ''} of their own")
+            col = layout.column(align=True)
+            col.label(text="Person:")
+            col.prop(obj, "mimic_person", text="")
+            col.label(text="Shows:")
+            col.prop(obj, "mimic_expression", text="")
         else:
             layout.label(text="Select fitted heads")
         col = layout.column(align=True)

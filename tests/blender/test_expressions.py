@@ -165,9 +165,10 @@ def test_exchange_all_puts_every_expression_on_every_other_person(head_files):
     first = _key(s2, "big_smile from S1")
     assert bpy.ops.mimic.exchange_expressions(method="transfer", intensity=0.5) == {"FINISHED"}
     assert len(s2.data.shape_keys.key_blocks) == 3
-    half = _key(s2, "big_smile from S1")
-    basis = _key(s2, "Basis")
-    assert np.abs((half - basis) - 0.5 * (first - basis)).max() < 1e-4
+    # The intensity is the key's value, which an animator keys; the key holds the whole motion.
+    block = s2.data.shape_keys.key_blocks["big_smile from S1"]
+    assert block.value == 0.5 and block.slider_max == 2.0
+    assert np.abs(_key(s2, "big_smile from S1") - first).max() < 1e-6
 
 
 def test_failures_leave_the_heads_as_they_were(head_files):
@@ -179,7 +180,7 @@ def test_failures_leave_the_heads_as_they_were(head_files):
     bpy.context.scene.collection.objects.link(other)
     _select(s1, other)
     before = scene_state()
-    with pytest.raises(RuntimeError, match="share one mesh"):
+    with pytest.raises(RuntimeError, match="'other' has 3 vertices, so it is not a head fitted"):
         bpy.ops.mimic.add_expression_key()
     assert scene_state() == before and s1.data.shape_keys is None
     # Heads fitted to different templates.
@@ -272,3 +273,57 @@ def test_undo_takes_the_shape_keys_back(head_files):
     bpy.ops.ed.redo()
     bpy.ops.ed.redo()
     assert np.array_equal(_key(bpy.data.objects["S2_neutral"], "big_smile from S1"), cloned)
+
+
+def test_heads_know_who_they_are_and_wrong_pairs_are_refused(head_files):
+    s1, s1_smile, s2, s2_smile = _import(head_files, *HEADS)
+    assert (s1["mimic_person"], s1["mimic_expression"]) == ("S1", "neutral")
+    assert (s2_smile["mimic_person"], s2_smile["mimic_expression"]) == ("S2", "small_smile")
+    refusals = [
+        # The neutral and the smile swapped: an inverse smile.
+        ((s1_smile, s1), "make the neutral the active object and select the"),
+        # Another person's smile on S1's neutral.
+        ((s1, s2_smile), "is not S1's: an expression goes on its own person's"),
+        # Two neutrals.
+        ((s1, s2), r"'S2_neutral' \(S2, neutral\) is a neutral, not an"),
+    ]
+    for (active, selected), message in refusals:
+        _select(active, selected)
+        before = scene_state()
+        with pytest.raises(RuntimeError, match=message):
+            bpy.ops.mimic.add_expression_key()
+        assert scene_state() == before and s1.data.shape_keys is None
+    # The recorded person, not the object's name, decides: renamed, S2's smile is still S2's.
+    s2_smile.name = "S1_small_smile"
+    _select(s1, s2_smile)
+    with pytest.raises(RuntimeError, match="is not S1's"):
+        bpy.ops.mimic.add_expression_key()
+
+
+def test_one_person_twice_is_refused_and_copies_keep_their_person(head_files):
+    s1, s1_smile = _import(head_files, "S1_neutral", "S1_big_smile")
+    _select(s1, s1_smile)
+    assert bpy.ops.mimic.add_expression_key() == {"FINISHED"}
+    (again,) = _import(head_files, "S1_neutral")  # Blender names it S1_neutral.001
+    copy = bpy.data.objects["S1_neutral.001"]
+    copy.pop("mimic_person")  # as if it came from elsewhere: its name still says S1
+    _select(copy, s1)
+    with pytest.raises(RuntimeError, match=r"are both S1's: clone onto another person's neutral"):
+        bpy.ops.mimic.clone_expression()
+    with pytest.raises(RuntimeError, match=r"are both S1's: select each person's neutral once"):
+        bpy.ops.mimic.exchange_expressions()
+    assert copy.data.shape_keys is None
+
+
+def test_clones_by_two_methods_stand_side_by_side(head_files):
+    s1, s1_smile, s2 = _import(head_files, "S1_neutral", "S1_big_smile", "S2_neutral")
+    _select(s1, s1_smile)
+    assert bpy.ops.mimic.add_expression_key() == {"FINISHED"}
+    _select(s2, s1)
+    assert bpy.ops.mimic.clone_expression(method="transfer", intensity=0.8) == {"FINISHED"}
+    assert bpy.ops.mimic.clone_expression(method="thesis") == {"FINISHED"}
+    keys = s2.data.shape_keys.key_blocks
+    assert keys.keys() == ["Basis", "big_smile from S1", "big_smile from S1 (thesis)"]
+    assert keys["big_smile from S1"].value == pytest.approx(0.8)
+    assert keys["big_smile from S1 (thesis)"].value == 1.0
+    assert not np.array_equal(_key(s2, "big_smile from S1"), _key(s2, "big_smile from S1 (thesis)"))

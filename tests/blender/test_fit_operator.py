@@ -161,3 +161,13 @@ def test_the_fit_error_is_shown_in_the_viewport_and_can_be_turned_off():
     assert all(s.color_type == "MATERIAL" for s in shadings)
     bpy.context.view_layer.objects.active = bpy.data.objects["S3_neutral"]
     assert not bpy.ops.mimic.fit_error_shading.poll()  # the scan has no fit error
+
+
+def test_landmark_names_the_template_does_not_know_are_named(tmp_path):
+    scan_object("S1_neutral")
+    doc = json.loads(open(landmarks_path("S1_neutral")).read())
+    for k, p in enumerate(doc["landmarks"]):
+        p["name"] = f"p{k}"
+    (tmp_path / "renamed.json").write_text(json.dumps(doc))
+    bpy.context.scene.mimic.landmarks_path = str(tmp_path / "renamed.json")
+    _expect_failure(r"none of the 68 landmark names of the file \('p0', 'p1', 'p2', ...\) is one")

@@ -111,3 +111,33 @@ def test_placement_session_snaps_names_steps_and_cancels():
     assert s.current == "ibug68_36"
     s.cancel()
     assert not [o for o in scan.children if "mimic_landmark" in o]
+
+
+def test_the_generic_head_comes_in_posed_and_sized_as_the_scan_beside_it():
+    from conftest import landmarks_path, scan_object
+
+    import mimic
+
+    scan = scan_object("S2_neutral")  # millimetres, Y up, as the file has it
+    bpy.context.scene.mimic.landmarks_path = landmarks_path("S2_neutral")
+    assert bpy.ops.mimic.add_generic_head() == {"FINISHED"}
+    head = bpy.context.view_layer.objects.active
+    marks = {o["mimic_landmark"]: o.matrix_world.translation for o in head.children}
+    picks = mimic.operators.read_landmarks(landmarks_path("S2_neutral"))
+    picked = dict(zip(picks.names, picks.positions))
+    # Set aside along the scan's x by a head width and a third: otherwise on the scan's points.
+    offset = np.array(marks["ibug68_30"]) - picked["ibug68_30"]
+    assert offset[0] > 150 and abs(offset[1]) < 5 and abs(offset[2]) < 5
+    # A similarity only: the generic face, not this person's, so the points agree to some mm.
+    for name in ("ibug68_36", "ibug68_45", "ibug68_48", "ibug68_54", "ibug68_08"):
+        assert np.linalg.norm(np.array(marks[name]) - offset - picked[name]) < 12.0, name
+    # Without landmarks it is only sized to the scan and set beside it.
+    for o in list(bpy.data.objects):
+        if o != scan:
+            bpy.data.objects.remove(o)
+    bpy.context.scene.mimic.property_unset("landmarks_path")
+    bpy.context.view_layer.objects.active = scan
+    assert bpy.ops.mimic.add_generic_head() == {"FINISHED"}
+    head = bpy.context.view_layer.objects.active
+    size = np.array(head.dimensions)
+    assert 0.5 < size.max() / max(scan.dimensions) < 2.0
