@@ -132,7 +132,6 @@ def intensity_property():
 
 class _CloneSettings:
     method: method_property()
-    intensity: intensity_property()
 
 
 class MIMIC_OT_add_expression_key(bpy.types.Operator):
@@ -205,6 +204,8 @@ class MIMIC_OT_add_expression_key(bpy.types.Operator):
 
 
 class MIMIC_OT_clone_expression(bpy.types.Operator, _CloneSettings):
+    intensity: intensity_property()
+
     """Put the active shape key of the selected person's head onto the active head (another
     person's fitted neutral) as a new shape key "<expression> from <person>\" """
 
@@ -332,9 +333,7 @@ class MIMIC_OT_exchange_expressions(bpy.types.Operator, _CloneSettings):
                             "expression": e,
                             "from": people[p].name,
                             "method": self.method,
-                            "intensity": self.intensity,
                         },
-                        value=self.intensity,
                         slider_max=CLONE_SLIDER_MAX,
                     )
                     progress.step()

@@ -178,13 +178,10 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
         layout.label(text="Clone method:")
         layout.prop(settings, "clone_method", text="")
         layout.prop(settings, "clone_intensity")
-        for idname, icon in (
-            ("mimic.clone_expression", "DUPLICATE"),
-            ("mimic.exchange_expressions", "FILE_REFRESH"),
-        ):
-            op = layout.operator(idname, icon=icon)
-            op.method = settings.clone_method
-            op.intensity = settings.clone_intensity
+        op = layout.operator("mimic.clone_expression", icon="DUPLICATE")
+        op.method, op.intensity = settings.clone_method, settings.clone_intensity
+        op = layout.operator("mimic.exchange_expressions", icon="FILE_REFRESH")
+        op.method = settings.clone_method
         if len(heads) == 2 and shape_keys.active_key_name(heads[1]) is None:
             layout.label(text="Clone takes the selected head's active shape key", icon="INFO")
 

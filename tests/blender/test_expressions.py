@@ -163,9 +163,12 @@ def test_exchange_all_puts_every_expression_on_every_other_person(head_files):
     assert s2.data.shape_keys.key_blocks.keys() == ["Basis", "small_smile", "big_smile from S1"]
     # The same as cloning one by one; run again, the keys are updated, not doubled.
     first = _key(s2, "big_smile from S1")
-    assert bpy.ops.mimic.exchange_expressions(method="transfer", intensity=0.5) == {"FINISHED"}
+    block = s2.data.shape_keys.key_blocks["big_smile from S1"]
+    block.value = 0.5  # as an animator set it
+    assert bpy.ops.mimic.exchange_expressions(method="transfer") == {"FINISHED"}
     assert len(s2.data.shape_keys.key_blocks) == 3
-    # The intensity is the key's value, which an animator keys; the key holds the whole motion.
+    # The key holds the whole motion and keeps the value the animator gave it; its slider
+    # reaches past 1, to exaggerate.
     block = s2.data.shape_keys.key_blocks["big_smile from S1"]
     assert block.value == 0.5 and block.slider_max == 2.0
     assert np.abs(_key(s2, "big_smile from S1") - first).max() < 1e-6
