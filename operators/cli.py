@@ -680,7 +680,6 @@ def _plain_json(x):
 def _batch(args) -> int:
     from .batch import BatchOptions, BatchProgress, describe, run_batch
     from .database import read_database
-    from .errors import EXIT_OK, EXIT_POOR
 
     if args.blend is not None and "bpy" not in sys.modules:
         raise InputError(
