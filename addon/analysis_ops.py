@@ -167,8 +167,7 @@ class MIMIC_OT_analyse_expression(bpy.types.Operator):
     def poll(cls, context):
         obj = context.active_object
         if obj is None or obj.type != "MESH":
-            if hasattr(cls, "poll_message_set"):
-                cls.poll_message_set("Select the fitted neutral head")
+            cls.poll_message_set("Select the fitted neutral head")
             return False
         return True
 
@@ -270,7 +269,10 @@ class MIMIC_OT_motion_arrows(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.active_object is not None and context.active_object.type == "MESH"
+        if context.active_object is None or context.active_object.type != "MESH":
+            cls.poll_message_set("Select the fitted neutral head")
+            return False
+        return True
 
     def execute(self, context):
         neutral_obj = context.active_object

@@ -161,7 +161,12 @@ class MIMIC_OT_add_expression_key(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         heads = shape_keys.head_objects(context)
-        return len(heads) == 2 and heads[0] == context.active_object
+        if len(heads) != 2 or heads[0] != context.active_object:
+            cls.poll_message_set(
+                "Make the person's fitted neutral active and select their fitted expression"
+            )
+            return False
+        return True
 
     def execute(self, context):
         neutral_obj, expression_obj = shape_keys.head_objects(context)
@@ -216,11 +221,15 @@ class MIMIC_OT_clone_expression(bpy.types.Operator, _CloneSettings):
     @classmethod
     def poll(cls, context):
         heads = shape_keys.head_objects(context)
-        return (
-            len(heads) == 2
-            and heads[0] == context.active_object
-            and shape_keys.active_key_name(heads[1]) is not None
-        )
+        if len(heads) != 2 or heads[0] != context.active_object:
+            cls.poll_message_set(
+                "Make the other person's neutral active and select the head with the expression"
+            )
+            return False
+        if shape_keys.active_key_name(heads[1]) is None:
+            cls.poll_message_set(f"Make one of {heads[1].name}'s expression keys its active key")
+            return False
+        return True
 
     def execute(self, context):
         target, source = shape_keys.head_objects(context)
@@ -284,7 +293,10 @@ class MIMIC_OT_exchange_expressions(bpy.types.Operator, _CloneSettings):
 
     @classmethod
     def poll(cls, context):
-        return len(shape_keys.head_objects(context)) >= 2
+        if len(shape_keys.head_objects(context)) < 2:
+            cls.poll_message_set("Select the neutrals of two people or more")
+            return False
+        return True
 
     def execute(self, context):
         heads = shape_keys.head_objects(context)

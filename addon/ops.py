@@ -607,7 +607,10 @@ class MIMIC_OT_import_landmarks(bpy.types.Operator, ImportHelper):
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return obj is not None and obj.type == "MESH"
+        if obj is None or obj.type != "MESH":
+            cls.poll_message_set("Select the scan mesh the landmarks belong to")
+            return False
+        return True
 
     def execute(self, context):
         scan = context.active_object
@@ -642,7 +645,10 @@ class MIMIC_OT_export_landmarks(bpy.types.Operator, ExportHelper):
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return obj is not None and bool(landmark_objects.landmark_empties(obj))
+        if obj is None or not landmark_objects.landmark_empties(obj):
+            cls.poll_message_set("Select a scan with landmarks (import or place them first)")
+            return False
+        return True
 
     def execute(self, context):
         scan = context.active_object
@@ -671,12 +677,13 @@ class MIMIC_OT_place_landmarks(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         obj = context.active_object
-        return (
-            obj is not None
-            and obj.type == "MESH"
-            and context.area is not None
-            and context.area.type == "VIEW_3D"
-        )
+        if obj is None or obj.type != "MESH":
+            cls.poll_message_set("Select the scan mesh to place landmarks on")
+            return False
+        if context.area is None or context.area.type != "VIEW_3D":
+            cls.poll_message_set("Landmarks are placed in the 3D view")
+            return False
+        return True
 
     def invoke(self, context, event):
         settings = context.scene.mimic

@@ -243,3 +243,23 @@ def test_the_sidebar_opens_at_the_width_the_check_assumes():
     region = next(r for r in area.regions if r.type == "UI")
     scale = bpy.context.preferences.view.ui_scale
     assert abs(region.width - DEFAULT_WIDTH * scale) <= 2, region.width
+
+
+def test_a_greyed_button_says_why():
+    """Each Mimic operator that can be greyed out gives the reason (poll_message_set), which
+    Blender shows in its tooltip."""
+    bpy.context.view_layer.objects.active = None
+    for name in ("fit_template", "add_expression_key", "clone_expression",
+                 "exchange_expressions", "analyse_expression", "export_landmarks",
+                 "import_landmarks", "fit_error_shading"):
+        op = getattr(bpy.ops.mimic, name)
+        assert not op.poll(), name
+        cls = getattr(bpy.types, op.idname())
+        messages = []
+        original = cls.poll_message_set
+        try:
+            cls.poll_message_set = classmethod(lambda c, m, *a: messages.append(m))
+            cls.poll(bpy.context)
+        finally:
+            cls.poll_message_set = original
+        assert messages and messages[0][0].isupper(), (name, messages)
