@@ -249,9 +249,16 @@ def test_a_greyed_button_says_why():
     """Each Mimic operator that can be greyed out gives the reason (poll_message_set), which
     Blender shows in its tooltip."""
     bpy.context.view_layer.objects.active = None
-    for name in ("fit_template", "add_expression_key", "clone_expression",
-                 "exchange_expressions", "analyse_expression", "export_landmarks",
-                 "import_landmarks", "fit_error_shading"):
+    for name in (
+        "fit_template",
+        "add_expression_key",
+        "clone_expression",
+        "exchange_expressions",
+        "analyse_expression",
+        "export_landmarks",
+        "import_landmarks",
+        "fit_error_shading",
+    ):
         op = getattr(bpy.ops.mimic, name)
         assert not op.poll(), name
         cls = getattr(bpy.types, op.idname())
