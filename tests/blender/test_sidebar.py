@@ -265,7 +265,7 @@ def test_a_greyed_button_says_why():
         messages = []
         original = cls.poll_message_set
         try:
-            cls.poll_message_set = classmethod(lambda c, m, *a: messages.append(m))
+            cls.poll_message_set = classmethod(lambda c, m, *a, found=messages: found.append(m))
             cls.poll(bpy.context)
         finally:
             cls.poll_message_set = original
