@@ -35,7 +35,30 @@ def _landmark_set_items(self, context):
     return _set_items
 
 
+_template_items = []  # Blender needs the enum's strings to outlive the callback
+
+
+def _template_choices(self, context):
+    from .operators.template import available_templates
+
+    _template_items[:] = [
+        (name, name, f"The shipped template {name}") for name in available_templates()
+    ] + [("CUSTOM", "A template of my own", "A folder with a template.json (docs/templates.md)")]
+    return _template_items
+
+
+def _choose_template(self, context):
+    if self.template_choice != "CUSTOM":
+        self.template = self.template_choice
+
+
 class MimicSettings(bpy.types.PropertyGroup):
+    template_choice: bpy.props.EnumProperty(
+        name="Template",
+        items=_template_choices,
+        update=_choose_template,
+        description="The generic head to fit: a shipped template, or one of your own",
+    )
     database_path: bpy.props.StringProperty(
         name="Database",
         subtype="DIR_PATH",

@@ -66,7 +66,9 @@ class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
         obj = context.active_object
         col = layout.column()
         col.label(text="Template:")
-        col.prop(settings, "template", text="")
+        col.prop(settings, "template_choice", text="")
+        if settings.template_choice == "CUSTOM":
+            col.prop(settings, "template", text="")
         col.label(text="Landmarks from:")
         col.prop(settings, "landmark_source", text="")
         if settings.landmark_source != "OBJECTS":

@@ -171,3 +171,16 @@ def test_landmark_names_the_template_does_not_know_are_named(tmp_path):
     (tmp_path / "renamed.json").write_text(json.dumps(doc))
     bpy.context.scene.mimic.landmarks_path = str(tmp_path / "renamed.json")
     _expect_failure(r"none of the 68 landmark names of the file \('p0', 'p1', 'p2', ...\) is one")
+
+
+def test_the_template_is_chosen_from_the_installed_ones():
+    import mimic
+
+    settings = bpy.context.scene.mimic
+    items = [i[0] for i in mimic.properties._template_choices(settings, bpy.context)]
+    assert items == [*mimic.operators.template.available_templates(), "CUSTOM"]
+    assert settings.template_choice == "ict_skin" == settings.template
+    settings.template_choice = "mediapipe_face"
+    assert settings.template == "mediapipe_face"
+    settings.template_choice = "CUSTOM"  # the folder field, as it was
+    assert settings.template == "mediapipe_face"
