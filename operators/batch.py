@@ -303,11 +303,9 @@ def item_key(spec: dict, deps: list[dict]) -> str:
 # --- one item ---------------------------------------------------------------------------------
 
 
-def run_item(spec: dict, previous: dict | None, *deps: dict) -> dict:
-    """Runs one item (or finds it up to date) and returns its record. Never raises for the
-    item's own failure: that is the record's status, code and message."""
-    t0 = time.perf_counter()
-    record = {
+def new_record(spec: dict) -> dict:
+    """An item's record before it has run: what it is, what it reads, and nothing done yet."""
+    return {
         "id": spec["id"],
         "kind": spec["kind"],
         "person": spec.get("person"),
@@ -324,6 +322,13 @@ def run_item(spec: dict, previous: dict | None, *deps: dict) -> dict:
         "code": 0,
         "ran": False,
     }
+
+
+def run_item(spec: dict, previous: dict | None, *deps: dict) -> dict:
+    """Runs one item (or finds it up to date) and returns its record. Never raises for the
+    item's own failure: that is the record's status, code and message."""
+    t0 = time.perf_counter()
+    record = new_record(spec)
     if spec.get("problem"):
         return {**record, "status": FAILED, "code": EXIT_INPUT, "message": spec["problem"]}
     unfinished = [d for d in deps if d["status"] not in FINISHED]

@@ -63,7 +63,7 @@ def run_on_dask(address: str, items: list[dict], previous: dict, finished, out: 
             "--scheduler needs Dask distributed for this Python (Debian: python3-distributed; "
             "pip: distributed)"
         ) from None
-    from .batch import BLOCKED, run_item
+    from .batch import BLOCKED, new_record, run_item
     from .errors import EXIT_RESOURCE
 
     if "://" not in address:
@@ -117,17 +117,10 @@ def run_on_dask(address: str, items: list[dict], previous: dict, finished, out: 
             except Exception as e:  # noqa: BLE001 - a worker died, or a dependency's did
                 spec = next(s for s in items if s["id"] == ids[future.key])
                 record = {
-                    "id": spec["id"],
-                    "kind": spec["kind"],
-                    "person": spec.get("person"),
-                    "expression": spec.get("expression"),
-                    "target": spec.get("target"),
+                    **new_record(spec),
                     "status": BLOCKED,
                     "code": EXIT_RESOURCE,
                     "message": f"the cluster lost it: {type(e).__name__}: {e}",
-                    "outputs": {},
-                    "figures": {},
-                    "ran": False,
                 }
             finished(record)
     finally:
