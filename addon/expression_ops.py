@@ -358,3 +358,46 @@ class MIMIC_OT_exchange_expressions(bpy.types.Operator, _CloneSettings):
             f"Cloned {len(jobs)} expressions between {len(people)} people " f"({self.method})",
         )
         return {"FINISHED"}
+
+
+class MIMIC_OT_add_arkit_keys(bpy.types.Operator):
+    """Give the active fitted head the template's expressions as shape keys under ARKit's names
+    (51 of the 52: no tongue), carried onto this person's face by deformation transfer"""
+
+    bl_idname = "mimic.add_arkit_keys"
+    bl_label = "Add ARKit Keys"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        if obj is None or obj.type != "MESH" or not obj.get(shape_keys.TEMPLATE_PROPERTY):
+            cls.poll_message_set("Select a fitted head (imported or fitted in Blender)")
+            return False
+        return True
+
+    def execute(self, context):
+        from .operators.arkit import ARKIT_NAMES, arkit_shapes
+
+        head = context.active_object
+        try:
+            template = shared_template(context, [head])
+            check_heads(template, head)
+            with WindowProgress(context, 1):
+                shapes = arkit_shapes(shape_keys.neutral_vertices(head), template)
+            writer = shape_keys.KeyWriter()
+            for name in ARKIT_NAMES:
+                if name in shapes:
+                    record = {"kind": "arkit", "person": shape_keys.person_name(head)}
+                    writer.add(head, name, shapes[name], record)
+            writer.commit()
+        except _ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        missing = [n for n in ARKIT_NAMES if n not in shapes]
+        self.report(
+            {"INFO"},
+            f"Added {len(shapes)} ARKit keys to {head.name}"
+            + (f" ({', '.join(missing)} has no shape in {template.name})" if missing else ""),
+        )
+        return {"FINISHED"}

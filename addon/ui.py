@@ -184,6 +184,7 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
         op.method, op.intensity = settings.clone_method, settings.clone_intensity
         op = layout.operator("mimic.exchange_expressions", icon="FILE_REFRESH")
         op.method = settings.clone_method
+        layout.operator("mimic.add_arkit_keys", icon="SHAPEKEY_DATA")
         if len(heads) == 2 and shape_keys.active_key_name(heads[1]) is None:
             layout.label(text="Clone takes the selected head's active shape key", icon="INFO")
 

@@ -330,3 +330,37 @@ def test_clones_by_two_methods_stand_side_by_side(head_files):
     assert keys["big_smile from S1"].value == pytest.approx(0.8)
     assert keys["big_smile from S1 (thesis)"].value == 1.0
     assert not np.array_equal(_key(s2, "big_smile from S1"), _key(s2, "big_smile from S1 (thesis)"))
+
+
+def test_arkit_keys_carry_the_template_s_expressions_onto_the_person(head_files, tmp_path):
+    import mimic
+    from mimic.operators.arkit import ARKIT_NAMES
+
+    (s1,) = _import(head_files, "S1_neutral")
+    _select(s1)
+    assert bpy.ops.mimic.add_arkit_keys() == {"FINISHED"}
+    keys = s1.data.shape_keys.key_blocks
+    assert keys.keys() == ["Basis", *[n for n in ARKIT_NAMES if n != "tongueOut"]]
+    assert all(k.value == 0.0 for k in keys)
+    corners = mimic.operators.load_template().landmark_corners[:, 0]
+    rest = _key(s1, "Basis")
+    # Blender's Z is the head's up: the jaw opens down, the left mouth corner smiles up and out.
+    chin = _key(s1, "jawOpen")[corners[8]] - rest[corners[8]]
+    assert chin[2] < -10.0
+    corner = _key(s1, "mouthSmileLeft")[corners[54]] - rest[corners[54]]
+    assert corner[2] > 2.0 and corner[0] > 1.0
+    other = _key(s1, "mouthSmileLeft")[corners[48]] - rest[corners[48]]
+    assert np.linalg.norm(other) < 0.5 * np.linalg.norm(corner)
+    # Exported with its shape keys (glTF): the file has them as morph targets, by name.
+    path = tmp_path / "s1.glb"
+    bpy.ops.export_scene.gltf(filepath=str(path), use_selection=True, export_morph=True)
+    data = path.read_bytes()
+    length = int.from_bytes(data[12:16], "little")
+    doc = json.loads(data[20 : 20 + length])
+    (mesh,) = doc["meshes"]
+    assert mesh["extras"]["targetNames"] == keys.keys()[1:]
+    assert all(len(p["targets"]) == len(keys) - 1 for p in mesh["primitives"])
+    if bpy.app.version >= (4, 0, 0):  # Debian's Blender 3.4 cannot import glTF with its NumPy
+        bpy.ops.import_scene.gltf(filepath=str(path))
+        back = next(o for o in bpy.context.selected_objects if o.type == "MESH")
+        assert back.data.shape_keys.key_blocks.keys()[1:] == keys.keys()[1:]

@@ -352,3 +352,22 @@ def test_the_neutral_may_be_given_in_any_frame(fitted, scan_data, template):
         s.mesh, s.landmarks, template, FitOptions(neutral=neutral.vertices)
     ).vertices_in("scan")
     assert np.abs(from_template - in_scan)[template.regions["face"]].max() < 0.05
+
+
+def test_arkit_names_come_from_the_model_s_expressions(template):
+    from mimic.operators.arkit import ARKIT_NAMES, arkit_shapes, arkit_sources
+
+    model = template.morphable_model()
+    names = [n for n, e in zip(model.names, model.is_expression) if e]
+    sources = arkit_sources(names)
+    assert len(ARKIT_NAMES) == 52 and len(sources) == 51
+    assert set(ARKIT_NAMES) - set(sources) == {"tongueOut"}
+    assert sources["browInnerUp"] == ("browInnerUp_L", "browInnerUp_R")
+    assert sources["mouthSmileLeft"] == ("mouthSmile_L",) and sources["jawOpen"] == ("jawOpen",)
+    # On the generic head itself the transfer gives back the model's own shape, nearly.
+    shapes = arkit_shapes(template.vertices, template)
+    k = list(model.names).index("jawOpen")
+    expected = template.vertices + model.basis[:, :, k]
+    chin = template.landmark_corners[8, 0]
+    assert shapes["jawOpen"][chin, 1] - template.vertices[chin, 1] < -10.0  # down, in mm
+    assert np.linalg.norm(shapes["jawOpen"][chin] - expected[chin]) < 2.0
