@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,7 +26,7 @@ from ._native import core
 from .errors import InputError
 from .expression import head_level, motion_vectors
 from .landmarks import UNITS_TO_MM
-from .outputs import write_atomic
+from .outputs import json_bytes, write_atomic
 from .template import Template, as_template
 
 #: The muscles of thesis 4.4, each a pair of the template's regions NAME_L and NAME_R.
@@ -405,24 +404,12 @@ def write_analysis(folder: Path, a: ExpressionAnalysis, length_scale_mm: float) 
     """Writes analysis.json, maps.npz and muscles.csv into `folder`, each atomically."""
     folder = Path(folder)
     doc = analysis_doc(a, length_scale_mm)
-    write_atomic(folder / "analysis.json", (json.dumps(_plain(doc), indent=1) + "\n").encode())
+    write_atomic(folder / "analysis.json", json_bytes(doc))
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **maps(a, length_scale_mm))
     write_atomic(folder / "maps.npz", buffer.getvalue())
     write_atomic(folder / "muscles.csv", csv_bytes(csv_rows(a)))
     return doc
-
-
-def _plain(x):
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return float(x) if np.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
 
 
 # --- comparing people -------------------------------------------------------------------------

@@ -37,7 +37,7 @@ from pathlib import Path
 from .analysis_sheets import can_render, sheet_names
 from .database import NEUTRAL, Database
 from .errors import EXIT_BUG, EXIT_INPUT, InputError, classify, expected_errors
-from .outputs import TEMP_PREFIX, write_atomic
+from .outputs import TEMP_PREFIX, json_bytes, write_atomic
 from .threads import available_cores
 
 FORMAT = 1
@@ -546,9 +546,7 @@ def _comparison_work(spec, deps):
     comparison["missing"] = missing
     files = spec["files"]
     write_atomic(out / files["muscles"], csv_bytes([r for a in analyses for r in csv_rows(a)]))
-    write_atomic(
-        out / files["comparison"], (json.dumps(_plain_json(comparison), indent=1) + "\n").encode()
-    )
+    write_atomic(out / files["comparison"], json_bytes(comparison))
     write_atomic(out / files["comparison_csv"], comparison_csv(comparison))
     written = [files["comparison"], files["comparison_csv"], files["muscles"]]
     message = f"{len(analyses)} expressions compared, {len(comparison['conclusions'])} conclusions"
@@ -642,18 +640,6 @@ _WORK: dict[str, Callable] = {
     "comparison": _comparison_work,
     "sheets": _sheets_work,
 }
-
-
-def _plain_json(x):
-    import math
-
-    if isinstance(x, dict):
-        return {k: _plain_json(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain_json(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 # --- the coordinator --------------------------------------------------------------------------
@@ -912,7 +898,7 @@ def write_records(
         "sheets_not_drawn": can_render() if options.figures else "--no-figures",
         "items": items,
     }
-    write_atomic(out / RECORD_NAME, (json.dumps(doc, indent=1) + "\n").encode())
+    write_atomic(out / RECORD_NAME, json_bytes(doc))
     write_atomic(out / SUMMARY_NAME, summary_markdown(doc).encode())
 
 

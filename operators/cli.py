@@ -10,7 +10,6 @@ with failed items; 1 a bug, with its traceback.
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
 import time
@@ -27,7 +26,7 @@ from .expression import CLONE_METHODS, DEFAULT_CLONE, clone, motion_file, motion
 from .fit import DEFAULT_METHOD, METHODS, UNTIL, FitOptions, check_landmarks_on_scan, fit
 from .landmarks import read_landmarks
 from .mesh_io import Mesh, read_mesh, write_mesh
-from .outputs import check_outputs, write_atomic
+from .outputs import check_outputs, json_bytes, write_atomic
 from .progress import TerminalBar
 from .registration import register
 from .report import fit_report, write_report
@@ -618,7 +617,7 @@ def _analyse(args) -> int:
         )
         write_atomic(
             args.out / "comparison.json",
-            (json.dumps(_plain_json(comparison), indent=1) + "\n").encode(),
+            json_bytes(comparison),
         )
         write_atomic(args.out / "comparison.csv", comparison_csv(comparison))
     if not args.no_figures and not _have_matplotlib():
@@ -665,16 +664,6 @@ def _have_matplotlib() -> bool:
     import importlib.util
 
     return importlib.util.find_spec("matplotlib") is not None
-
-
-def _plain_json(x):
-    if isinstance(x, dict):
-        return {k: _plain_json(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain_json(v) for v in x]
-    if isinstance(x, float) and not np.isfinite(x):
-        return None
-    return x
 
 
 def _batch(args) -> int:

@@ -13,10 +13,14 @@ then, with exit status 2, rather than after a minute of fitting.
 from __future__ import annotations
 
 import io
+import json
+import math
 import os
 import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
+
+import numpy as np
 
 from .errors import InputError, ResourceError, describe_os_error
 
@@ -62,6 +66,27 @@ def write_atomic(
             except OSError:
                 pass
     return path
+
+
+def plain(x):
+    """`x` with NumPy arrays and scalars turned into Python's, and NaN and infinity into None, as
+    JSON has them."""
+    if isinstance(x, dict):
+        return {k: plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return plain(x.tolist())
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    return x
+
+
+def json_bytes(doc) -> bytes:
+    """`doc` as the JSON Mimic writes: plain, indented, ending in a newline."""
+    return (json.dumps(plain(doc), indent=1) + "\n").encode()
 
 
 def check_outputs(

@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ._native import core
 from .fit import FitResult
-from .outputs import write_atomic
+from .outputs import json_bytes, plain, write_atomic
 from .quality import measure
 
 
@@ -84,25 +81,9 @@ def fit_report(
         "landmarks": result.landmark_table(),
         "timings_ms": {k: round(v, 3) for k, v in timings.items()},
     }
-    return _plain(doc)
+    return plain(doc)
 
 
 def write_report(path: str | os.PathLike, doc: dict) -> None:
     """Writes the report as JSON, atomically (see outputs.write_atomic)."""
-    write_atomic(Path(path), (json.dumps(doc, indent=1) + "\n").encode())
-
-
-def _plain(x):
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating,)):
-        return float(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, float) and not np.isfinite(x):
-        return None
-    return x
+    write_atomic(Path(path), json_bytes(doc))
