@@ -394,8 +394,7 @@ def _fit_work(spec, deps):
     from .fit import FitOptions, fit
     from .landmarks import read_landmarks
     from .mesh_io import read_mesh, write_mesh
-    from .report import fit_report, write_report
-    from .verdict import judge
+    from .report import judged_fit, write_report
 
     out, o, inputs = Path(spec["out"]), spec["options"], spec["inputs"]
     person, expression = spec["person"], spec["expression"]
@@ -420,20 +419,17 @@ def _fit_work(spec, deps):
             neutral_scan=neutral_scan,
         ),
     )
-    mesh = result.mesh("scan")
-    mesh.meta.update(person=person, expression=expression)
     files = spec["files"]
-    doc = fit_report(
+    mesh, doc, verdict = judged_fit(
         result,
         frame="scan",
         scan=scan,
         scan_path=inputs["scan"],
         landmarks_path=inputs["landmarks"],
         output_path=out / files["head"],
+        person=person,
+        expression=expression,
     )
-    verdict = judge(doc, expression=expression)
-    doc["head"] = {"person": person, "expression": expression, **mesh.meta}
-    doc["verdict"] = verdict.as_dict()
     write_mesh(out / files["head"], mesh)
     write_report(out / files["report"], doc)
     figures = dict(verdict.figures)

@@ -29,10 +29,9 @@ from .mesh_io import Mesh, read_mesh, write_mesh
 from .outputs import check_outputs, json_bytes, write_atomic
 from .progress import TerminalBar
 from .registration import register
-from .report import fit_report, write_report
+from .report import fit_report, judged_fit, write_report
 from .sparse import KERNELS
 from .template import available_templates, load_template, template_of
-from .verdict import judge
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -400,30 +399,33 @@ def _fit(args) -> int:
     bar = None if args.quiet else TerminalBar(f"fit {args.scan.name} ")
     result = fit(scan, lm, template, options, progress=bar)
     t1 = time.perf_counter()
-    mesh = result.mesh(args.frame)
-    mesh.meta.update({k: v for k, v in (("person", person), ("expression", expression)) if v})
-    # The verdict needs the report's figures (the quality measures), so they are computed
-    # whether or not the report is written.
-    doc = (
-        fit_report(
-            result,
-            frame=args.frame,
-            scan=scan,
-            scan_path=args.scan,
-            landmarks_path=args.landmarks,
-            output_path=args.out,
-            timings_ms={"read": t_read},
-        )
-        if result.scan_surface is not None or args.report
-        else None
+    mesh, doc, verdict = judged_fit(
+        result,
+        frame=args.frame,
+        scan=scan,
+        scan_path=args.scan,
+        landmarks_path=args.landmarks,
+        output_path=args.out,
+        person=person,
+        expression=expression,
+        timings_ms={"read": t_read},
     )
-    verdict = judge(doc, expression=expression) if doc is not None else None
     write_mesh(args.out, mesh)
     t_write = (time.perf_counter() - t1) * 1e3
     if args.report:
+        if doc is None:  # stopped before the dense stage: no quality, no verdict
+            doc = fit_report(
+                result,
+                frame=args.frame,
+                scan=scan,
+                scan_path=args.scan,
+                landmarks_path=args.landmarks,
+                output_path=args.out,
+                timings_ms={"read": t_read},
+            )
+            doc["head"] = {"person": person, "expression": expression, **mesh.meta}
+            doc["verdict"] = None
         doc["timings_ms"]["write"] = round(t_write, 3)
-        doc["head"] = {"person": person, "expression": expression, **mesh.meta}
-        doc["verdict"] = verdict.as_dict() if verdict else None
         write_report(args.report, doc)
     reg = result.registration
     outliers = result.landmark_check.inconsistent if result.landmark_check else []

@@ -84,6 +84,42 @@ def fit_report(
     return plain(doc)
 
 
+def judged_fit(
+    result: FitResult,
+    *,
+    frame: str,
+    scan,
+    scan_path=None,
+    landmarks_path=None,
+    output_path=None,
+    person: str | None = None,
+    expression: str | None = None,
+    timings_ms: dict | None = None,
+):
+    """(the head as a Mesh recording who and what it is, its report with the head's record and
+    the verdict, the verdict) for a fit; the report and verdict are None when the fit stopped
+    before the scan's surface was met. What the command line and the batch write."""
+    from .verdict import judge
+
+    mesh = result.mesh(frame)
+    mesh.meta.update({k: v for k, v in (("person", person), ("expression", expression)) if v})
+    if result.scan_surface is None:
+        return mesh, None, None
+    doc = fit_report(
+        result,
+        frame=frame,
+        scan=scan,
+        scan_path=scan_path,
+        landmarks_path=landmarks_path,
+        output_path=output_path,
+        timings_ms=timings_ms,
+    )
+    verdict = judge(doc, expression=expression)
+    doc["head"] = {"person": person, "expression": expression, **mesh.meta}
+    doc["verdict"] = verdict.as_dict()
+    return mesh, doc, verdict
+
+
 def write_report(path: str | os.PathLike, doc: dict) -> None:
     """Writes the report as JSON, atomically (see outputs.write_atomic)."""
     write_atomic(Path(path), json_bytes(doc))
