@@ -11,7 +11,7 @@ from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from . import blender_mesh, landmark_objects, shape_keys
 from .operators import Landmarks, Mesh, read_landmarks, read_mesh, write_landmarks
-from .operators.cli import person_and_expression
+from .operators.database import person_and_expression
 from .operators.errors import InputError, expected_errors
 from .operators.fit import DEFAULT_METHOD, METHODS, FitOptions, fit
 from .operators.landmarks import choose_frame

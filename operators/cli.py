@@ -10,7 +10,6 @@ with failed items; 1 a bug, with its traceback.
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import time
 import traceback
@@ -21,6 +20,7 @@ import numpy as np
 from . import validate
 from ._native import core
 from .analysis import DEFAULT_MIN_MOTION_MM
+from .database import person_and_expression
 from .errors import EXIT_BUG, EXIT_OK, EXIT_POOR, InputError, classify
 from .expression import CLONE_METHODS, DEFAULT_CLONE, clone, motion_file, motion_vectors
 from .fit import DEFAULT_METHOD, METHODS, UNTIL, FitOptions, check_landmarks_on_scan, fit
@@ -338,17 +338,6 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"mimic {args.command}: error: {e}", file=sys.stderr)
         return code
-
-
-def person_and_expression(path: Path, person: str | None, expression: str | None):
-    """Who and what a scan shows: as given, else from its name PERSON_EXPRESSION.ext (PERSON is
-    the name up to its first underscore); None where neither says."""
-    stem = path.name
-    for suffix in reversed(path.suffixes):
-        stem = stem[: -len(suffix)] if stem.endswith(suffix) else stem
-    stem = re.sub(r"_landmarks$", "", stem)
-    named_person, _, named_expression = stem.partition("_")
-    return person or named_person or None, expression or named_expression or None
 
 
 def _landmark_names(spec: str | None, template, file_names=None) -> list[str] | None:

@@ -107,6 +107,15 @@ def scan_stem(name: str) -> str:
     return name
 
 
+def person_and_expression(path, person: str | None = None, expression: str | None = None):
+    """Who and what a scan or head shows: as given, else from its file name PERSON_EXPRESSION
+    (PERSON is the name up to its first underscore; suffixes and a trailing _landmarks are
+    not part of it); None where neither says."""
+    stem = re.sub(r"_landmarks$", "", scan_stem(Path(path).name))
+    named_person, _, named_expression = stem.partition("_")
+    return person or named_person or None, expression or named_expression or None
+
+
 def read_database(path: str | Path) -> Database:
     """Reads a database folder or manifest (see the module's text)."""
     path = Path(path)
@@ -129,11 +138,10 @@ def _read_folder(root: Path) -> Database:
             continue
         if not is_scan_name(p.name) or len(rel.parts) > 2:
             continue
-        stem = scan_stem(p.name)
         if len(rel.parts) == 2:
-            person, expression = rel.parts[0], stem
+            person, expression = rel.parts[0], scan_stem(p.name)
         else:
-            person, _, expression = stem.partition("_")
+            person, expression = person_and_expression(p)
         if not person or not expression:
             unnamed.append(p)
             continue

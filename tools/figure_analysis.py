@@ -22,7 +22,7 @@ sys.path.insert(0, os.environ.get("MIMIC_BUILD_DIR", str(ROOT / "build")))
 from mimic.operators import load_template, read_mesh  # noqa: E402
 from mimic.operators.analysis import analyse_heads  # noqa: E402
 from mimic.operators.analysis_sheets import neutral_in_template_axes, render_sheets  # noqa: E402
-from mimic.operators.cli import person_and_expression  # noqa: E402
+from mimic.operators.database import person_and_expression  # noqa: E402
 
 
 def find_heads(folder: Path):
