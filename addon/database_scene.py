@@ -21,6 +21,8 @@ import bpy
 import numpy as np
 
 from . import blender_mesh, shape_keys
+from .analysis_ops import MAP_ITEMS
+from .analysis_ops import attribute_name as analysis_attribute
 from .operators.analysis import PLANES
 from .operators.batch import FINISHED, RECORD_NAME
 from .operators.database import NEUTRAL
@@ -29,13 +31,14 @@ from .operators.mesh_io import read_mesh
 from .operators.outputs import TEMP_PREFIX
 
 COLLECTION = "Mimic database"
-MAP_KINDS = ("quadrants", "orientation", "length_absolute", "length_vertical", "length_horizontal")
+MAP_KINDS = tuple(kind for kind, _, _ in MAP_ITEMS)
 #: The gap between two people's heads, as a share of a head's width.
 SPACING = 1.4
 
 
 def attribute_name(kind: str, plane: str, expression: str) -> str:
-    return f"mimic_{kind}_{plane}_{expression}"
+    """The analysis panel's attribute of this map, for one of the person's expressions."""
+    return f"{analysis_attribute(kind, plane)}_{expression}"
 
 
 def read_results(out: Path) -> dict:

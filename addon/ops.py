@@ -77,18 +77,24 @@ def method_items():
     return [(m.name, METHOD_LABELS.get(m.name, m.name), m.description) for m in METHODS.values()]
 
 
+def landmark_set_items(template_name: str) -> list:
+    """(name, label, description) of each landmark set of a template, for an enum."""
+    try:
+        sets = load_template(template_name or DEFAULT_TEMPLATE).landmark_sets
+    except _ERRORS:
+        sets = {}
+    return [
+        (name, f"{name} ({len(names)})", f"The {len(names)} landmarks of {name}")
+        for name, names in sets.items()
+    ]
+
+
 _set_items = []  # Blender needs the enum's strings to outlive the callback
 
 
 def _fit_landmark_set_items(self, context):
-    try:
-        sets = _template(context).landmark_sets
-    except _ERRORS:
-        sets = {}
-    _set_items[:] = [("ALL", "All in the file", "Every landmark the template knows")] + [
-        (name, f"{name} ({len(names)})", f"Only the {len(names)} landmarks of {name}")
-        for name, names in sets.items()
-    ]
+    _set_items[:] = [("ALL", "All in the file", "Every landmark the template knows")]
+    _set_items.extend(landmark_set_items(context.scene.mimic.template))
     return _set_items
 
 

@@ -5,8 +5,8 @@ import bpy
 from .analysis_ops import map_property, plane_property, region_property
 from .expression_ops import intensity_property, method_property
 from .operators.fit import DEFAULT_METHOD
-from .operators.template import DEFAULT_TEMPLATE, load_template
-from .ops import method_items
+from .operators.template import DEFAULT_TEMPLATE
+from .ops import landmark_set_items, method_items
 
 AXES = [
     ("AUTO", "Auto", "Use whichever of the two conventions puts the landmarks on the scan"),
@@ -23,14 +23,7 @@ _set_items = []  # Blender needs the enum's strings to outlive the callback
 
 
 def _landmark_set_items(self, context):
-    try:
-        sets = load_template(self.template or DEFAULT_TEMPLATE).landmark_sets
-    except (ValueError, FileNotFoundError):
-        sets = {}
-    items = [
-        (name, f"{name} ({len(names)})", f"Place the {len(names)} landmarks of {name}")
-        for name, names in sets.items()
-    ]
+    items = landmark_set_items(self.template)
     _set_items[:] = items or [("NONE", "none", "The template has no landmark sets")]
     return _set_items
 
