@@ -12,16 +12,16 @@ for bench/run.
 Runs of the compared ways alternate, so that the machine's drift falls on all of them alike.
 """
 
+import contextlib
+import importlib.util
 import json
-import os
-import socket
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import BUILD, ROOT
+from common import ROOT
 
 MIMIC = str(ROOT / "mimic")
 SCANS = ROOT / "data" / "scans"
@@ -116,65 +116,6 @@ def scripted(out: Path) -> float:
     return time.perf_counter() - t0
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_cluster(tmp: Path):
-    port = free_port()
-    env = {
-        **os.environ,
-        "PYTHONPATH": str(BUILD),
-        "OMP_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
-    }
-    t0 = time.perf_counter()
-    procs = [
-        subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "distributed.cli.dask_scheduler",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                str(port),
-                "--no-dashboard",
-            ],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-        )
-    ]
-    address = f"tcp://127.0.0.1:{port}"
-    for k in range(2):
-        procs.append(
-            subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "distributed.cli.dask_worker",
-                    address,
-                    "--nthreads",
-                    "1",
-                    "--no-dashboard",
-                    "--local-directory",
-                    str(tmp / f"worker{k}"),
-                ],
-                env=env,
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-            )
-        )
-    from distributed import Client
-
-    with Client(address, timeout=60) as c:
-        c.wait_for_workers(2, timeout=60)
-    return procs, address, time.perf_counter() - t0
-
-
 def item_times(out: Path) -> dict:
     doc = json.loads((out / "database.json").read_text())
     kinds: dict[str, list] = {}
@@ -196,13 +137,14 @@ def main():
     }
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        try:
-            import distributed  # noqa: F401
+        with contextlib.ExitStack() as stack:
+            address = cluster_start = None
+            if importlib.util.find_spec("distributed") is not None:
+                from mimic.operators.batch_dask import local_cluster
 
-            procs, address, cluster_start = start_cluster(tmp)
-        except ImportError:
-            procs, address, cluster_start = [], None, None
-        try:
+                t0 = time.perf_counter()
+                address = stack.enter_context(local_cluster(2, tmp / "cluster"))
+                cluster_start = time.perf_counter() - t0
             for k in range(ROUNDS):
                 times["jobs 2"].append(batch(tmp / f"j2_{k}", "--jobs", "2"))
                 if address:
@@ -211,11 +153,6 @@ def main():
                 if k == 0:
                     times["scripted"].append(scripted(tmp / "scripted"))
                 times["nothing to redo"].append(batch(tmp / "j1_0"))
-        finally:
-            for p in procs:
-                p.terminate()
-            for p in procs:
-                p.wait()
         per_item = item_times(tmp / "j1_0")
     json.dump(
         {

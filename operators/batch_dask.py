@@ -14,8 +14,12 @@ The batch gives the workers' malloc room for the fits' arrays (roomy_malloc).
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import os
+import socket
+import subprocess
+import sys
 import uuid
 from pathlib import Path
 
@@ -125,3 +129,57 @@ def run_on_dask(address: str, items: list[dict], previous: dict, finished, out: 
             finished(record)
     finally:
         client.close()
+
+
+@contextlib.contextmanager
+def local_cluster(workers: int, folder: Path):
+    """A Dask scheduler and `workers` one-thread workers on 127.0.0.1, as Python processes of
+    this interpreter that import this Mimic, their logs and scratch in `folder`; yields the
+    scheduler's address once every worker has joined, and stops them all on leaving."""
+    from distributed import Client
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(Path(__file__).resolve().parents[2]),
+        "OMP_NUM_THREADS": "1",
+        "OPENBLAS_NUM_THREADS": "1",
+    }
+    scheduler = ["distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port)]
+    commands = [("scheduler", scheduler)] + [
+        (
+            f"worker{k}",
+            ["distributed.cli.dask_worker", address, "--nthreads", "1"]
+            + ["--local-directory", str(folder / f"worker{k}")],
+        )
+        for k in range(workers)
+    ]
+    processes = []
+    try:
+        for name, args in commands:
+            with open(folder / f"{name}.log", "w") as log:
+                processes.append(
+                    subprocess.Popen(
+                        [sys.executable, "-m", *args, "--no-dashboard"],
+                        env=env,
+                        stdout=subprocess.DEVNULL,
+                        stderr=log,
+                    )
+                )
+        with Client(address, timeout=WORKER_WAIT_S, set_as_default=False) as client:
+            client.wait_for_workers(workers, timeout=WORKER_WAIT_S)
+        yield address
+    finally:
+        for p in reversed(processes):
+            p.terminate()
+        for p in processes:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import BUILD, ROOT, SCANS
+from conftest import ROOT, SCANS
 
 from mimic.operators import read_mesh
 from mimic.operators.batch import (
@@ -352,55 +352,10 @@ def test_a_local_dask_cluster_gives_the_same_heads(reference, tmp_path):
         pytest.importorskip("distributed")
     import distributed  # noqa: F401 - fails here when the tier requires it
 
+    from mimic.operators.batch_dask import local_cluster
+
     db, out, _ = reference
-    port = _free_port()
-    address = f"tcp://127.0.0.1:{port}"
-    env = {
-        **os.environ,
-        "PYTHONPATH": str(BUILD),
-        "OMP_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
-    }
-    logs = tmp_path / "logs"
-    logs.mkdir()
-    processes = []
-    try:
-        processes.append(
-            subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "distributed.cli.dask_scheduler",
-                    "--host",
-                    "127.0.0.1",
-                    "--port",
-                    str(port),
-                    "--no-dashboard",
-                ],
-                env=env,
-                stdout=subprocess.DEVNULL,
-                stderr=open(logs / "scheduler.log", "w"),
-            )
-        )
-        for k in range(2):
-            processes.append(
-                subprocess.Popen(
-                    [
-                        sys.executable,
-                        "-m",
-                        "distributed.cli.dask_worker",
-                        address,
-                        "--nthreads",
-                        "1",
-                        "--no-dashboard",
-                        "--local-directory",
-                        str(tmp_path / f"w{k}"),
-                    ],
-                    env=env,
-                    stdout=subprocess.DEVNULL,
-                    stderr=open(logs / f"worker{k}.log", "w"),
-                )
-            )
+    with local_cluster(2, tmp_path / "cluster") as address:
         result = run_batch(read_database(db), tmp_path / "out", QUICK, scheduler=address)
         assert result.exit_code == 0 and result.ran == SMALL_ITEMS, [
             r["message"] for r in result.records.values() if r["status"] != DONE
@@ -414,14 +369,6 @@ def test_a_local_dask_cluster_gives_the_same_heads(reference, tmp_path):
         # The cluster's run is the same work: a run on one job now redoes nothing.
         again = run_batch(read_database(db), tmp_path / "out", QUICK)
         assert again.ran == 0
-    finally:
-        for p in reversed(processes):
-            p.terminate()
-        for p in processes:
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
 
 
 def test_a_scheduler_that_does_not_answer_is_named(reference, tmp_path):
