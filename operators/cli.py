@@ -34,6 +34,18 @@ from .sparse import KERNELS
 from .template import available_templates, load_template, template_of
 
 
+def _subdivisions_argument(parser, of: str) -> None:
+    parser.add_argument(
+        "--subdivisions",
+        "-s",
+        type=int,
+        default=0,
+        choices=range(4),
+        metavar="N",
+        help=f"Loop subdivision level 0-3{of} (default 0: the template's own vertices)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="mimic", description="Fit scanned faces to one topology.")
     p.add_argument("--version", action="version", version=f"mimic {core.__version__}")
@@ -50,15 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--landmarks", "-l", type=Path, required=True, help="landmark JSON of the scan")
     f.add_argument("--out", "-o", type=Path, required=True, help="fitted head, .ply or .obj")
     f.add_argument("--report", "-r", type=Path, help="write a JSON report here")
-    f.add_argument(
-        "--subdivisions",
-        "-s",
-        type=int,
-        default=0,
-        choices=range(4),
-        metavar="N",
-        help="Loop subdivision level 0-3 (default 0: the template's own vertices)",
-    )
+    _subdivisions_argument(f, "")
     f.add_argument(
         "--frame",
         choices=("scan", "template"),
@@ -254,15 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--jobs", "-j", type=int, default=1, help="items run at once on this machine (default 1)"
     )
     b.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, tcp://HOST:PORT")
-    b.add_argument(
-        "--subdivisions",
-        "-s",
-        type=int,
-        default=0,
-        choices=range(4),
-        metavar="N",
-        help="Loop subdivision level 0-3 of every head (default 0)",
-    )
+    _subdivisions_argument(b, " of every head")
     b.add_argument("--method", choices=sorted(METHODS), default=None, help="fitting method")
     b.add_argument(
         "--clone-method",
