@@ -84,15 +84,8 @@ def _same_person(neutral_obj, other) -> bool:
 
 def _head_record(obj) -> dict:
     """The unit of the head's frame, from its fit or import record."""
-    try:
-        info = json.loads(obj.get("mimic_fit", "{}"))
-    except (TypeError, ValueError):
-        info = {}
-    if info.get("mm_per_unit"):
-        return {"mm_per_unit": info["mm_per_unit"]}
-    if obj.get("mimic_mm_per_unit"):
-        return {"mm_per_unit": obj["mimic_mm_per_unit"]}
-    return {}
+    mm = shape_keys.mm_per_unit(obj)
+    return {} if mm is None else {"mm_per_unit": mm}
 
 
 def _analyse(context, neutral_obj, key: str, min_motion_mm: float):

@@ -50,10 +50,15 @@ def mesh_arrays(obj):
 
 
 def new_mesh_object(
-    name: str, vertices: np.ndarray, faces: np.ndarray, collection, matrix_world=None
+    name: str,
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    collection,
+    matrix_world=None,
+    corner_uv=None,
 ):
-    """A new object with a new triangle mesh, linked to `collection`. Nothing is left behind if
-    this fails."""
+    """A new object with a new triangle mesh, linked to `collection`, with `corner_uv` (F,3,2)
+    as its UV map when given. Nothing is left behind if this fails."""
     me = bpy.data.meshes.new(name)
     obj = None
     try:
@@ -65,6 +70,9 @@ def new_mesh_object(
         me.polygons.add(len(faces))
         me.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
         me.polygons.foreach_set("loop_total", np.full(len(faces), 3, np.int32))
+        if corner_uv is not None:
+            layer = me.uv_layers.new(name=UV_MAP)
+            layer.data.foreach_set("uv", np.ascontiguousarray(corner_uv, np.float32).ravel())
         me.update(calc_edges=True)
         if me.validate(verbose=False):
             raise InputError(f"the mesh for {name!r} had invalid geometry")
@@ -78,6 +86,24 @@ def new_mesh_object(
             bpy.data.objects.remove(obj)
         bpy.data.meshes.remove(me)
         raise
+
+
+#: The UV map of a head on a template that has a UV layout.
+UV_MAP = "UVMap"
+
+
+def corner_uv(obj):
+    """(F,3,2) float64: the active UV map's coordinates per corner of each loop triangle (as
+    mesh_arrays gives the triangles), or None when the mesh has no UV map."""
+    me = obj.data
+    if not me.uv_layers or me.uv_layers.active is None:
+        return None
+    me.calc_loop_triangles()
+    loops = np.empty(len(me.loop_triangles) * 3, np.int32)
+    me.loop_triangles.foreach_get("loops", loops)
+    uv = np.empty(len(me.loops) * 2, np.float32)
+    me.uv_layers.active.data.foreach_get("uv", uv)
+    return uv.reshape(-1, 2)[loops].reshape(-1, 3, 2).astype(np.float64)
 
 
 def remove_object(obj) -> None:

@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import analysis_ops, database_ops, expression_ops, ops, properties, ui
+from . import analysis_ops, bake_ops, database_ops, expression_ops, ops, properties, ui
 
 classes = (
     properties.MimicSettings,
@@ -13,6 +13,7 @@ classes = (
     ops.MIMIC_OT_export_landmarks,
     ops.MIMIC_OT_place_landmarks,
     ops.MIMIC_OT_import_head,
+    bake_ops.MIMIC_OT_bake_scan_colour,
     expression_ops.MIMIC_OT_add_expression_key,
     expression_ops.MIMIC_OT_clone_expression,
     expression_ops.MIMIC_OT_exchange_expressions,

@@ -29,6 +29,7 @@ from .operators.database import NEUTRAL
 from .operators.errors import InputError
 from .operators.mesh_io import read_mesh
 from .operators.outputs import TEMP_PREFIX
+from .operators.template import head_corner_uv
 
 COLLECTION = "Mimic database"
 MAP_KINDS = tuple(kind for kind, _, _ in MAP_ITEMS)
@@ -95,7 +96,13 @@ def add_to_scene(context, people: dict) -> list:
             width = float(np.ptp(v[:, 0])) or 1.0
             collection = bpy.data.collections.new(person)
             root.children.link(collection)
-            obj = blender_mesh.new_mesh_object(f"{person}_neutral", v, mesh.faces, collection)
+            obj = blender_mesh.new_mesh_object(
+                f"{person}_neutral",
+                v,
+                mesh.faces,
+                collection,
+                corner_uv=head_corner_uv(mesh.meta.get("template"), mesh.faces),
+            )
             made.append(obj)
             obj.location.x = x - float(v[:, 0].mean())
             x += SPACING * width

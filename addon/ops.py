@@ -18,7 +18,7 @@ from .operators.landmarks import choose_frame
 from .operators.quality import error_colours, measure
 from .operators.registration import register
 from .operators.report import fit_report
-from .operators.template import DEFAULT_TEMPLATE, load_template
+from .operators.template import DEFAULT_TEMPLATE, head_corner_uv, load_template
 from .operators.verdict import judge
 from .placement import PlacementSession
 from .progress import WindowProgress
@@ -312,6 +312,7 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             result.faces,
             collection,
             scan_obj.matrix_world.copy(),
+            head_corner_uv(result.template, result.faces),
         )
         if quality is not None:
             try:
@@ -495,7 +496,9 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
         made = []
         try:
             for name, v, faces, template, mm_per_unit, person, expression in heads:
-                obj = blender_mesh.new_mesh_object(name, v, faces, collection)
+                obj = blender_mesh.new_mesh_object(
+                    name, v, faces, collection, corner_uv=head_corner_uv(template, faces)
+                )
                 made.append(obj)
                 obj[shape_keys.PERSON_PROPERTY] = person
                 obj[shape_keys.EXPRESSION_PROPERTY] = expression

@@ -79,6 +79,19 @@ def own_expressions(obj) -> list:
     return [k for k, r in records(obj).items() if r.get("kind") == "expression" and k in keys]
 
 
+def mm_per_unit(obj) -> float | None:
+    """Millimetres per unit of the head's mesh, from its fit or import record, or None."""
+    try:
+        info = json.loads(obj.get("mimic_fit", "{}"))
+    except (TypeError, ValueError):
+        info = {}
+    if info.get("mm_per_unit"):
+        return float(info["mm_per_unit"])
+    if obj.get("mimic_mm_per_unit"):
+        return float(obj["mimic_mm_per_unit"])
+    return None
+
+
 def neutral_vertices(obj) -> np.ndarray:
     """The head's neutral shape in its local frame: the basis key if it has keys, else the mesh."""
     key = obj.data.shape_keys

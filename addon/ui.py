@@ -80,6 +80,7 @@ class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
         col.label(text="Expression from neutral:")
         col.prop(settings, "neutral_object", text="")
         layout.operator("mimic.fit_template", text="Fit to Scan", icon="MOD_SHRINKWRAP")
+        layout.operator("mimic.bake_scan_colour", icon="TEXTURE")
         try:
             info = json.loads(obj.get("mimic_fit", "")) if obj is not None else None
         except (TypeError, ValueError):

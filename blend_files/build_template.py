@@ -6,8 +6,8 @@ data/source/ict (MIT licence, USC Institute for Creative Technologies).
 
 The template is the ICT skin: vertices 0-11247 in ICT order, in millimetres (ICT is in cm), +Y up,
 face toward +Z. Faces that touch any other part of the ICT head (mouth socket, eyes, teeth) are
-dropped. The mesh keeps ICT's quads; Mimic triangulates on loading. Landmarks: the 68 iBUG points
-by vertex id (ibug68_00..ibug68_67, as in the shared scans' landmark files) and 60 more feature
+dropped. The mesh keeps ICT's quads and its UV layout (two UDIM tiles: the face, then the back of
+the head and the neck); Mimic triangulates on loading. Landmarks: the 68 iBUG points by vertex id (ibug68_00..ibug68_67, as in the shared scans' landmark files) and 60 more feature
 points (template_anatomy.py); landmark sets ibug68, registration13 and full128; regions; and the
 left/right mirror map. build_model.py writes its morphable model (model.npz); then
 build_generic_head.py makes the .blend from it.
@@ -102,13 +102,17 @@ assert len(IBUG68_ANATOMY) == 68
 
 
 def read_obj(path: Path):
-    verts, faces = [], []
+    """(vertices, faces, texture coordinates, each face's texture coordinate ids)."""
+    verts, faces, texcoords, face_uvs = [], [], [], []
     for line in lzma.decompress(path.read_bytes()).decode().splitlines():
         if line.startswith("v "):
             verts.append([float(x) for x in line.split()[1:4]])
+        elif line.startswith("vt "):
+            texcoords.append([float(x) for x in line.split()[1:3]])
         elif line.startswith("f "):
             faces.append([int(t.split("/")[0]) - 1 for t in line.split()[1:]])
-    return np.array(verts), faces
+            face_uvs.append([int(t.split("/")[1]) - 1 for t in line.split()[1:]])
+    return np.array(verts), faces, np.array(texcoords), face_uvs
 
 
 def ranges(mask: np.ndarray) -> list[list[int]]:
@@ -123,9 +127,13 @@ def ranges(mask: np.ndarray) -> list[list[int]]:
 
 
 def main():
-    verts, faces = read_obj(SOURCE / "generic_neutral_mesh.obj.xz")
+    verts, faces, texcoords, face_uvs = read_obj(SOURCE / "generic_neutral_mesh.obj.xz")
     skin = verts[:N_SKIN] * 10.0
+    kept_uvs = [u for f, u in zip(faces, face_uvs) if max(f) < N_SKIN]
     kept = [f for f in faces if max(f) < N_SKIN]
+    # ICT's UV layout, renumbered to the texture coordinates the skin's faces use.
+    used_uv = sorted({i for u in kept_uvs for i in u})
+    uv_id = {old: new for new, old in enumerate(used_uv)}
     used = np.zeros(N_SKIN, bool)
     for f in kept:
         used[f] = True
@@ -133,7 +141,7 @@ def main():
     ids = json.loads((SOURCE / "vertex_indices.json").read_text())["idx_to_landmark_verts"]
     tris = triangulate(kept, skin)
     anatomy = Anatomy(skin, np.asarray(tris, np.int32), ids, N_FACE)
-    mirror = anatomy.at(0).mirror
+    mirror = anatomy.mirror_map()
     assert np.array_equal(mirror[mirror], np.arange(N_SKIN)), "the mirror map is an involution"
     extra = anatomy.feature_points()
     landmarks = [
@@ -154,7 +162,11 @@ def main():
         "MIT",
     ]
     lines += ["v %.5f %.5f %.5f" % tuple(p) for p in skin]
-    lines += ["f " + " ".join(str(i + 1) for i in f) for f in kept]
+    lines += ["vt %.6f %.6f" % tuple(texcoords[i]) for i in used_uv]
+    lines += [
+        "f " + " ".join(f"{i + 1}/{uv_id[j] + 1}" for i, j in zip(f, u))
+        for f, u in zip(kept, kept_uvs)
+    ]
     (OUT / "head.obj").write_text("\n".join(lines) + "\n")
     doc = {
         "format": "mimic-template",

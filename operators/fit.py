@@ -183,7 +183,8 @@ class FitResult:
 
     def mesh(self, frame: str = "template") -> Mesh:
         """The fitted head as a Mesh, recording its template, level and frame (kept in the files
-        Mimic writes, so that expressions can check what they are given)."""
+        Mimic writes, so that expressions can check what they are given), with the template's
+        UV layout (an OBJ keeps it)."""
         rotation, mm = self.pose_in(frame)
         return Mesh(
             self.vertices_in(frame),
@@ -195,6 +196,7 @@ class FitResult:
                 "template_rotation": ",".join(f"{x:.12g}" for x in rotation.ravel()),
                 "mm_per_unit": f"{mm:.12g}",
             },
+            corner_uv=self.template.at(self.level).corner_uv,
         )
 
     def pose_in(self, frame: str) -> tuple[np.ndarray, float]:

@@ -7,7 +7,8 @@ writer walks the faces in Python, far slower than one NumPy buffer (bench/run sp
 colours (uchar, or float in [0, 1]) are kept as `Mesh.colours`.
 
 Polygons are triangulated on reading (quads along their shorter diagonal), so every mesh in the
-pipeline is a triangle mesh with float64 vertices and int32 faces.
+pipeline is a triangle mesh with float64 vertices and int32 faces. An OBJ's texture coordinates
+come along as `Mesh.corner_uv`, one UV per corner of each triangle, and are written back.
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ class Mesh:
     meta: dict = field(default_factory=dict)
     #: (N,3) uint8 RGB per vertex, or None
     colours: np.ndarray | None = None
+    #: (F,3,2) float64 texture coordinates per corner of each face, or None
+    corner_uv: np.ndarray | None = None
 
     def __post_init__(self):
         self.vertices = validate.points("vertices", self.vertices)
@@ -60,6 +63,10 @@ class Mesh:
             self.faces = np.zeros((0, 3), np.int32)
         else:
             self.faces = validate.triangles("faces", faces, len(self.vertices))
+        if self.corner_uv is not None:
+            self.corner_uv = validate.corner_uv(
+                "texture coordinates", self.corner_uv, len(self.faces)
+            )
 
     @property
     def num_vertices(self) -> int:
@@ -104,12 +111,12 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
                 f"{path}: the {compression} compression is corrupt or truncated " f"({e})"
             ) from None
     meta = _read_meta(data)
-    colours = None
+    colours = uv = None
     try:
         if kind == ".ply":
             vertices, polygons, colours = _read_ply(data, None if compression else path)
         elif kind == ".obj":
-            vertices, polygons = _parsed("the OBJ file", _read_obj, data)
+            vertices, polygons, uv = _parsed("the OBJ file", _read_obj, data)
         else:
             vertices, polygons = _read_with_meshio(path, kind)
     except InputError as e:
@@ -117,9 +124,25 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
     if len(vertices) == 0:
         raise InputError(f"{path.name}: the mesh is empty (no vertices)")
     try:
-        return Mesh(vertices, triangulate(polygons, vertices), meta, colours)
+        faces = triangulate(polygons, vertices)
+        corner_uv = None if uv is None else _triangle_uvs(polygons, faces, *uv)
+        return Mesh(vertices, faces, meta, colours, corner_uv)
     except InputError as e:
         raise InputError(f"{path.name}: {e}") from None
+
+
+def _triangle_uvs(polygons, triangles, texcoords, polygon_uvs) -> np.ndarray:
+    """(F,3,2): each triangle corner's texture coordinates, taken from the corner of the
+    polygon it came from (triangulate keeps the polygons' order, len(p) - 2 triangles each)."""
+    sizes = np.fromiter((len(p) for p in polygons), np.int64, len(polygons))
+    of_polygon = np.repeat(np.arange(len(polygons)), sizes - 2)
+    out = np.empty((len(triangles), 3), np.int64)
+    for t, (tri, p) in enumerate(zip(np.asarray(triangles).tolist(), of_polygon.tolist())):
+        corners = list(polygons[p])
+        out[t] = [polygon_uvs[p][corners.index(v)] for v in tri]
+    if out.size and (out.min() < 0 or out.max() >= len(texcoords)):
+        raise InputError(f"a face refers to texture coordinate {out.max() + 1}, outside the file's")
+    return texcoords[out]
 
 
 _META_TAG = "mimic:"
@@ -363,23 +386,40 @@ def _ply_bytes(mesh: Mesh) -> bytes:
 
 
 def _read_obj(data: bytes):
+    """(vertices, polygons, uv): uv is (texture coordinates, each polygon's coordinate ids) when
+    every face gives them, else None."""
     verts: list[list[str]] = []
+    texcoords: list[list[str]] = []
     polygons: list[list[int]] = []
+    polygon_uvs: list[list[int]] = []
     for line in data.decode("utf-8", "replace").splitlines():
         if line.startswith("v "):
             verts.append(line.split()[1:4])
+        elif line.startswith("vt "):
+            texcoords.append(line.split()[1:3])
         elif line.startswith("f "):
-            n = len(verts)
-            face = []
+            n, m = len(verts), len(texcoords)
+            face, uvs = [], []
             for tok in line.split()[1:]:
-                i = int(tok.split("/", 1)[0])
+                parts = tok.split("/")
+                i = int(parts[0])
                 face.append(i - 1 if i > 0 else n + i)
+                if len(parts) > 1 and parts[1]:
+                    j = int(parts[1])
+                    uvs.append(j - 1 if j > 0 else m + j)
             polygons.append(face)
+            polygon_uvs.append(uvs if len(uvs) == len(face) else None)
     try:
         vertices = np.array(verts, np.float64).reshape(-1, 3)
     except ValueError:
         raise InputError("a 'v' line has fewer than 3 numbers") from None
-    return vertices, polygons
+    uv = None
+    if texcoords and polygons and all(u is not None for u in polygon_uvs):
+        try:
+            uv = (np.array(texcoords, np.float64).reshape(-1, 2), polygon_uvs)
+        except ValueError:
+            raise InputError("a 'vt' line has fewer than 2 numbers") from None
+    return vertices, polygons, uv
 
 
 def _obj_bytes(mesh: Mesh) -> bytes:
@@ -388,7 +428,15 @@ def _obj_bytes(mesh: Mesh) -> bytes:
     for line in _meta_lines(mesh):
         out.write(f"# {line}\n")
     np.savetxt(out, mesh.vertices, fmt="v %.6f %.6f %.6f")
-    np.savetxt(out, mesh.faces + 1, fmt="f %d %d %d")
+    if mesh.corner_uv is None:
+        np.savetxt(out, mesh.faces + 1, fmt="f %d %d %d")
+    else:
+        texcoords, ids = np.unique(
+            mesh.corner_uv.reshape(-1, 2).round(6), axis=0, return_inverse=True
+        )
+        np.savetxt(out, texcoords, fmt="vt %.6f %.6f")
+        corners = np.stack([mesh.faces + 1, ids.reshape(-1, 3) + 1], axis=2).reshape(-1, 6)
+        np.savetxt(out, corners, fmt="f %d/%d %d/%d %d/%d")
     return out.getvalue().encode("ascii")
 
 

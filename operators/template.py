@@ -58,6 +58,8 @@ class Template:
     #: The template's morphable model file (identity and expression offsets from its vertices),
     #: if it has one: see morphable.py.
     model_path: Path | None = None
+    #: (F,3,2) texture coordinates per corner of each face (its mesh file's UV layout), or None
+    corner_uv: np.ndarray | None = None
 
     def __post_init__(self):
         self.vertices = validate.points("template vertices", self.vertices, min_rows=4)
@@ -86,6 +88,10 @@ class Template:
                     "(mirror[mirror[i]] != i)"
                 )
             self.mirror = m
+        if self.corner_uv is not None:
+            self.corner_uv = validate.corner_uv(
+                f"template {self.name}'s texture coordinates", self.corner_uv, len(self.faces)
+            )
         self._levels: dict[int, TemplateLevel] = {}
         #: per level, what the copies of Template.with_shape share (see TemplateLevel)
         self._shared_levels: dict[int, dict] = {}
@@ -162,6 +168,7 @@ class Template:
             self.path,
             self.mirror,
             dict(self.region_info),
+            corner_uv=self.corner_uv,
         )
         # (model_path stays None: a model is of one shape.) The fitted region comes from the
         # generic head, not the person's shape.
@@ -259,6 +266,26 @@ class TemplateLevel:
         if self.level == 0:
             return t.regions[name]
         return self._once(("region", name), lambda: self._refine_mask(t.regions[name]))
+
+    @property
+    def corner_uv(self) -> np.ndarray | None:
+        """(F,3,2) texture coordinates per corner of this level's faces, or None when the
+        template has none. The UV layout is refined as a mesh of its own (split at the seams),
+        whose refined faces are this level's faces corner for corner, so each refined corner
+        takes the linear midpoint of its parent's coordinates."""
+        t = self.template
+        if t.corner_uv is None:
+            return None
+        if self.level == 0:
+            return t.corner_uv
+
+        def make():
+            uv, ids = np.unique(t.corner_uv.reshape(-1, 2), axis=0, return_inverse=True)
+            layout = core.LoopSubdivision(len(uv), ids.reshape(-1, 3).astype(np.int32), self.level)
+            refined = np.asarray(layout.refine_linear(uv))
+            return refined[np.asarray(layout.refined_faces)]
+
+        return self._once("corner_uv", make)
 
     def _refine_mask(self, mask: np.ndarray) -> np.ndarray:
         refined = self.subdivision.refine_linear(mask.astype(np.float64)[:, None])[:, 0]
@@ -481,4 +508,30 @@ def template_from_dict(doc: dict, folder: Path, path: Path | None = None) -> Tem
         doc.get("mirror"),
         region_info,
         None if model is None else folder / model,
+        mesh.corner_uv,
     )
+
+
+def head_corner_uv(template: Template | str | None, faces: np.ndarray) -> np.ndarray | None:
+    """(F,3,2) texture coordinates for a head on `template`'s mesh (a Template, or the name a
+    head's file records) at whichever level its `faces` are (level L has 4**L times the
+    template's triangles), or None when the template is unknown, has no UV layout, or the faces
+    are not the template's."""
+    if not isinstance(template, Template):
+        try:
+            template = load_template(template) if template else None
+        except InputError:
+            return None
+        if template is None:
+            return None
+    faces = np.asarray(faces)
+    if template.corner_uv is None or faces.ndim != 2 or len(faces) % len(template.faces):
+        return None
+    ratio = len(faces) // len(template.faces)
+    level = {4**k: k for k in range(MAX_LEVEL + 1)}.get(ratio)
+    if level is None:
+        return None
+    at = template.at(level)
+    if not np.array_equal(at.faces, faces):
+        return None
+    return at.corner_uv

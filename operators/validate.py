@@ -60,6 +60,15 @@ def triangles(name: str, value, num_vertices: int) -> np.ndarray:
     return np.ascontiguousarray(a, np.int32)
 
 
+def corner_uv(name: str, value, num_faces: int) -> np.ndarray:
+    """(F,3,2) finite float64 texture coordinates, one per corner of each of `num_faces` faces."""
+    a = _array(name, value, np.float64)
+    if a.shape != (num_faces, 3, 2):
+        raise InputError(f"`{name}` should have shape ({num_faces},3,2), shape is {a.shape}")
+    _finite(name, a)
+    return a
+
+
 def vector(name: str, value, length: int, *, nonnegative: bool = False) -> np.ndarray:
     """(length,) finite float64."""
     a = _array(name, value, np.float64)
