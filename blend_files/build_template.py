@@ -8,7 +8,8 @@ The template is the ICT skin: vertices 0-11247 in ICT order, in millimetres (ICT
 face toward +Z. Faces that touch any other part of the ICT head (mouth socket, eyes, teeth) are
 dropped. The mesh keeps ICT's quads and its UV layout (two UDIM tiles: the face, then the back of
 the head and the neck); Mimic triangulates on loading. Landmarks: the 68 iBUG points by vertex id
-(ibug68_00..ibug68_67, as in the shared scans' landmark files) and 60 more feature points (template_anatomy.py); landmark sets ibug68, registration13 and full128; regions; and the
+(ibug68_00..ibug68_67, as in the shared scans' landmark files) and 60 more feature points
+(template_anatomy.py); landmark sets ibug68, registration13 and full128; regions; and the
 left/right mirror map. build_model.py writes its morphable model (model.npz); then
 build_generic_head.py makes the .blend from it.
 """
