@@ -18,6 +18,7 @@ classes = (
     expression_ops.MIMIC_OT_clone_expression,
     expression_ops.MIMIC_OT_exchange_expressions,
     expression_ops.MIMIC_OT_add_arkit_keys,
+    expression_ops.MIMIC_OT_transfer_to_character,
     analysis_ops.MIMIC_OT_analyse_expression,
     analysis_ops.MIMIC_OT_motion_arrows,
     database_ops.MIMIC_OT_run_batch,

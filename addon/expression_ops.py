@@ -209,11 +209,10 @@ class MIMIC_OT_add_expression_key(bpy.types.Operator):
 
 
 class MIMIC_OT_clone_expression(bpy.types.Operator, _CloneSettings):
-    intensity: intensity_property()
-
     """Put the active shape key of the selected person's head onto the active head (another
     person's fitted neutral) as a new shape key "<expression> from <person>\" """
 
+    intensity: intensity_property()
     bl_idname = "mimic.clone_expression"
     bl_label = "Clone Expression"
     bl_options = {"REGISTER", "UNDO"}
@@ -401,3 +400,107 @@ class MIMIC_OT_add_arkit_keys(bpy.types.Operator):
             + (f" ({', '.join(missing)} has no shape in {template.name})" if missing else ""),
         )
         return {"FINISHED"}
+
+
+class MIMIC_OT_transfer_to_character(bpy.types.Operator):
+    """Carry the shape keys of the selected fitted head onto the active character mesh, whatever
+    its topology: each vertex of the character follows the point of the fit nearest to it"""
+
+    bl_idname = "mimic.transfer_to_character"
+    bl_label = "Transfer to Character"
+    bl_options = {"REGISTER", "UNDO"}
+
+    only_active: bpy.props.BoolProperty(
+        name="Only the active key",
+        default=False,
+        description="Transfer the fitted head's active shape key only (else all of its keys)",
+    )
+    reach: bpy.props.FloatProperty(
+        name="Reach",
+        default=2.0,
+        min=0.1,
+        max=50.0,
+        description="How far from the fitted head a character vertex may lie, in mm, and still "
+        "follow it fully; the following fades out by twice this distance",
+    )
+
+    @classmethod
+    def poll(cls, context):
+        character = context.active_object
+        heads = [o for o in shape_keys.head_objects(context)[1:] if o.get(TEMPLATE)]
+        if character is None or character.type != "MESH" or character.get(TEMPLATE):
+            cls.poll_message_set(
+                "Make the character mesh active and select the template fitted to it"
+            )
+            return False
+        if len(heads) != 1:
+            cls.poll_message_set("Select one fitted head: the template fitted to this character")
+            return False
+        return True
+
+    def execute(self, context):
+        from .operators.character import CharacterBinding
+
+        character = context.active_object
+        (head,) = [o for o in shape_keys.head_objects(context)[1:] if o.get(TEMPLATE)]
+        try:
+            keys = _keys_to_transfer(head, self.only_active)
+            mm = shape_keys.mm_per_unit(head) or 1.0
+            basis = shape_keys.neutral_vertices(head)
+            target = shape_keys.neutral_vertices(character)
+            to_character = np.array(character.matrix_world.inverted() @ head.matrix_world)
+            head_rest = (basis @ to_character[:3, :3].T + to_character[:3, 3]) * mm
+            with WindowProgress(context, len(keys) + 1) as progress:
+                binding = CharacterBinding(
+                    head_rest, _triangles(head), target * mm, reach_mm=self.reach
+                )
+                progress.step()
+                writer = shape_keys.KeyWriter()
+                for name in keys:
+                    shape, relative = shape_keys.key_vertices(head, name)
+                    offsets = (shape - relative) @ to_character[:3, :3].T
+                    moved = target + binding.offsets(offsets)
+                    block = head.data.shape_keys.key_blocks[name]
+                    writer.add(
+                        character,
+                        name,
+                        moved,
+                        {"kind": "character", "from": head.name, "key": name},
+                        slider_max=block.slider_max,
+                    )
+                    progress.step()
+                writer.commit()
+        except _ERRORS as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self.report(
+            {"INFO"},
+            f"Transferred {len(keys)} shape key{'s' if len(keys) != 1 else ''} from {head.name} "
+            f"to {character.name}: {int(binding.moving.sum()):,} of its {len(target):,} vertices "
+            "follow the fit",
+        )
+        return {"FINISHED"}
+
+
+TEMPLATE = shape_keys.TEMPLATE_PROPERTY
+
+
+def _triangles(obj) -> np.ndarray:
+    from .blender_mesh import mesh_arrays
+
+    return mesh_arrays(obj)[1]
+
+
+def _keys_to_transfer(head, only_active: bool) -> list:
+    """The head's shape keys to carry over (never its basis); InputError when there are none."""
+    key = head.data.shape_keys
+    blocks = [] if key is None else [b for b in key.key_blocks if b != key.reference_key]
+    if only_active:
+        active = shape_keys.active_key_name(head)
+        blocks = [b for b in blocks if b.name == active]
+    if not blocks:
+        raise InputError(
+            f"{head.name} has no {'active ' if only_active else ''}shape key to transfer: clone "
+            "an expression onto it first (Clone Expression, with it active)"
+        )
+    return [b.name for b in blocks]

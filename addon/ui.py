@@ -186,6 +186,10 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
         op = layout.operator("mimic.exchange_expressions", icon="FILE_REFRESH")
         op.method = settings.clone_method
         layout.operator("mimic.add_arkit_keys", icon="SHAPEKEY_DATA")
+        col = layout.column(align=True)
+        col.operator("mimic.transfer_to_character", icon="ARMATURE_DATA")
+        col.label(text="Active: your character")
+        col.label(text="Selected: its fit")
         if len(heads) == 2 and shape_keys.active_key_name(heads[1]) is None:
             layout.label(text="Clone takes the selected head's active shape key", icon="INFO")
 
