@@ -467,11 +467,6 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
             heads = []
             for path in paths:
                 mesh = read_mesh(path)
-                v = (
-                    blender_mesh.y_up_to_z_up(mesh.vertices)
-                    if self.axes == "Y_UP"
-                    else mesh.vertices
-                )
                 name = path.name.split(".")[0]
                 # Who and what: as the file records it (./mimic fit writes both), else its name.
                 person, expression = person_and_expression(
@@ -479,45 +474,114 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
                 )
                 if len(path.parent.name) and path.parent.name == mesh.meta.get("person"):
                     name = f"{path.parent.name}_{name}"  # a batch's heads/PERSON/EXPRESSION.ply
-                heads.append(
-                    (
-                        name,
-                        v,
-                        mesh.faces,
-                        mesh.meta.get("template"),
-                        mesh.meta.get("mm_per_unit"),
-                        person or name,
-                        expression or shape_keys.NEUTRAL,
-                    )
-                )
+                person, expression = person or name, expression or shape_keys.NEUTRAL
+                v, matrix, placed = self._placement(context, mesh, person, expression, name)
+                heads.append((name, v, mesh, person, expression, matrix, placed))
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        # People side by side, after any already in the scene; a person's heads on one spot, so
+        # that their expressions compare with their neutral through the world.
+        spots = _person_spots(context)
         made = []
         try:
-            for name, v, faces, template, mm_per_unit, person, expression in heads:
+            for name, v, mesh, person, expression, matrix, placed in heads:
+                template = mesh.meta.get("template")
                 obj = blender_mesh.new_mesh_object(
-                    name, v, faces, collection, corner_uv=head_corner_uv(template, faces)
+                    name,
+                    v,
+                    mesh.faces,
+                    collection,
+                    matrix,
+                    corner_uv=head_corner_uv(template, mesh.faces),
                 )
                 made.append(obj)
+                if not placed:
+                    if person not in spots:
+                        spots[person] = _next_spot(spots, float(np.ptp(v[:, 0])))
+                    obj.location = spots[person]
                 obj[shape_keys.PERSON_PROPERTY] = person
                 obj[shape_keys.EXPRESSION_PROPERTY] = expression
                 if template:
                     obj[shape_keys.TEMPLATE_PROPERTY] = template
-                if mm_per_unit:
-                    obj["mimic_mm_per_unit"] = float(mm_per_unit)
+                if mesh.meta.get("mm_per_unit"):
+                    obj["mimic_mm_per_unit"] = float(mesh.meta["mm_per_unit"])
         except _ERRORS as e:
             for obj in made:
                 blender_mesh.remove_object(obj)
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
         blender_mesh.select_only(context, made[-1], *made[:-1])
+        on_scans = [h[0] for h in heads if h[6]]
         self.report(
             {"INFO"},
             f"Imported {len(made)} head{'s' if len(made) != 1 else ''}: "
-            + ", ".join(o.name for o in made),
+            + ", ".join(o.name for o in made)
+            + (
+                f" ({', '.join(on_scans)} over {'its' if len(on_scans) == 1 else 'their'} scan)"
+                if on_scans
+                else ""
+            ),
         )
         return {"FINISHED"}
+
+    def _placement(self, context, mesh, person, expression, name):
+        """(vertices, matrix_world, on its scan): a head written over its scan (frame "scan")
+        lies over that scan when the scene has it (by the scan's name), in whichever of the two
+        axis conventions puts it there; otherwise it is turned Y up to Z up as asked."""
+        as_asked = (
+            blender_mesh.y_up_to_z_up(mesh.vertices) if self.axes == "Y_UP" else mesh.vertices
+        )
+        scan = None
+        if mesh.meta.get("frame") == "scan":
+            for candidate in (f"{person}_{expression}", name):
+                obj = context.scene.objects.get(candidate)
+                if (
+                    obj is not None
+                    and obj.type == "MESH"
+                    and not obj.get(shape_keys.TEMPLATE_PROPERTY)
+                ):
+                    scan = obj
+                    break
+        if scan is None:
+            return as_asked, None, False
+        scan_v = blender_mesh.coordinates(scan.data.vertices)
+        centre = (scan_v.min(axis=0) + scan_v.max(axis=0)) / 2
+        size = float(np.linalg.norm(np.ptp(scan_v, axis=0))) or 1.0
+
+        def miss(v):
+            return float(np.linalg.norm((v.min(axis=0) + v.max(axis=0)) / 2 - centre)) / size
+
+        options = [mesh.vertices, blender_mesh.y_up_to_z_up(mesh.vertices)]
+        best = min(options, key=miss)
+        if miss(best) > 0.25:
+            return as_asked, None, False  # not this scan's head, whatever its name
+        return best, scan.matrix_world.copy(), True
+
+
+#: People laid out side by side: the gap between two, in head widths.
+_PEOPLE_SPACING = 1.3
+
+
+def _person_spots(context) -> dict:
+    """Where each person's heads already stand in the scene: person -> location."""
+    spots = {}
+    for obj in context.scene.objects:
+        if (
+            obj.type == "MESH"
+            and obj.get(shape_keys.TEMPLATE_PROPERTY)
+            and obj.get(shape_keys.PERSON_PROPERTY)
+        ):
+            spots.setdefault(obj[shape_keys.PERSON_PROPERTY], tuple(obj.location))
+    return spots
+
+
+def _next_spot(spots: dict, width: float) -> tuple:
+    """A location beside every person already placed, one head width apart."""
+    if not spots:
+        return (0.0, 0.0, 0.0)
+    x = max(s[0] for s in spots.values()) + _PEOPLE_SPACING * (width or 1.0)
+    return (x, 0.0, 0.0)
 
 
 #: The generic head is stored in Blender's metres: the template's millimetres times this.

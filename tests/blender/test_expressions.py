@@ -71,6 +71,33 @@ def test_import_keeps_the_heads_and_their_template(head_files):
     assert bpy.context.view_layer.objects.active == e
 
 
+def test_imported_people_stand_side_by_side_and_heads_over_their_scans(head_files):
+    from mathutils import Matrix
+
+    s1, s1_smile, s2 = _import(head_files, "S1_neutral", "S1_big_smile", "S2_neutral")
+    # A person's heads on one spot; the next person beside them, not overlapping.
+    assert tuple(s1.location) == tuple(s1_smile.location) == (0.0, 0.0, 0.0)
+    s1_right = mesh_vertices(s1)[:, 0].max() + s1.location.x
+    s2_left = mesh_vertices(s2)[:, 0].min() + s2.location.x
+    assert s2_left > s1_right
+    (s2_smile,) = _import(head_files, "S2_small_smile")
+    assert tuple(s2_smile.location) == tuple(s2.location)
+    # With the scan in the scene (as Blender's PLY importer leaves it, moved and turned), a head
+    # written over its scan lands on it.
+    for o in (s1, s1_smile, s2, s2_smile):
+        bpy.data.objects.remove(o)
+    matrix = Matrix.Translation((10.0, -5.0, 2.0)) @ Matrix.Rotation(0.5, 4, "X")
+    scan = scan_object("S1_neutral", matrix=matrix)
+    bpy.ops.mimic.import_head(directory=str(head_files), files=[{"name": "S1_neutral.ply"}])
+    head = bpy.data.objects["S1_neutral.001"]
+    assert np.allclose(np.array(head.matrix_world), np.array(scan.matrix_world))
+    from mimic.operators import read_mesh
+
+    expected = read_mesh(head_files / "S1_neutral.ply").vertices
+    assert np.abs(mesh_vertices(head) - expected).max() < 1e-4
+    assert head["mimic_person"] == "S1" and head.data.uv_layers
+
+
 def test_shape_key_clone_matches_the_command_line_and_survives_a_reload(head_files, tmp_path):
     from mimic.operators import cli, motion_vectors, read_mesh
 
