@@ -1,8 +1,6 @@
 """Bake Scan Colour: the scan's vertex colours or texture baked onto a fitted head's UV map, as
 an image in a material of the head's own (operators/bake.py computes it)."""
 
-import json
-
 import bpy
 import numpy as np
 
@@ -36,12 +34,8 @@ def _scan_of(context, head):
         )
     if others:
         return others[0]
-    try:
-        name = json.loads(head.get("mimic_fit", "{}")).get("scan")
-    except (TypeError, ValueError):
-        name = None
-    scan = context.scene.objects.get(name) if name else None
-    if scan is None or scan.type != "MESH":
+    scan = shape_keys.fitted_scan(context, head)
+    if scan is None:
         raise InputError(
             f"which scan {head.name} shows is not known: select the scan as well "
             "(the head active)"
@@ -52,29 +46,6 @@ def _scan_of(context, head):
 def _linear_to_srgb(c: np.ndarray) -> np.ndarray:
     c = np.clip(c, 0.0, 1.0)
     return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
-
-
-def _vertex_colours(scan):
-    """(N,3) sRGB in [0, 1] per vertex from the scan's colour attribute (a corner attribute is
-    averaged over each vertex's corners), or None."""
-    me = scan.data
-    attrs = me.color_attributes
-    if not len(attrs):
-        return None
-    attr = attrs.active_color if attrs.active_color is not None else attrs[0]
-    values = np.empty(len(attr.data) * 4, np.float32)
-    attr.data.foreach_get("color_srgb", values)
-    values = values.reshape(-1, 4)[:, :3].astype(np.float64)
-    if attr.domain == "POINT":
-        return values
-    if attr.domain != "CORNER":
-        return None
-    corners = np.empty(len(me.loops), np.int32)
-    me.loops.foreach_get("vertex_index", corners)
-    total = np.zeros((len(me.vertices), 3))
-    np.add.at(total, corners, values)
-    count = np.bincount(corners, minlength=len(me.vertices))[:, None]
-    return total / np.maximum(count, 1)
 
 
 def _texture(scan):
@@ -103,9 +74,8 @@ def _texture(scan):
     return _linear_to_srgb(rgb) if image.is_float else rgb
 
 
-def _material(head, image, tiles):
-    """A material of the head's own that shows `image` through its UV map, whose `tiles` (UDIM
-    tiles across and up) the image holds side by side."""
+def _material(head, image):
+    """A material of the head's own that shows `image` through its UV map."""
     mat = bpy.data.materials.new(f"{head.name} skin")
     mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
@@ -118,15 +88,8 @@ def _material(head, image, tiles):
     links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
     uv = nodes.new("ShaderNodeUVMap")
     uv.uv_map = blender_mesh.UV_MAP
-    uv.location = (x - 720, y)
-    if tiles == (1, 1):
-        links.new(uv.outputs["UV"], tex.inputs["Vector"])
-    else:
-        mapping = nodes.new("ShaderNodeMapping")
-        mapping.location = (x - 520, y)
-        mapping.inputs["Scale"].default_value = (1 / tiles[0], 1 / tiles[1], 1.0)
-        links.new(uv.outputs["UV"], mapping.inputs["Vector"])
-        links.new(mapping.outputs["Vector"], tex.inputs["Vector"])
+    uv.location = (x - 520, y)
+    links.new(uv.outputs["UV"], tex.inputs["Vector"])
     return mat
 
 
@@ -168,7 +131,7 @@ class MIMIC_OT_bake_scan_colour(bpy.types.Operator):
         head = context.active_object
         try:
             scan = _scan_of(context, head)
-            colours = _vertex_colours(scan)
+            colours = blender_mesh.vertex_colours(scan)
             texture = None if colours is not None else _texture(scan)
             if colours is None and texture is None:
                 raise InputError(
@@ -187,6 +150,7 @@ class MIMIC_OT_bake_scan_colour(bpy.types.Operator):
             mm = shape_keys.mm_per_unit(head) or 1.0
             head_v = shape_keys.world_vertices_in(scan, head, shape_keys.neutral_vertices(head))
             size = int(self.size)
+            tiles = tuple(int(t) for t in head.get(blender_mesh.UV_TILES_PROPERTY, (1, 1)))
             with WindowProgress(context) as progress:
                 baked = bake_scan_colour(
                     head_v * mm,
@@ -198,6 +162,7 @@ class MIMIC_OT_bake_scan_colour(bpy.types.Operator):
                     texture=texture,
                     scan_corner_uv=scan_uv,
                     size=size,
+                    tiles=tiles,
                     max_distance_mm=self.max_distance,
                     progress=progress,
                 )
@@ -218,7 +183,7 @@ class MIMIC_OT_bake_scan_colour(bpy.types.Operator):
         image = bpy.data.images.new(name, width, height, alpha=False)
         image.pixels.foreach_set(baked.pixels.ravel())
         image.pack()
-        mat = _material(head, image, baked.tiles)
+        mat = _material(head, image)
         if head.data.materials:
             head.data.materials[0] = mat
         else:

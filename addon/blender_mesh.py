@@ -58,7 +58,9 @@ def new_mesh_object(
     corner_uv=None,
 ):
     """A new object with a new triangle mesh, linked to `collection`, with `corner_uv` (F,3,2)
-    as its UV map when given. Nothing is left behind if this fails."""
+    as its UV map when given: a layout over several UDIM tiles is packed into the unit square,
+    tiles side by side, and the object records the tiles (across, up) in UV_TILES_PROPERTY, for
+    the image a bake makes. Nothing is left behind if this fails."""
     me = bpy.data.meshes.new(name)
     obj = None
     try:
@@ -70,13 +72,19 @@ def new_mesh_object(
         me.polygons.add(len(faces))
         me.polygons.foreach_set("loop_start", np.arange(0, faces.size, 3, dtype=np.int32))
         me.polygons.foreach_set("loop_total", np.full(len(faces), 3, np.int32))
+        tiles = None
         if corner_uv is not None:
+            from .operators.bake import pack_tiles
+
+            packed, tiles = pack_tiles(np.asarray(corner_uv, np.float64))
             layer = me.uv_layers.new(name=UV_MAP)
-            layer.data.foreach_set("uv", np.ascontiguousarray(corner_uv, np.float32).ravel())
+            layer.data.foreach_set("uv", np.ascontiguousarray(packed, np.float32).ravel())
         me.update(calc_edges=True)
         if me.validate(verbose=False):
             raise InputError(f"the mesh for {name!r} had invalid geometry")
         obj = bpy.data.objects.new(name, me)
+        if tiles is not None:
+            obj[UV_TILES_PROPERTY] = list(tiles)
         if matrix_world is not None:
             obj.matrix_world = matrix_world
         collection.objects.link(obj)
@@ -90,6 +98,8 @@ def new_mesh_object(
 
 #: The UV map of a head on a template that has a UV layout.
 UV_MAP = "UVMap"
+#: The UDIM tiles (across, up) that a head's UV map packs side by side.
+UV_TILES_PROPERTY = "mimic_uv_tiles"
 
 
 def corner_uv(obj):
@@ -104,6 +114,30 @@ def corner_uv(obj):
     uv = np.empty(len(me.loops) * 2, np.float32)
     me.uv_layers.active.data.foreach_get("uv", uv)
     return uv.reshape(-1, 2)[loops].reshape(-1, 3, 2).astype(np.float64)
+
+
+def vertex_colours(obj):
+    """(N,3) sRGB in [0, 1] per vertex from the mesh's colour attribute (its active one; a
+    corner attribute, as Blender 3.4's PLY importer makes, is averaged over each vertex's
+    corners), or None when it has none."""
+    me = obj.data
+    attrs = me.color_attributes
+    if not len(attrs):
+        return None
+    attr = attrs.active_color if attrs.active_color is not None else attrs[0]
+    if attr.domain not in ("POINT", "CORNER"):
+        return None
+    values = np.empty(len(attr.data) * 4, np.float32)
+    attr.data.foreach_get("color_srgb", values)
+    values = values.reshape(-1, 4)[:, :3].astype(np.float64)
+    if attr.domain == "POINT":
+        return values
+    corners = np.empty(len(me.loops), np.int32)
+    me.loops.foreach_get("vertex_index", corners)
+    total = np.zeros((len(me.vertices), 3))
+    np.add.at(total, corners, values)
+    count = np.bincount(corners, minlength=len(me.vertices))[:, None]
+    return total / np.maximum(count, 1)
 
 
 def remove_object(obj) -> None:

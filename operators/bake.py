@@ -10,8 +10,10 @@ the texels around every island are padded with their neighbours' colours so that
 not bleed the fill across the UV seams.
 
 A layout over several UV tiles (UDIM: the ICT head's face is in [0, 1) x [0, 1) and the back of
-its head and neck in [1, 2) x [0, 1)) is baked into one image that holds the tiles side by side,
-each `size` texels on a side; a material reads it with the UVs scaled by 1 / tiles.
+its head and neck in [1, 2) x [0, 1)) is packed into the unit square first (`pack_tiles`: the
+coordinates divided by the number of tiles across and up), which is how the add-on gives heads
+their UV map, so that every tool reads it without a mapping; the image then holds the tiles side
+by side, each `size` texels on a side.
 
 All colours stay as the files hold them (sRGB-encoded values in [0, 1]).
 """
@@ -60,6 +62,13 @@ def uv_tiles(corner_uv: np.ndarray) -> tuple:
         )
     hi = np.ceil(corner_uv.reshape(-1, 2).max(axis=0) - 1e-9).astype(int)
     return int(max(hi[0], 1)), int(max(hi[1], 1))
+
+
+def pack_tiles(corner_uv: np.ndarray) -> tuple:
+    """(the layout packed into the unit square, its tiles (across, up)): a UDIM layout's tiles
+    side by side, as one image holds them."""
+    tiles = uv_tiles(corner_uv)
+    return corner_uv / np.array(tiles, np.float64), tiles
 
 
 def rasterize(corner_uv: np.ndarray, width: int, height: int | None = None, chunk=4_000_000):
@@ -151,11 +160,14 @@ def bake_scan_colour(
     texture=None,
     scan_corner_uv=None,
     size: int = 1024,
+    tiles: tuple = (1, 1),
     max_distance_mm: float = 3.0,
     padding: int = 4,
     progress=None,
 ) -> BakedTexture:
-    """Bakes a scan's colour onto the head's UV layout (see the module's docstring).
+    """Bakes a scan's colour onto the head's UV layout `corner_uv` (F,3,2) in the unit square,
+    an image `tiles` (across, up) UV tiles of `size` texels (see pack_tiles and the module's
+    docstring).
 
     The head and the scan are in one frame and in millimetres. The scan's colour is either
     `vertex_colours` (N,3) or (N,4) in [0, 1], one per scan vertex, or `texture` (H,W,3|4) in
@@ -200,9 +212,11 @@ def bake_scan_colour(
             progress(stage, fraction)
 
     step("laying out the texels", 0.0)
-    tiles = uv_tiles(corner_uv)
+    tiles = tuple(int(t) for t in tiles)
+    if len(tiles) != 2 or min(tiles) < 1 or max(tiles) > 10:
+        raise InputError(f"tiles should be (across, up), each 1 to 10; got {tiles}")
     width, height = size * tiles[0], size * tiles[1]
-    ids, tri, bary = rasterize(corner_uv / np.array(tiles, float), width, height)
+    ids, tri, bary = rasterize(corner_uv, width, height)
     points = np.einsum("tk,tkd->td", bary, head_vertices[head_faces[tri]])
     step("finding the scan", 0.3)
     hits = core.TriangleBvh(scan_vertices, scan_faces).closest_points(points)

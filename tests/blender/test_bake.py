@@ -60,8 +60,9 @@ def test_a_coloured_scan_bakes_onto_its_head_s_uv_map(o1_scan):
     tex = next(n for n in nodes if n.type == "TEX_IMAGE")
     assert tex.image == image
     assert tex.outputs["Color"].links[0].to_socket.name == "Base Color"
-    mapping = next(n for n in nodes if n.type == "MAPPING")
-    assert tuple(mapping.inputs["Scale"].default_value)[:2] == pytest.approx((0.5, 1.0))
+    # The UV map packs the template's two UDIM tiles side by side, as the image holds them.
+    assert tuple(head["mimic_uv_tiles"]) == (2, 1)
+    assert tex.inputs["Vector"].links[0].from_node.type == "UVMAP"
     # At each vertex's texel, the colour of the scan point at that vertex.
     pixels = np.empty(1024 * 512 * 4, np.float32)
     image.pixels.foreach_get(pixels)
@@ -152,3 +153,42 @@ def test_what_cannot_be_baked_is_refused_and_the_scene_is_kept(o1_scan):
     # A mesh that is not a head is greyed, saying why.
     bpy.context.view_layer.objects.active = plain
     assert not bpy.ops.mimic.bake_scan_colour.poll()
+
+
+def test_an_expression_fitted_from_its_neutral_follows_the_skin_by_its_colour(tmp_path):
+    """O1's coloured scans imported by Blender's importer: the big smile fitted from the fitted
+    neutral follows the skin by the colour of both scans, as the pipeline's fit with the
+    neutral's scan does."""
+    from mimic import blender_mesh
+    from mimic.operators import FitOptions, fit, read_landmarks, read_mesh
+
+    paths = {}
+    for name in ("O1_neutral", "O1_big_smile"):
+        paths[name] = tmp_path / f"{name}.ply"
+        paths[name].write_bytes(lzma.decompress((PEOPLE / f"{name}.ply.xz").read_bytes()))
+    neutral_scan = _import_ply(paths["O1_neutral"])
+    settings = bpy.context.scene.mimic
+    settings.landmark_source = "FILE"
+    settings.landmarks_path = str(PEOPLE / "O1_neutral_landmarks.json")
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    neutral = bpy.data.objects[f"{neutral_scan.name} fitted"]
+    smile_scan = _import_ply(paths["O1_big_smile"])
+    settings.landmarks_path = str(PEOPLE / "O1_big_smile_landmarks.json")
+    settings.neutral_object = neutral
+    assert bpy.ops.mimic.fit_template() == {"FINISHED"}
+    smile = bpy.data.objects[f"{smile_scan.name} fitted"]
+    info = json.loads(smile["mimic_fit"])
+    assert info["colour_from"] == neutral_scan.name
+    assert info["tracks"]["followed"] > 2000
+    # The pipeline's fit of the same scans, the neutral's scan given.
+    expected = fit(
+        read_mesh(PEOPLE / "O1_big_smile.ply.xz"),
+        read_landmarks(PEOPLE / "O1_big_smile_landmarks.json"),
+        options=FitOptions(
+            neutral=blender_mesh.coordinates(neutral.data.vertices),
+            neutral_scan=read_mesh(PEOPLE / "O1_neutral.ply.xz"),
+        ),
+    )
+    assert len(expected.tracks.vertices) == pytest.approx(info["tracks"]["followed"], rel=0.02)
+    got = blender_mesh.coordinates(smile.data.vertices)
+    assert np.median(np.linalg.norm(got - expected.vertices_in("scan"), axis=1)) < 0.01

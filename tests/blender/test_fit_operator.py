@@ -34,6 +34,13 @@ def test_fit_creates_the_head_over_the_scan(mimic_addon):
     mesh = ops.read_mesh(SCANS / "S2_neutral.ply.xz")
     expected = ops.fit(mesh, ops.read_landmarks(landmarks_path("S2_neutral"))).vertices_in("scan")
     assert np.abs(mesh_vertices(fitted) - expected).max() < 1e-4
+    # The template's UV layout, its two UDIM tiles packed side by side.
+    from mimic.blender_mesh import corner_uv
+
+    uv = corner_uv(fitted)
+    t = ops.load_template()
+    assert np.abs(uv * [2, 1] - t.corner_uv).max() < 1e-6
+    assert tuple(fitted["mimic_uv_tiles"]) == (2, 1)
     info = json.loads(fitted["mimic_fit"])
     assert info["landmark_axes"] == "AS_IS" and info["outliers"] == []
     assert info["quality"]["flipped_triangles"] == 0

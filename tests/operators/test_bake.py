@@ -8,7 +8,7 @@ from conftest import OFF_SPAN
 
 from mimic.operators import Mesh, load_template, read_mesh, write_mesh
 from mimic.operators._native import core
-from mimic.operators.bake import bake_scan_colour, rasterize, uv_tiles
+from mimic.operators.bake import bake_scan_colour, pack_tiles, rasterize, uv_tiles
 from mimic.operators.errors import InputError
 from mimic.operators.template import head_corner_uv
 
@@ -165,14 +165,18 @@ def test_a_coloured_scan_bakes_onto_its_person_s_true_head():
     truth = np.load(OFF_SPAN / "O1_neutral_truth.npz")
     scan = read_mesh(OFF_SPAN / "O1_neutral.ply.xz")
     head = truth["skin"]
+    packed, tiles = pack_tiles(t.corner_uv)
+    assert tiles == (2, 1) and packed.max() <= 1.0
+    assert np.allclose(packed[:, :, 0] * 2, t.corner_uv[:, :, 0])
     b = bake_scan_colour(
         head,
         t.faces,
-        t.corner_uv,
+        packed,
         scan.vertices,
         scan.faces,
         vertex_colours=scan.colours / 255.0,
         size=1024,
+        tiles=tiles,
     )
     assert b.tiles == (2, 1) and b.pixels.shape == (1024, 2048, 4)
     # The scanner saw most of the face (the first tile) and little of the back of the head.
@@ -193,11 +197,12 @@ def test_a_coloured_scan_bakes_onto_its_person_s_true_head():
     moved = bake_scan_colour(
         head + [50.0, 50.0, 50.0],
         t.faces,
-        t.corner_uv,
+        packed,
         scan.vertices,
         scan.faces,
         vertex_colours=scan.colours / 255.0,
         size=256,
+        tiles=tiles,
     )
     assert moved.coverage < 0.05
 
