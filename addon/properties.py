@@ -119,6 +119,13 @@ class MimicSettings(bpy.types.PropertyGroup):
     placement_set: bpy.props.EnumProperty(
         name="Set", items=_landmark_set_items, description="The landmarks to place, in order"
     )
+    placement_mirror: bpy.props.BoolProperty(
+        name="Mirror",
+        default=False,
+        description="Each pick also places its partner across the face's midline (snapped to "
+        "the scan), once the picks fix the midline; M toggles it while placing. Faces are not "
+        "quite symmetric: check the mirrored points",
+    )
     neutral_object: bpy.props.PointerProperty(
         name="From neutral",
         type=bpy.types.Object,

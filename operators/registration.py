@@ -218,3 +218,48 @@ def register(
                 "the fit uses the measured scale"
             )
     return reg
+
+
+def mirrored_landmarks(scan_landmarks: Landmarks, template: Template) -> dict[str, np.ndarray]:
+    """Where the missing partners of the given landmarks lie on the scan, roughly: each landmark
+    reflected across the face's midline plane. The plane passes through the given midline
+    landmarks (nose, chin, ...), not through the registration's midline: a registration of one
+    side of a face alone shifts it toward that side. Its normal is the template's x axis carried
+    onto the scan by that registration, averaged with the midline landmarks' own plane where they
+    span one. {partner name: (3,) scan point}, empty
+    while the landmarks are too few or too flat to fix the plane, or none lies on the midline.
+    (A face is not exactly symmetric: snap the points to the scan and check them.)"""
+    partners = template.landmark_partners
+    missing = {
+        partners[n]: n
+        for n in scan_landmarks.names
+        if n in partners and partners[n] not in scan_landmarks.names
+    }
+    known = [n for n in scan_landmarks.names if n in template.landmark_names]
+    midline = [n for n in known if n not in partners]
+    if not missing or not midline or len(known) < MIN_LANDMARKS:
+        return {}
+    lm = scan_landmarks.subset(known)
+    if planarity(lm.positions) < MIN_DEPTH_RATIO:
+        return {}
+    try:
+        reg = register(lm, template, names=known, robust=False)
+    except InputError:
+        return {}
+    normal = np.asarray(reg.transform.rotation).T @ [1.0, 0.0, 0.0]
+    normal /= np.linalg.norm(normal)
+    on_midline = scan_landmarks.subset(midline).positions
+    centre = on_midline.mean(axis=0)
+    if len(midline) >= 3:
+        # The midline landmarks span the plane itself (nose to chin, bridge to tip): where they
+        # are spread in two directions, their plane and the registration's are two estimates of
+        # it with errors of their own, and their mean is better than either.
+        _, sv, vt = np.linalg.svd(on_midline - centre)
+        if sv[1] > 0.1 * sv[0]:
+            normal = normal + (vt[2] if vt[2] @ normal > 0 else -vt[2])
+            normal /= np.linalg.norm(normal)
+    out = {}
+    for partner, name in missing.items():
+        p = scan_landmarks.positions[scan_landmarks.names.index(name)]
+        out[partner] = p - 2.0 * float((p - centre) @ normal) * normal
+    return out

@@ -105,6 +105,24 @@ class Template:
     def num_vertices(self) -> int:
         return len(self.vertices)
 
+    @property
+    def landmark_partners(self) -> dict[str, str]:
+        """Each landmark's partner across the midline (by the mirror map of its vertices), for
+        the landmarks that have one; a landmark on the midline is its own and is left out."""
+        if self.mirror is None:
+            return {}
+        key = {
+            tuple(sorted(c.tolist())): n
+            for n, c, w in zip(self.landmark_names, self.landmark_corners, self.landmark_weights)
+            if np.all(w == [1.0, 0.0, 0.0])
+        }
+        partners = {}
+        for corners, name in key.items():
+            other = key.get(tuple(sorted(self.mirror[list(corners)].tolist())))
+            if other is not None and other != name:
+                partners[name] = other
+        return partners
+
     def landmark_positions(self, names=None, vertices=None) -> np.ndarray:
         """(L,3) positions of the named landmarks (all by default) on `vertices` (the template's
         own by default, or a deformed copy with the same topology)."""

@@ -141,3 +141,85 @@ def test_the_generic_head_comes_in_posed_and_sized_as_the_scan_beside_it():
     head = bpy.context.view_layer.objects.active
     size = np.array(head.dimensions)
     assert 0.5 < size.max() / max(scan.dimensions) < 2.0
+
+
+def _ray_at(point):
+    """A ray from in front of the face (the scan is Y up, facing +Z) straight back at `point`."""
+    return Vector((point[0], point[1], point[2] + 300.0)), Vector((0, 0, -1))
+
+
+def _halves(t):
+    """The ibug68 set as the midline, the subject's right side, then their partners."""
+    partners = t.landmark_partners
+    names = t.landmark_sets["ibug68"]
+    midline = [n for n in names if n not in partners]
+    right = [n for n in names if n in partners and n < partners[n]]
+    return midline, right, [partners[n] for n in right]
+
+
+def test_mirroring_places_each_pick_s_partner_and_skips_it():
+    import mimic
+    from mimic.placement import PlacementSession
+
+    scan = scan_object("S1_neutral")
+    t = mimic.operators.load_template()
+    truth = mimic.operators.read_landmarks(landmarks_path("S1_neutral"))
+    midline, right, left = _halves(t)
+    assert len(midline) == 10 and len(right) == len(left) == 29
+    names = midline + right + left
+    s = PlacementSession(scan, names, {}, t, mirror=True)
+    assert "M mirror on" in s.prompt()
+    missed = _place(s, truth, midline + right)
+    # Every partner of a pick was placed by mirroring and skipped: what is left to place are
+    # the partners of the points the rays missed.
+    assert len(missed) < 5
+    partners = t.landmark_partners
+    assert s.mirrored == {partners[n] for n in right if n not in missed}
+    assert s.current == next((partners[n] for n in right if n in missed), None)
+    marks = {o["mimic_landmark"]: np.array(o.location) for o in scan.children}
+    errors = [np.linalg.norm(marks[n] - truth.positions[truth.names.index(n)]) for n in s.mirrored]
+    assert np.median(errors) < 4.0  # a proposal, snapped to the scan: faces are not symmetric
+    # Going back and placing a mirrored point by hand makes it the artist's own.
+    s.index = len(names) - 1
+    assert s.current == left[-1] and left[-1] in s.mirrored
+    assert s.place(*_ray_at(truth.positions[truth.names.index(left[-1])]))
+    assert left[-1] not in s.mirrored
+    # The picture: the face from the front with the set on it, the next one in red.
+    s.index = names.index("ibug68_00")
+    pic = s.picture(190, 230)
+    placed = len(s.placed)
+    assert len(pic["placed"]) == placed and len(pic["to place"]) == 68 - placed
+    assert 0 <= pic["face"].min() and pic["face"][:, 0].max() <= 190.0 + 1e-9
+    # The subject's right (the jaw's first point) is on the viewer's left.
+    assert pic["current"][0] < 40.0
+    s.cancel()
+    assert not [o for o in scan.children if "mimic_landmark" in o]
+
+
+def test_mirroring_can_be_turned_on_halfway():
+    import mimic
+    from mimic.placement import PlacementSession
+
+    scan = scan_object("S1_neutral")
+    t = mimic.operators.load_template()
+    truth = mimic.operators.read_landmarks(landmarks_path("S1_neutral"))
+    midline, right, left = _halves(t)
+    s = PlacementSession(scan, midline + right + left, {}, t, mirror=False)
+    missed = _place(s, truth, midline + right)
+    assert s.current == left[0] and not s.mirrored
+    s.toggle_mirror()
+    partners = t.landmark_partners
+    assert s.mirror and s.mirrored == {partners[n] for n in right if n not in missed}
+    assert s.current == next((partners[n] for n in right if n in missed), None)
+
+
+def _place(session, truth, names) -> list:
+    """Clicks each landmark at its true position from the front; skips (and returns) those
+    whose ray misses the scan (a hole there)."""
+    missed = []
+    for n in names:
+        assert session.current == n
+        if not session.place(*_ray_at(truth.positions[truth.names.index(n)])):
+            session.skip()
+            missed.append(n)
+    return missed

@@ -106,3 +106,32 @@ def test_nan_landmarks_and_empty_scan(s1, template):
         Landmarks(["a", "b", "c"], [[0, 0, 0], [1, np.nan, 0], [0, 1, 0]])
     with pytest.raises(ValueError, match="`vertices` is empty"):
         Mesh(np.zeros((0, 3)), np.zeros((0, 3), int))
+
+
+def test_mirrored_landmarks_propose_the_other_side_of_each_shipped_face():
+    from conftest import SCANS
+
+    from mimic.operators import load_template, read_landmarks
+    from mimic.operators.registration import mirrored_landmarks
+
+    t = load_template()
+    partners = t.landmark_partners
+    assert partners["ibug68_36"] == "ibug68_45" and partners["ibug68_45"] == "ibug68_36"
+    assert "ibug68_30" not in partners  # the nose tip is on the midline
+    medians = []
+    for name in ("S1_neutral", "S2_big_smile", "S3_neutral"):
+        lm = read_landmarks(SCANS / f"{name}_landmarks.json")
+        known = [n for n in lm.names if n in t.landmark_names]
+        half = [n for n in known if n not in partners or n < partners[n]]
+        proposed = mirrored_landmarks(lm.subset(half), t)
+        assert set(proposed) == {partners[n] for n in half if n in partners}
+        errors = [np.linalg.norm(p - lm.positions[lm.names.index(n)]) for n, p in proposed.items()]
+        medians.append(np.median(errors))
+    # The faces are not symmetric, and the picks carry noise: a proposal, a few mm off.
+    assert max(medians) < 3.5
+    # Too few picks, picks in one plane, or none on the midline fix no plane: no proposal.
+    lm = read_landmarks(SCANS / "S1_neutral_landmarks.json")
+    assert mirrored_landmarks(lm.subset(["ibug68_30", "ibug68_36", "ibug68_39"]), t) == {}
+    assert mirrored_landmarks(lm.subset([f"ibug68_{k:02d}" for k in range(8)]), t) == {}
+    one_side = lm.subset(["ibug68_36", "ibug68_39", "ibug68_48", "ibug68_31", "ibug68_17"])
+    assert mirrored_landmarks(one_side, t) == {}
