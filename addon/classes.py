@@ -2,7 +2,17 @@
 
 import bpy
 
-from . import analysis_ops, bake_ops, database_ops, expression_ops, ops, properties, ui
+from . import (
+    analysis_ops,
+    bake_ops,
+    database_ops,
+    expression_ops,
+    guide,
+    ops,
+    presets,
+    properties,
+    ui,
+)
 
 classes = (
     properties.MimicSettings,
@@ -22,6 +32,9 @@ classes = (
     analysis_ops.MIMIC_OT_analyse_expression,
     analysis_ops.MIMIC_OT_motion_arrows,
     database_ops.MIMIC_OT_run_batch,
+    guide.MIMIC_OT_help,
+    presets.MIMIC_PT_fit_presets,
+    presets.MIMIC_OT_fit_preset_add,
     ui.VIEW3D_PT_mimic_landmarks,
     ui.VIEW3D_PT_mimic_fit,
     ui.VIEW3D_PT_mimic_expressions,
@@ -34,6 +47,7 @@ def register():
     for cls in classes:
         bpy.utils.register_class(cls)
     bpy.types.Scene.mimic = bpy.props.PointerProperty(type=properties.MimicSettings)
+    presets.install_shipped()
     # Who a head is and what it shows, stored in the object's "mimic_person" and
     # "mimic_expression" properties (set from the file or the fit, editable in the panel).
     bpy.types.Object.mimic_person = bpy.props.StringProperty(

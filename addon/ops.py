@@ -111,6 +111,12 @@ _NAVIGATION = {
 }
 
 
+def _colour_bytes(obj):
+    """The mesh's vertex colours as (N,3) uint8 sRGB, or None."""
+    rgb = blender_mesh.vertex_colours(obj)
+    return None if rgb is None else np.round(np.clip(rgb, 0, 1) * 255).astype(np.uint8)
+
+
 class FitCancelled(Exception):
     """Esc during a fit: nothing was made."""
 
@@ -132,6 +138,7 @@ class _FitJob:
             )
         self.scan_obj = scan_obj
         self.vertices, self.tris = blender_mesh.mesh_arrays(scan_obj)
+        self.colours = _colour_bytes(scan_obj)
         self.lm, self.axes = _scan_landmarks(settings, scan_obj, self.vertices)
         self.template = _template(context)
         neutral_obj = settings.neutral_object
@@ -150,6 +157,20 @@ class _FitJob:
                 scan_obj, neutral_obj, shape_keys.neutral_vertices(neutral_obj)
             )
         )
+        # Where the neutral's scan (named by its fit) and this one both have colour, the fit
+        # from the neutral follows the skin by it.
+        self.neutral_scan_obj, neutral_scan = None, None
+        if neutral_obj is not None and self.colours is not None:
+            self.neutral_scan_obj = shape_keys.fitted_scan(context, neutral_obj)
+            colours = (
+                _colour_bytes(self.neutral_scan_obj) if self.neutral_scan_obj is not None else None
+            )
+            if colours is not None:
+                v, f = blender_mesh.mesh_arrays(self.neutral_scan_obj)
+                v = shape_keys.world_vertices_in(scan_obj, self.neutral_scan_obj, v)
+                neutral_scan = Mesh(v, f, colours=colours)
+            else:
+                self.neutral_scan_obj = None
         names = [n for n in self.lm.names if n in self.template.landmark_names]
         if self.lm.names and not names:
             shown = ", ".join(repr(n) for n in self.lm.names[:3])
@@ -162,7 +183,11 @@ class _FitJob:
             wanted = set(self.template.landmark_sets.get(landmark_set, ()))
             names = [n for n in names if n in wanted]
         self.options = FitOptions(
-            method=method, subdivisions=subdivisions, landmarks_used=names, neutral=neutral
+            method=method,
+            subdivisions=subdivisions,
+            landmarks_used=names,
+            neutral=neutral,
+            neutral_scan=neutral_scan,
         )
         self.progress = (0.0, "starting")
         self.cancel = False
@@ -174,7 +199,7 @@ class _FitJob:
             raise FitCancelled()
 
     def compute(self):
-        scan = Mesh(self.vertices, self.tris)
+        scan = Mesh(self.vertices, self.tris, colours=self.colours)
         result = fit(scan, self.lm, self.template, self.options, self.report_progress)
         quality = measure(result) if result.scan_surface is not None else None
         # The verdict the command line gives (exit 3), from the same report.
@@ -341,8 +366,11 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
             "scale_mm_per_unit": reg.scale,
             "outliers": outliers,
             "from_neutral": neutral_obj.name if neutral_obj is not None else None,
+            "colour_from": job.neutral_scan_obj.name if job.neutral_scan_obj else None,
             "error_full_scale_mm": ERROR_FULL_SCALE_MM,
         }
+        if result.tracks is not None:
+            info["tracks"] = result.tracks.as_dict()
         if quality is not None:
             info["quality"] = quality.as_dict()
         if verdict is not None:
@@ -377,6 +405,11 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         )
         if outliers:
             msg += f"; left out mis-placed landmarks {', '.join(outliers)}"
+        if result.tracks is not None:
+            msg += (
+                f"; followed the skin by its colour from {job.neutral_scan_obj.name} at "
+                f"{len(result.tracks.vertices):,} vertices"
+            )
         strong = [f"{name} {weight:.2f}" for name, weight in found.items() if weight >= 0.2][:4]
         if strong:
             msg += f"; expressions found: {', '.join(strong)}"
@@ -741,7 +774,8 @@ class MIMIC_OT_export_landmarks(bpy.types.Operator, ExportHelper):
 
 class MIMIC_OT_place_landmarks(bpy.types.Operator):
     """Place the landmarks of a set on the active scan, one click each: the header names the next
-    one, and it is selected on the generic head if that is in the scene"""
+    one, a picture in the view's corner shows where it is on a face, and it is selected on the
+    generic head if that is in the scene"""
 
     bl_idname = "mimic.place_landmarks"
     bl_label = "Place Landmarks"
@@ -768,16 +802,24 @@ class MIMIC_OT_place_landmarks(bpy.types.Operator):
                 )
             names = template.landmark_sets[settings.placement_set]
             anatomy = {n: template.landmark_info.get(n, {}).get("anatomy", "") for n in names}
-            self.session = PlacementSession(context.active_object, names, anatomy)
+            self.session = PlacementSession(
+                context.active_object, names, anatomy, template, settings.placement_mirror
+            )
         except _ERRORS as e:
             self.report({"ERROR"}, str(e))
             return {"CANCELLED"}
+        from . import placement_picture
+
+        self._picture = bpy.types.SpaceView3D.draw_handler_add(
+            placement_picture.draw, (self.session,), "WINDOW", "POST_PIXEL"
+        )
         self._show(context)
         context.window_manager.modal_handler_add(self)
         return {"RUNNING_MODAL"}
 
     def _show(self, context):
         context.area.header_text_set(self.session.prompt())
+        context.area.tag_redraw()
         # Point at the next landmark on the generic head, when one is in the scene.
         name = self.session.current
         for o in context.scene.objects:
@@ -797,6 +839,9 @@ class MIMIC_OT_place_landmarks(bpy.types.Operator):
                 self.report({"WARNING"}, "the click missed the scan")
         elif event.type == "S" and event.value == "PRESS":
             s.skip()
+        elif event.type == "M" and event.value == "PRESS":
+            s.toggle_mirror()
+            context.scene.mimic.placement_mirror = s.mirror
         elif event.type == "BACK_SPACE" and event.value == "PRESS":
             s.back()
         elif event.type in {"RET", "NUMPAD_ENTER", "RIGHTMOUSE"} and event.value == "PRESS":
@@ -816,10 +861,15 @@ class MIMIC_OT_place_landmarks(bpy.types.Operator):
 
     def _finish(self, context, cancelled):
         context.area.header_text_set(None)
+        bpy.types.SpaceView3D.draw_handler_remove(self._picture, "WINDOW")
+        context.area.tag_redraw()
         if cancelled:
             self.session.cancel()
             return {"CANCELLED"}
+        mirrored = len(self.session.mirrored)
         self.report(
-            {"INFO"}, f"Placed {len(self.session.placed)} landmarks on " f"{self.session.scan.name}"
+            {"INFO"},
+            f"Placed {len(self.session.placed)} landmarks on {self.session.scan.name}"
+            + (f" ({mirrored} of them by mirroring: check them)" if mirrored else ""),
         )
         return {"FINISHED"}

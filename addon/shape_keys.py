@@ -92,6 +92,16 @@ def mm_per_unit(obj) -> float | None:
     return None
 
 
+def fitted_scan(context, head):
+    """The scan a head was fitted to, in this scene (its fit record names it), or None."""
+    try:
+        name = json.loads(head.get("mimic_fit", "{}")).get("scan")
+    except (TypeError, ValueError):
+        return None
+    obj = context.scene.objects.get(name) if name else None
+    return obj if obj is not None and obj.type == "MESH" else None
+
+
 def neutral_vertices(obj) -> np.ndarray:
     """The head's neutral shape in its local frame: the basis key if it has keys, else the mesh."""
     key = obj.data.shape_keys

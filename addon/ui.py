@@ -3,6 +3,7 @@
 import bpy
 
 from . import landmark_objects, shape_keys
+from .guide import draw_help
 
 
 class _MimicPanel:
@@ -20,6 +21,9 @@ def _is_scan(obj) -> bool:
 class VIEW3D_PT_mimic_landmarks(_MimicPanel, bpy.types.Panel):
     bl_label = "1 Scan and Landmarks"
 
+    def draw_header_preset(self, context):
+        draw_help(self.layout, "scan")
+
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic
@@ -36,6 +40,7 @@ class VIEW3D_PT_mimic_landmarks(_MimicPanel, bpy.types.Panel):
         col = layout.column()
         col.label(text="Place the set:")
         col.prop(settings, "placement_set", text="")
+        col.prop(settings, "placement_mirror", text="Mirror Left and Right")
         col.operator("mimic.place_landmarks", text="Place Landmarks", icon="PIVOT_CURSOR")
         col = layout.column(align=True)
         col.operator("mimic.add_generic_head", text="Add Generic Head", icon="USER")
@@ -57,6 +62,12 @@ def error_legend(full_scale_mm: float):
 
 class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
     bl_label = "2 Fit"
+
+    def draw_header_preset(self, context):
+        from .presets import MIMIC_PT_fit_presets
+
+        MIMIC_PT_fit_presets.draw_panel_header(self.layout)
+        draw_help(self.layout, "fit")
 
     def draw(self, context):
         import json
@@ -157,6 +168,9 @@ def _wrap(text: str, width_px: float) -> list:
 class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
     bl_label = "3 Expressions"
 
+    def draw_header_preset(self, context):
+        draw_help(self.layout, "expressions")
+
     def draw(self, context):
         layout = self.layout
         settings = context.scene.mimic
@@ -197,10 +211,13 @@ class VIEW3D_PT_mimic_expressions(_MimicPanel, bpy.types.Panel):
 class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
     bl_label = "4 Analysis"
 
+    def draw_header_preset(self, context):
+        draw_help(self.layout, "analysis")
+
     def draw(self, context):
         import json
 
-        from .analysis_ops import ANALYSIS_PROPERTY
+        from .analysis_ops import ANALYSIS_PROPERTY, REGION_ITEMS
 
         layout = self.layout
         settings = context.scene.mimic
@@ -230,7 +247,8 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
             return
         box = layout.box().column(align=True)
         box.label(text=record["expression"].replace("_", " "))
-        box.label(text=record["region"].replace("_", " "))
+        region_names = {ident: name for ident, name, _ in REGION_ITEMS}
+        box.label(text=region_names.get(record["region"], record["region"].replace("_", " ")))
         shown = record["shown"]
         if "quadrants" in shown:
             box.label(text="Q1 blue, Q2 red")
@@ -256,6 +274,9 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
 class VIEW3D_PT_mimic_database(_MimicPanel, bpy.types.Panel):
     bl_label = "5 Database"
     bl_options = {"DEFAULT_CLOSED"}
+
+    def draw_header_preset(self, context):
+        draw_help(self.layout, "database")
 
     def draw(self, context):
         layout = self.layout

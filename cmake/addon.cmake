@@ -1,5 +1,7 @@
 # Assembles the installable add-on folder ${MIMIC_ADDON_DIR}:
 #   addon/*.py          -> mimic/            (bl_info, registration, bpy operators, panels)
+#   addon/presets/      -> mimic/presets/    (the Fit panel's shipped presets)
+#   README.md           -> mimic/README.md   (the guide the panels' help buttons show)
 #   operators/          -> mimic/operators/  (the bpy-free pipeline, command line, batch runner)
 #   data/templates/     -> mimic/templates/  (the shipped generic head)
 #   blend_files/*.blend -> mimic/blend_files/

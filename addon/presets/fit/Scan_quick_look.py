@@ -1,0 +1,5 @@
+import bpy
+
+settings = bpy.context.scene.mimic
+settings.method = "model"
+settings.subdivisions = 0
