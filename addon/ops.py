@@ -531,8 +531,10 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
                 made.append(obj)
                 if not placed:
                     if person not in spots:
-                        spots[person] = _next_spot(spots, float(np.ptp(v[:, 0])))
-                    obj.location = spots[person]
+                        spots[person] = _next_spot(context, v)
+                    obj.matrix_world = spots[person]
+                elif person not in spots:
+                    spots[person] = obj.matrix_world.copy()
                 obj[shape_keys.PERSON_PROPERTY] = person
                 obj[shape_keys.EXPRESSION_PROPERTY] = expression
                 if template:
@@ -593,28 +595,35 @@ class MIMIC_OT_import_head(bpy.types.Operator, ImportHelper):
 
 
 #: People laid out side by side: the gap between two, in head widths.
-_PEOPLE_SPACING = 1.3
+_PEOPLE_GAP = 0.3
 
 
 def _person_spots(context) -> dict:
-    """Where each person's heads already stand in the scene: person -> location."""
+    """Where each person's heads already stand in the scene: person -> matrix_world."""
     spots = {}
     for obj in context.scene.objects:
-        if (
-            obj.type == "MESH"
-            and obj.get(shape_keys.TEMPLATE_PROPERTY)
-            and obj.get(shape_keys.PERSON_PROPERTY)
+        if obj.type == "MESH" and obj.get(shape_keys.TEMPLATE_PROPERTY) and obj.get(
+            shape_keys.PERSON_PROPERTY
         ):
-            spots.setdefault(obj[shape_keys.PERSON_PROPERTY], tuple(obj.location))
+            spots.setdefault(obj[shape_keys.PERSON_PROPERTY], obj.matrix_world.copy())
     return spots
 
 
-def _next_spot(spots: dict, width: float) -> tuple:
-    """A location beside every person already placed, one head width apart."""
-    if not spots:
-        return (0.0, 0.0, 0.0)
-    x = max(s[0] for s in spots.values()) + _PEOPLE_SPACING * (width or 1.0)
-    return (x, 0.0, 0.0)
+def _next_spot(context, vertices: np.ndarray):
+    """A placement (a translation) that sets a head of these `vertices` to the right of every
+    head in the scene, a gap of a third of its width between."""
+    from mathutils import Matrix, Vector
+
+    context.view_layer.update()  # the bounds of heads made a moment ago
+    right = None
+    for obj in context.scene.objects:
+        if obj.type == "MESH" and obj.get(shape_keys.TEMPLATE_PROPERTY):
+            x = max((obj.matrix_world @ Vector(c)).x for c in obj.bound_box)
+            right = x if right is None else max(right, x)
+    if right is None:
+        return Matrix.Identity(4)
+    width = float(np.ptp(vertices[:, 0])) or 1.0
+    return Matrix.Translation((right + _PEOPLE_GAP * width - float(vertices[:, 0].min()), 0, 0))
 
 
 #: The generic head is stored in Blender's metres: the template's millimetres times this.

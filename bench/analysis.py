@@ -7,7 +7,7 @@ import json
 import sys
 
 import numpy as np
-from common import ROOT, median_ms
+from common import ROOT, median_ms, region_checks
 
 from mimic import _core
 from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
@@ -15,7 +15,6 @@ from mimic.operators.analysis import analyse_expression, analyse_heads
 
 SCANS = ROOT / "data" / "scans"
 TRUTH = np.load(SCANS / "expression_truth.npz")
-SHARE_MARK, LENGTH_MARK, LENGTH_FLOOR, MOVING_MM = 0.10, 0.15, 0.3, 1.0
 
 
 def numpy_quantities(motion):
@@ -50,25 +49,7 @@ def agreement(template):
             want = analyse_expression(
                 TRUTH[f"{person}_{expression}_mv"].astype(float) @ pose, template
             )
-            for region, w in want.statistics.items():
-                for plane in ("front", "side"):
-                    wp, gp = getattr(w, plane), getattr(got.statistics[region], plane)
-                    if wp.absolute.median < MOVING_MM:
-                        continue
-                    share = float(np.abs(np.subtract(gp.quadrants, wp.quadrants)).max())
-                    allowed = max(LENGTH_MARK * wp.absolute.mean, LENGTH_FLOOR)
-                    rows.append(
-                        {
-                            "smile": f"{person} {expression}",
-                            "region": region,
-                            "plane": plane,
-                            "share_diff": share,
-                            "length_true": wp.absolute.mean,
-                            "length_fitted": gp.absolute.mean,
-                            "ok": share <= SHARE_MARK
-                            and abs(gp.absolute.mean - wp.absolute.mean) <= allowed,
-                        }
-                    )
+            rows += region_checks(got, want, smile=f"{person} {expression}")
     return rows
 
 

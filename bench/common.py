@@ -39,3 +39,37 @@ def table(rows, headers):
         for r in cells
     ]
     return "\n".join(out)
+
+
+#: Chapter 4's checks of a fitted expression against its true motion (docs/analysis.md): every
+#: region and plane whose true median in-plane motion is at least MOVING_MM, its quadrant shares
+#: within SHARE_MARK and its mean length within LENGTH_MARK of the true one (or LENGTH_FLOOR mm).
+SHARE_MARK, LENGTH_MARK, LENGTH_FLOOR, MOVING_MM = 0.10, 0.15, 0.3, 1.0
+
+
+def region_checks(got, want, **labels) -> list:
+    """One row per region and plane that moves (in `want`, the true motion's analysis): how the
+    fitted expression's analysis `got` agrees with it, and whether the check holds."""
+    import numpy as np
+
+    rows = []
+    for region, w in want.statistics.items():
+        for plane in ("front", "side"):
+            wp, gp = getattr(w, plane), getattr(got.statistics[region], plane)
+            if wp.absolute.median < MOVING_MM:
+                continue
+            share = float(np.abs(np.subtract(gp.quadrants, wp.quadrants)).max())
+            allowed = max(LENGTH_MARK * wp.absolute.mean, LENGTH_FLOOR)
+            rows.append(
+                {
+                    **labels,
+                    "region": region,
+                    "plane": plane,
+                    "share_diff": share,
+                    "length_true": wp.absolute.mean,
+                    "length_fitted": gp.absolute.mean,
+                    "ok": share <= SHARE_MARK
+                    and abs(gp.absolute.mean - wp.absolute.mean) <= allowed,
+                }
+            )
+    return rows

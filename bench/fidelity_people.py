@@ -1,8 +1,9 @@
 """Fidelity on people the benchmarks make themselves (bench/people/*.json, scanned by the team's
 simulator through make_people.py): people outside the morphable model's span, in other units and
 frames. Every scan fitted by every method from the generic head, against its truth; every smile
-fitted again from its person's fitted neutral, and its motion vectors against the true motion.
-All figures in mm. Prints JSON for bench/run.
+fitted again from its person's fitted neutral, and its motion vectors against the true motion,
+and chapter 4's region checks of its analysis against the analysis of the true motion (as
+bench/analysis.py on the shipped people). All figures in mm. Prints JSON for bench/run.
 
     bench/fidelity_people.py [RECIPE]     (default: out_of_span)
 """
@@ -11,9 +12,11 @@ import json
 import sys
 
 import numpy as np
+from common import region_checks
 from make_people import RECIPES, people
 
 from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
+from mimic.operators.analysis import analyse_expression, analyse_heads
 from mimic.operators.evaluate import fidelity, scanned_mask
 from mimic.operators.expression import motion_vectors
 from mimic.operators.fit import DEFAULT_METHOD, METHODS
@@ -27,7 +30,7 @@ def main(name):
     folder = people(recipe_path)
     t = load_template()
     face = t.regions["face"]
-    rows, motion = [], []
+    rows, motion, checks = [], [], []
     for person in recipe["people"]:
         p = person["name"]
         mm = 1.0 / person.get("output", {}).get("scale", 1.0)  # millimetres per scan unit
@@ -36,13 +39,14 @@ def main(name):
             stem = folder / f"{p}_{e}"
             truth = np.load(f"{stem}_truth.npz")
             scans[e] = (read_mesh(f"{stem}.ply"), read_landmarks(f"{stem}_landmarks.json"), truth)
-        neutrals = {}
+        neutrals, neutral_meta = {}, {}
         for e, (scan, lm, truth) in scans.items():
             skin = truth["skin"].astype(np.float64)
             for method in METHODS_IN_ORDER:
                 r = fit(scan, lm, t, FitOptions(method=method))
                 if e == "neutral":
                     neutrals[method] = r.vertices_in("scan")
+                    neutral_meta[method] = r.mesh("scan").meta
                 f = fidelity(r, skin, scanned_within=1.0 / mm)
                 rows.append(
                     {
@@ -69,6 +73,9 @@ def main(name):
             seen = seen_n & scanned_mask(scan, truth["skin"].astype(np.float64), 1.0 / mm)
             m = face & seen
             moving = np.linalg.norm(true, axis=1)[m] * mm > 3.0
+            # The true motion's own analysis: its offsets are in the model's frame, which is
+            # the template's axes, in mm.
+            want = analyse_expression(truth["expression_offsets_mm"].astype(np.float64), t)
             runs = [(method, None) for method in METHODS_IN_ORDER]
             if scan.colours is not None and scan_n.colours is not None:
                 # With the neutral's scan, the skin followed by its colour (stage "track").
@@ -80,6 +87,11 @@ def main(name):
                 r = fit(scan, lm, t, options)
                 mv = motion_vectors(neutrals[method], r.vertices_in("scan"), t).vectors
                 err = mm * np.linalg.norm(mv - true, axis=1)[m]
+                label = method + (" + colour" if neutral_scan is not None else "")
+                got = analyse_heads(
+                    neutrals[method], r.vertices_in("scan"), t, neutral_meta=neutral_meta[method]
+                )
+                checks += region_checks(got, want, smile=f"{p} {e}", method=label)
                 motion.append(
                     {
                         "person": p,
@@ -94,7 +106,17 @@ def main(name):
                         ),
                     }
                 )
-    print(json.dumps({"recipe": name, "folder": str(folder), "rows": rows, "motion": motion}))
+    print(
+        json.dumps(
+            {
+                "recipe": name,
+                "folder": str(folder),
+                "rows": rows,
+                "motion": motion,
+                "checks": checks,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":
