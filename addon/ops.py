@@ -602,8 +602,10 @@ def _person_spots(context) -> dict:
     """Where each person's heads already stand in the scene: person -> matrix_world."""
     spots = {}
     for obj in context.scene.objects:
-        if obj.type == "MESH" and obj.get(shape_keys.TEMPLATE_PROPERTY) and obj.get(
-            shape_keys.PERSON_PROPERTY
+        if (
+            obj.type == "MESH"
+            and obj.get(shape_keys.TEMPLATE_PROPERTY)
+            and obj.get(shape_keys.PERSON_PROPERTY)
         ):
             spots.setdefault(obj[shape_keys.PERSON_PROPERTY], obj.matrix_world.copy())
     return spots
