@@ -59,9 +59,7 @@ def check_heads(template, *objects) -> None:
         try:
             head_level(template, shape_keys.neutral_vertices(obj), obj.name)
         except InputError:
-            counts = ", ".join(
-                f"{template.at(k).subdivision.num_refined_vertices:,}" for k in range(3)
-            )
+            counts = ", ".join(f"{c:,}" for c in template.vertex_counts(3))
             raise InputError(
                 f"{obj.name!r} has {n:,} vertices, so it is not a head fitted to {template.name} "
                 f"(those have {counts}, ...): fit it first, or select the fitted heads"

@@ -51,10 +51,10 @@ CONFINE_FALLOFF = 30.0
 def head_level(template: Template, vertices: np.ndarray, name: str = "head") -> int:
     """The subdivision level of `template` that has as many vertices as `vertices`."""
     n = len(vertices)
-    for level in range(4):
-        if template.at(level).subdivision.num_refined_vertices == n:
-            return level
-    counts = ", ".join(str(template.at(k).subdivision.num_refined_vertices) for k in range(3))
+    counts = template.vertex_counts()
+    if n in counts:
+        return counts.index(n)
+    counts = ", ".join(str(c) for c in counts[:3])
     raise InputError(
         f"`{name}` has {n} vertices, which is no subdivision of template "
         f"{template.name} ({counts}, ...): was it fitted to another template?"

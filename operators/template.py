@@ -159,6 +159,20 @@ class Template:
             self._model = load_model(self.model_path, self.vertices, self.name)
         return self._model
 
+    def vertex_counts(self, levels: int | None = None) -> list[int]:
+        """How many vertices the template has at levels 0, 1, ...: Loop refinement adds one
+        vertex per edge, makes two edges of each and three inside each triangle, and four
+        triangles of each. Counted, not refined, so a head of the wrong size is told apart
+        without building the stencils."""
+        levels = MAX_LEVEL + 1 if levels is None else levels
+        e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        v, edges, f = self.num_vertices, len(np.unique(e, axis=0)), len(self.faces)
+        counts = []
+        for _ in range(levels):
+            counts.append(v)
+            v, edges, f = v + edges, 2 * edges + 3 * f, 4 * f
+        return counts
+
     def at(self, level: int) -> TemplateLevel:
         """The template refined `level` (0-3) times, made once: see TemplateLevel."""
         level = validate.integer("subdivisions", level, low=0, high=MAX_LEVEL)

@@ -134,3 +134,10 @@ def test_a_shaped_copy_measures_the_mirror_on_the_generic_head(template):
     assert np.array_equal(first.at(1).mirror, mirror)
     assert not np.allclose(person.at(1).rest, first.at(1).rest)
     assert person.at(1).topology is first.at(1).topology  # built once, shared
+
+
+def test_vertex_counts_are_the_refined_levels_without_refining():
+    t = load_template()
+    counts = t.vertex_counts()
+    assert counts[0] == t.num_vertices == 11248
+    assert counts[:3] == [t.at(k).num_vertices for k in range(3)]
