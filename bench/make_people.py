@@ -19,11 +19,14 @@ RECIPES = ROOT / "bench" / "people"
 SIMULATOR = SHARED.parent / "tools" / "simulate_scan.py"
 
 
-def people(recipe: Path) -> Path:
-    """The folder with the recipe's scans, made first if it is missing or stale."""
+def people(recipe: Path, script: Path = SIMULATOR, inputs=()) -> Path:
+    """The folder with the recipe's scans, made first (by `script` in Blender: the simulator,
+    or a script that uses its scanner) if it is missing or stale: the hash is of the recipe,
+    the simulator, the script and its `inputs`."""
     if not SIMULATOR.is_file():
         raise SystemExit(f"make_people: no simulator at {SIMULATOR} (the team's shared tools)")
-    digest = hashlib.sha256(recipe.read_bytes() + SIMULATOR.read_bytes()).hexdigest()[:12]
+    parts = [recipe, SIMULATOR] + ([script] if script != SIMULATOR else []) + list(inputs)
+    digest = hashlib.sha256(b"".join(Path(f).read_bytes() for f in parts)).hexdigest()[:12]
     out = BUILD / "people" / f"{recipe.stem}-{digest}"
     if not out.is_dir():
         # Made in a folder of its own and renamed into place: a run that is stopped, or one
@@ -31,7 +34,7 @@ def people(recipe: Path) -> Path:
         part = out.with_name(f"{out.name}.part-{os.getpid()}")
         part.mkdir(parents=True)
         try:
-            run_blender("--python", SIMULATOR, "--", recipe, part)
+            run_blender("--python", script, "--", recipe, part)
             part.rename(out)
         except BaseException:
             shutil.rmtree(part, ignore_errors=True)
