@@ -171,6 +171,9 @@ class FitResult:
     off_span: bool = False
     #: the skin followed by its colour from the neutral (stage "track")
     tracks: SkinTracks | None = None
+    #: from a neutral (method "model"): what the model's expressions leave of the moving
+    #: landmarks, which decides off_span there
+    expression_residual: ExpressionResidual | None = None
 
     @property
     def method(self) -> Method:
@@ -391,6 +394,7 @@ class FitState:
     sparse: SparseFit | None = None
     model_fit: ModelFit | None = None
     correction: ResidualCorrection | None = None
+    expression_residual: ExpressionResidual | None = None
     #: the person's fitted neutral as given and its scan (stage "track")
     neutral: np.ndarray | None = None
     neutral_scan: Mesh | None = None
@@ -500,6 +504,10 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         repaired = repair_folds(mf.vertices, t.at(0))
         state.model_fit = replace(mf, vertices=repaired.vertices, folds_removed=repaired.removed)
         state.vertices = repaired.vertices
+        if plan.from_neutral:
+            state.expression_residual = expression_residual(
+                t, state.vertices, state.targets, plan.method.landmark_noise_mm, state.excluded
+            )
         if plan.corrects_residuals:
             m = plan.method
             state.correction = ctx.clock(
@@ -579,11 +587,52 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         ).vertices
 
 
+@dataclass
+class ExpressionResidual:
+    """From a neutral: how far the model's expressions leave the landmarks that moved (their
+    targets further than the motion ramp's start from the neutral's landmarks)."""
+
+    moving: int  #: the landmarks that moved
+    rms_mm: float  #: their residual's RMS (3-D)
+    noise_mm: float  #: the picks' noise, per coordinate
+
+    @property
+    def beyond_noise(self) -> bool:
+        """Whether the residual is more than picking noise can make it: the model cannot make
+        this expression, and the ICP must follow the landmarks. Noise alone makes the sum of
+        the squared residuals over noise^2 a chi-squared of 3n degrees of freedom (mean 3n,
+        spread sqrt(6n)); beyond three spreads above its mean is more than noise."""
+        n = self.moving
+        if n < 4:
+            return False
+        return bool(n * self.rms_mm**2 / self.noise_mm**2 > 3 * n + 3 * np.sqrt(6 * n))
+
+    def as_dict(self) -> dict:
+        return {
+            "moving_landmarks": self.moving,
+            "rms_mm": self.rms_mm,
+            "beyond_noise": self.beyond_noise,
+        }
+
+
+def expression_residual(template, vertices, targets, noise_mm, exclude=()) -> ExpressionResidual:
+    names = [n for n in targets.names if n not in set(exclude)]
+    if not names:
+        return ExpressionResidual(0, 0.0, noise_mm)
+    want = targets.subset(names).positions
+    moved = np.linalg.norm(want - template.landmark_positions(names), axis=1) > 1e-9
+    r = want[moved] - template.landmark_positions(names, vertices)[moved]
+    rms = float(np.sqrt((r**2).sum(axis=1).mean())) if len(r) else 0.0
+    return ExpressionResidual(int(moved.sum()), rms, noise_mm)
+
+
 def off_span(state: FitState) -> bool:
     """Whether the person was found outside the morphable model's span: its identity had to be
     held back to the model's typical people, or the landmarks disagree with its shape by more
     than their noise."""
-    mf, c = state.model_fit, state.correction
+    mf, c, e = state.model_fit, state.correction, state.expression_residual
+    if e is not None:
+        return e.beyond_noise
     return (mf is not None and not mf.in_span) or (c is not None and c.applied)
 
 
@@ -788,4 +837,5 @@ def fit(
         state.correction,
         off_span(state),
         state.tracks,
+        state.expression_residual,
     )

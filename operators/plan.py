@@ -52,6 +52,11 @@ class Method:
     #: correction (sparse.residual_correction): the picks' noise it assumes (mm per coordinate)
     #: and how far one residual reaches (mm, the Gaussian kernel's length).
     icp_off_span: dict = field(default_factory=dict)
+    #: sparse == "model", from a neutral: the ICP's departures where the model's expressions
+    #: leave the moving landmarks further off than their noise (an expression the model cannot
+    #: make): then the landmarks pull as in nicp, and the stiffness stays the model's, which
+    #: keeps the still parts still (a free schedule let them drift: docs/fidelity.md).
+    icp_off_span_from_neutral: dict = field(default_factory=dict)
     landmark_noise_mm: float = 1.0
     residual_length_mm: float = 40.0
     #: dense == "nicp", from a neutral whose scan has colour, as the expression's has: the skin
@@ -121,6 +126,7 @@ METHODS = {
         # Outside the span the model's shape is only a start: the ICP runs the full schedule,
         # and the landmarks, now the best witness of where the skin lies, pull as in nicp.
         icp_off_span={"stiffness": [100.0, 30.0, 10.0, 3.0, 1.0], "landmark_weight": 1.0},
+        icp_off_span_from_neutral={"landmark_weight": 1.0},
     ),
 }
 DEFAULT_METHOD = "model"
@@ -319,11 +325,11 @@ def resolve_plan(
             plan.icp_tracked = core.NonrigidIcpOptions(
                 **{**{k: getattr(plan.icp, k) for k in plan.icp.fields}, **m.icp_tracked}
             )
-        if m.sparse == "model" and not from_neutral and m.icp_off_span:
+        off = m.icp_off_span_from_neutral if from_neutral else m.icp_off_span
+        if m.sparse == "model" and off:
             # An override of the ICP is the user's, in or out of the span.
+            base = m.icp_from_neutral if from_neutral else m.icp
             plan.icp_off_span = (
-                plan.icp
-                if icp is not None
-                else core.NonrigidIcpOptions(**{**m.icp, **m.icp_off_span})
+                plan.icp if icp is not None else core.NonrigidIcpOptions(**{**base, **off})
             )
     return plan

@@ -75,6 +75,9 @@ def fit_report(
         "model": None if result.model_fit is None else result.model_fit.as_dict(),
         "residual_correction": None if result.correction is None else result.correction.as_dict(),
         "off_span": result.off_span,
+        "expression_residual": (
+            None if result.expression_residual is None else result.expression_residual.as_dict()
+        ),
         "skin_tracks": None if result.tracks is None else result.tracks.as_dict(),
         "dense": None if result.dense is None else result.dense.as_dict(),
         "quality": quality,

@@ -95,3 +95,51 @@ def test_the_correction_refuses_a_nonpositive_noise(head):
         residual_correction(
             t, t.vertices, Landmarks(names, exact, "mm"), noise_mm=0.0, length_mm=40.0
         )
+
+
+def test_the_expression_residual_says_noise_from_an_expression_the_model_cannot_make():
+    from mimic.operators.fit import ExpressionResidual
+
+    # 50 landmarks of 1 mm picking noise: an RMS near sqrt(3) mm is noise; 2.5 mm is not.
+    assert not ExpressionResidual(50, 1.8, 1.0).beyond_noise
+    assert ExpressionResidual(50, 2.5, 1.0).beyond_noise
+    assert not ExpressionResidual(3, 9.0, 1.0).beyond_noise  # too few to say
+
+
+def test_from_a_neutral_an_expression_beyond_the_model_lets_the_icp_follow_the_landmarks(
+    fitted, scan_data, template
+):
+    from mimic.operators import FitOptions, fit
+
+    neutral = fitted("S1_neutral").vertices_in("scan")
+    # A shipped smile (the model can make it) keeps the model's stiff ICP from the neutral.
+    plain = fitted("S1_big_smile", from_neutral=True)
+    e = plain.expression_residual
+    assert e.moving > 30 and not e.beyond_noise and not plain.off_span
+    assert plain.dense.iterations[0]["stiffness"] == plain.plan.icp.stiffness[0]
+    # The same smile, its moving landmarks carried 5 mm further along their motion: a smile
+    # wider than any the model has.
+    s = scan_data("S1_big_smile")
+    n = fitted("S1_neutral")
+    lm = s.landmarks
+    before = n.registration.to_scan(template.landmark_positions(lm.names, n.vertices))
+    motion = lm.positions - before
+    length = np.linalg.norm(motion, axis=1, keepdims=True)
+    moved = np.where(
+        length > 3.0, lm.positions + 5.0 * motion / np.maximum(length, 1e-9), lm.positions
+    )
+    wide = Landmarks(list(lm.names), moved, lm.units)
+    r = fit(s.mesh, wide, template, FitOptions(neutral=neutral))
+    assert r.expression_residual.beyond_noise and r.off_span
+    assert r.plan.icp_off_span.landmark_weight > r.plan.icp.landmark_weight
+    # Against the model's own ICP from the neutral (given as the user's override, kept in or
+    # out of the span), the head follows the widened landmarks closer.
+    stiff = fit(s.mesh, wide, template, FitOptions(neutral=neutral, icp=r.plan.icp))
+    assert stiff.off_span and stiff.plan.icp_off_span.landmark_weight == r.plan.icp.landmark_weight
+    far = length[:, 0] > 3.0
+
+    def miss(result):
+        at = result.registration.to_scan(template.landmark_positions(lm.names, result.vertices))
+        return float(np.median(np.linalg.norm(at - moved, axis=1)[far]))
+
+    assert miss(r) < 0.85 * miss(stiff)  # the widened picks lie off the scan: it follows part
