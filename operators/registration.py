@@ -226,9 +226,9 @@ def mirrored_landmarks(scan_landmarks: Landmarks, template: Template) -> dict[st
     landmarks (nose, chin, ...), not through the registration's midline: a registration of one
     side of a face alone shifts it toward that side. Its normal is the template's x axis carried
     onto the scan by that registration, averaged with the midline landmarks' own plane where they
-    span one. {partner name: (3,) scan point}, empty
-    while the landmarks are too few or too flat to fix the plane, or none lies on the midline.
-    (A face is not exactly symmetric: snap the points to the scan and check them.)"""
+    span one. Returns {partner name: (3,) scan point}, empty while the landmarks are too few or
+    too flat to fix the plane, or none lies on the midline. (A face is not exactly symmetric:
+    snap the points to the scan and check them.)"""
     partners = template.landmark_partners
     missing = {
         partners[n]: n
