@@ -88,7 +88,7 @@ def test_rasterize_covers_the_square_s_texels_once_each():
 
 
 def test_vertex_colours_bake_exactly_where_they_vary_linearly():
-    # The scan: the same square 0.5 mm below the head, red = x, green = y.
+    # The scan: the same square just below the head, its red the x coordinate, its green the y.
     scan_v = SQUARE_V - [0, 0, 0.5]
     colours = np.c_[scan_v[:, 0], scan_v[:, 1], np.full(4, 0.25)]
     head_v = SQUARE_V * 1.0
@@ -193,7 +193,7 @@ def test_a_coloured_scan_bakes_onto_its_person_s_true_head():
     assert on_scan.sum() > 3000
     error = np.abs(baked - scan.colours[np.asarray(idx)] / 255.0).max(axis=1)[on_scan]
     assert np.median(error) < 0.01 and np.percentile(error, 90) < 0.05
-    # A head it does not belong to (moved 87 mm) takes nothing from the scan.
+    # A head moved well clear of the scan takes nothing from it.
     moved = bake_scan_colour(
         head + [50.0, 50.0, 50.0],
         t.faces,

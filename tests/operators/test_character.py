@@ -32,7 +32,7 @@ def test_a_linear_motion_is_carried_exactly_and_fades_out_beyond_reach():
     out = binding.offsets(offsets)
     on_plane = inside * [1, 1, 0]
     assert np.abs(out[:50] - (on_plane @ a.T + [0.3, -0.2, 1.0])).max() < 1e-12
-    # At 3 mm (reach 2): halfway through the fade, the smoothstep's weight is 1/2.
+    # Halfway between the reach and twice the reach, the fade's weight is one half.
     assert binding.weight[50] == pytest.approx(0.5)
     assert np.all(out[51:] == 0.0) and not binding.moving[51:].any()
     assert binding.moving[:51].all()

@@ -100,7 +100,8 @@ def test_the_correction_refuses_a_nonpositive_noise(head):
 def test_the_expression_residual_says_noise_from_an_expression_the_model_cannot_make():
     from mimic.operators.fit import ExpressionResidual
 
-    # 50 landmarks of 1 mm picking noise: an RMS near sqrt(3) mm is noise; 2.5 mm is not.
+    # Over many landmarks, an RMS at the noise's own level is noise and one well above it is
+    # not; a handful of landmarks says nothing either way.
     assert not ExpressionResidual(50, 1.8, 1.0).beyond_noise
     assert ExpressionResidual(50, 2.5, 1.0).beyond_noise
     assert not ExpressionResidual(3, 9.0, 1.0).beyond_noise  # too few to say
@@ -117,7 +118,7 @@ def test_from_a_neutral_an_expression_beyond_the_model_lets_the_icp_follow_the_l
     e = plain.expression_residual
     assert e.moving > 30 and not e.beyond_noise and not plain.off_span
     assert plain.dense.iterations[0]["stiffness"] == plain.plan.icp.stiffness[0]
-    # The same smile, its moving landmarks carried 5 mm further along their motion: a smile
+    # The same smile, its moving landmarks carried further along their motion: a smile
     # wider than any the model has.
     s = scan_data("S1_big_smile")
     n = fitted("S1_neutral")
