@@ -21,6 +21,7 @@ from .operators.template import DEFAULT_TEMPLATE, template_of
 from .progress import WindowProgress
 
 _ERRORS = expected_errors()
+TEMPLATE = shape_keys.TEMPLATE_PROPERTY
 METHOD_ITEMS = [
     (
         "transfer",
@@ -478,9 +479,6 @@ class MIMIC_OT_transfer_to_character(bpy.types.Operator):
             "follow the fit",
         )
         return {"FINISHED"}
-
-
-TEMPLATE = shape_keys.TEMPLATE_PROPERTY
 
 
 def _triangles(obj) -> np.ndarray:

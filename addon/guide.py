@@ -87,7 +87,7 @@ class MIMIC_OT_help(bpy.types.Operator):
         return {"FINISHED"}
 
     def draw(self, context):
-        from .ui import _wrap
+        from .ui import wrap_text
 
         layout = self.layout
         width = (self.WIDTH - 30) * context.preferences.view.ui_scale
@@ -95,7 +95,7 @@ class MIMIC_OT_help(bpy.types.Operator):
             col = layout.column(align=True)
             col.label(text=heading, icon="INFO")
             for para in paras:
-                for line in _wrap(para, width):
+                for line in wrap_text(para, width):
                     col.label(text=line)
                 col.separator()
         layout.operator("wm.path_open", text="Open the Whole Guide", icon="HELP").filepath = str(

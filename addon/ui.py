@@ -113,7 +113,7 @@ class VIEW3D_PT_mimic_fit(_MimicPanel, bpy.types.Panel):
             used, median = figures.get("landmarks", 0), figures["landmark_median_mm"]
             box.label(text=f"{used} landmarks: {median:.2f} mm")
         for problem in verdict.get("problems", [])[:3]:
-            for line in _wrap(problem, _box_width(context)):
+            for line in wrap_text(problem, _box_width(context)):
                 box.label(text=line)
         if info.get("outliers"):
             box.label(text=f"left out: {', '.join(info['outliers'])}")
@@ -144,7 +144,7 @@ def _box_width(context) -> float:
     return width - _CHROME * scale
 
 
-def _wrap(text: str, width_px: float) -> list:
+def wrap_text(text: str, width_px: float) -> list:
     """`text` in lines that each fit `width_px` in the UI font."""
     import blf
 

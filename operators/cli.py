@@ -384,30 +384,21 @@ def _fit(args) -> int:
     bar = None if args.quiet else TerminalBar(f"fit {args.scan.name} ")
     result = fit(scan, lm, template, options, progress=bar)
     t1 = time.perf_counter()
-    mesh, doc, verdict = judged_fit(
-        result,
+    # What the head's report says of where it came from, with or without a verdict.
+    record = dict(
         frame=args.frame,
         scan=scan,
         scan_path=args.scan,
         landmarks_path=args.landmarks,
         output_path=args.out,
-        person=person,
-        expression=expression,
         timings_ms={"read": t_read},
     )
+    mesh, doc, verdict = judged_fit(result, person=person, expression=expression, **record)
     write_mesh(args.out, mesh)
     t_write = (time.perf_counter() - t1) * 1e3
     if args.report:
         if doc is None:  # stopped before the dense stage: no quality, no verdict
-            doc = fit_report(
-                result,
-                frame=args.frame,
-                scan=scan,
-                scan_path=args.scan,
-                landmarks_path=args.landmarks,
-                output_path=args.out,
-                timings_ms={"read": t_read},
-            )
+            doc = fit_report(result, **record)
             doc["head"] = {"person": person, "expression": expression, **mesh.meta}
             doc["verdict"] = None
         doc["timings_ms"]["write"] = round(t_write, 3)

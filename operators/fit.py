@@ -616,6 +616,8 @@ class ExpressionResidual:
 
 
 def expression_residual(template, vertices, targets, noise_mm, exclude=()) -> ExpressionResidual:
+    """What the shape `vertices` (the model's expressions on the neutral `template`) leaves of
+    the landmarks that moved: those whose target is not the neutral's own landmark."""
     names = [n for n in targets.names if n not in set(exclude)]
     if not names:
         return ExpressionResidual(0, 0.0, noise_mm)

@@ -168,16 +168,20 @@ def test_a_coloured_scan_bakes_onto_its_person_s_true_head():
     packed, tiles = pack_tiles(t.corner_uv)
     assert tiles == (2, 1) and packed.max() <= 1.0
     assert np.allclose(packed[:, :, 0] * 2, t.corner_uv[:, :, 0])
-    b = bake_scan_colour(
-        head,
-        t.faces,
-        packed,
-        scan.vertices,
-        scan.faces,
-        vertex_colours=scan.colours / 255.0,
-        size=1024,
-        tiles=tiles,
-    )
+
+    def bake(vertices, size):
+        return bake_scan_colour(
+            vertices,
+            t.faces,
+            packed,
+            scan.vertices,
+            scan.faces,
+            vertex_colours=scan.colours / 255.0,
+            size=size,
+            tiles=tiles,
+        )
+
+    b = bake(head, 1024)
     assert b.tiles == (2, 1) and b.pixels.shape == (1024, 2048, 4)
     # The scanner saw most of the face (the first tile) and little of the back of the head.
     face = b.covered[:, :1024].sum() / b.inside[:, :1024].sum()
@@ -194,17 +198,7 @@ def test_a_coloured_scan_bakes_onto_its_person_s_true_head():
     error = np.abs(baked - scan.colours[np.asarray(idx)] / 255.0).max(axis=1)[on_scan]
     assert np.median(error) < 0.01 and np.percentile(error, 90) < 0.05
     # A head moved well clear of the scan takes nothing from it.
-    moved = bake_scan_colour(
-        head + [50.0, 50.0, 50.0],
-        t.faces,
-        packed,
-        scan.vertices,
-        scan.faces,
-        vertex_colours=scan.colours / 255.0,
-        size=256,
-        tiles=tiles,
-    )
-    assert moved.coverage < 0.05
+    assert bake(head + [50.0, 50.0, 50.0], 256).coverage < 0.05
 
 
 def test_an_obj_head_written_by_a_fit_keeps_the_template_s_uvs(tmp_path):
