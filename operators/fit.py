@@ -551,6 +551,11 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         return
     ctx.report("non-rigid ICP", 0.35)
     shaped = state.shaped or state.template
+    share = plan.method.off_span_model_share
+    if state.shaped is not None and not plan.from_neutral and share != 1.0 and off_span(state):
+        # Off the span the stiffness holds to a shape between the generic head and the model's.
+        t = state.template
+        shaped = t.with_shape(t.vertices + share * (state.vertices - t.vertices))
     # The refined template's stencils, topology and rest shape (what a fold is measured against)
     # do not depend on the scan: build them beside the ICP, which runs on level 0.
     refined = state.template.at(plan.level)
@@ -643,6 +648,12 @@ def icp_options(state: FitState, plan: FitPlan):
     return plan.icp_off_span if plan.icp_off_span is not None and off_span(state) else plan.icp
 
 
+def tracked_icp_options(state: FitState, plan: FitPlan):
+    """The tracked ICP's settings: the departures of the plan's from the ICP it follows."""
+    off = plan.icp_tracked_off_span is not None and off_span(state)
+    return plan.icp_tracked_off_span if off else plan.icp_tracked
+
+
 def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     """The skin followed by its colour from the neutral's scan to this one (skin_tracking.py),
     and the ICP run again from where it stopped, the tracks pulling each followed vertex to
@@ -662,29 +673,31 @@ def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     )
     expression = ColouredSurface(state.surface, state.scan.colours)
     face = t.regions.get("face", np.ones(t.num_vertices, bool))
-    state.tracks = ctx.clock(
-        "track_skin",
-        track_skin,
-        neutral,
-        t.vertices,
-        expression,
-        state.vertices,
-        t.faces,
-        t.at(0).fitted & face,
-        plan.tracking,
-    )
-    icp = icp_fit(
-        t,
-        state.vertices,
-        state.surface,
-        state.targets,
-        plan.icp_tracked,
-        state.excluded,
-        ctx.clock,
-        extra=state.tracks.constraints(plan.method.track_weight / plan.icp_tracked.landmark_weight),
-    )
-    state.icp_iterations = state.icp_iterations + icp.iterations
-    state.vertices = icp.vertices
+    options = tracked_icp_options(state, plan)
+    for _ in range(plan.tracking.rounds):
+        state.tracks = ctx.clock(
+            "track_skin",
+            track_skin,
+            neutral,
+            t.vertices,
+            expression,
+            state.vertices,
+            t.faces,
+            t.at(0).fitted & face,
+            plan.tracking,
+        )
+        icp = icp_fit(
+            t,
+            state.vertices,
+            state.surface,
+            state.targets,
+            options,
+            state.excluded,
+            ctx.clock,
+            extra=state.tracks.constraints(plan.method.track_weight / options.landmark_weight),
+        )
+        state.icp_iterations = state.icp_iterations + icp.iterations
+        state.vertices = icp.vertices
     if plan.level > 0:
         state.vertices = ctx.clock(
             "unfold_coarse", repair_folds, state.vertices, state.template.at(0)

@@ -52,6 +52,10 @@ class Method:
     #: correction (sparse.residual_correction): the picks' noise it assumes (mm per coordinate)
     #: and how far one residual reaches (mm, the Gaussian kernel's length).
     icp_off_span: dict = field(default_factory=dict)
+    #: and how much of the model's shape that ICP keeps as its rest shape, the shape its
+    #: stiffness holds to: 0 the generic head's, 1 the model's. Off the span the model's shape
+    #: is a start and only in part a prior: the rest of its detail is other people's.
+    off_span_model_share: float = 1.0
     #: sparse == "model", from a neutral: the ICP's departures where the model's expressions
     #: leave the moving landmarks further off than their noise (an expression the model cannot
     #: make): then the landmarks pull as in nicp, and the stiffness stays the model's, which
@@ -124,8 +128,11 @@ METHODS = {
         icp={"stiffness": [10.0, 3.0, 1.0], "landmark_weight": 0.1},
         icp_from_neutral={"stiffness": [10.0, 3.0, 1.0], "landmark_weight": 0.1},
         # Outside the span the model's shape is only a start: the ICP runs the full schedule,
-        # and the landmarks, now the best witness of where the skin lies, pull as in nicp.
-        icp_off_span={"stiffness": [100.0, 30.0, 10.0, 3.0, 1.0], "landmark_weight": 1.0},
+        # its stiffness holds mostly to the generic head's shape, and the landmarks, now the
+        # best witness of where the skin lies, pull harder than in nicp (chosen on held-out
+        # picks of the real scan and on people of another family: docs/fidelity.md).
+        icp_off_span={"stiffness": [100.0, 30.0, 10.0, 3.0, 1.0], "landmark_weight": 3.0},
+        off_span_model_share=0.25,
         icp_off_span_from_neutral={"landmark_weight": 1.0},
     ),
 }
@@ -160,6 +167,8 @@ class FitPlan:
     #: the skin followed by colour (stage "track"): how, and the ICP after it
     tracking: object = None
     icp_tracked: object = None
+    #: the same after an off-span ICP: its departures applied to that ICP's settings
+    icp_tracked_off_span: object = None
 
     def runs(self, stage: str) -> bool:
         return stage in self.stages
@@ -194,7 +203,14 @@ class FitPlan:
             doc["dense"] = (
                 {"kind": "nicp", **_plain_options(self.icp)}
                 | (
-                    {"off_span": _plain_options(self.icp_off_span)}
+                    {
+                        "off_span": _plain_options(self.icp_off_span)
+                        | (
+                            {}
+                            if self.from_neutral
+                            else {"model_share_of_rest_shape": m.off_span_model_share}
+                        )
+                    }
                     if self.icp_off_span is not None
                     else {}
                 )
@@ -209,6 +225,8 @@ class FitPlan:
                 "track_weight": self.method.track_weight,
                 "icp": _plain_options(self.icp_tracked),
             }
+            if self.icp_tracked_off_span is not None:
+                doc["track"]["off_span_icp"] = _plain_options(self.icp_tracked_off_span)
         if self.runs("snap"):
             doc["snap"] = {"rejection": self.rejection.as_dict()}
         return doc
@@ -332,4 +350,9 @@ def resolve_plan(
             plan.icp_off_span = (
                 plan.icp if icp is not None else core.NonrigidIcpOptions(**{**base, **off})
             )
+            if "track" in stages:
+                o = plan.icp_off_span
+                plan.icp_tracked_off_span = core.NonrigidIcpOptions(
+                    **{**{k: getattr(o, k) for k in o.fields}, **m.icp_tracked}
+                )
     return plan

@@ -46,6 +46,12 @@ class TrackingSettings:
     max_gap_mm: float = 2.0
     #: vertices per batch (memory: about 0.2 MB a vertex)
     batch: int = 256
+    #: whether the expression's search grid is stretched and turned as the fit has stretched
+    #: and turned the skin around each vertex (so that a stretched cheek's pattern still
+    #: matches its neutral patch)
+    follow_stretch: bool = True
+    #: how many times the skin is followed, each round from the fit the round before left
+    rounds: int = 2
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -120,6 +126,36 @@ def tangent_frames(vertices: np.ndarray, faces: np.ndarray):
     return n, u, np.cross(n, u)
 
 
+def local_stretch(neutral_vertices, nu, nv, expression_vertices, eu, ev, faces):
+    """(V, 2, 2) per vertex: the linear map that best carries its one ring from the neutral's
+    tangent plane (axes nu, nv) into the expression's (axes eu, ev), by least squares over the
+    edges to its neighbours. Its singular values are held to [1/2, 2], so that a folded or
+    degenerate ring cannot collapse a search grid."""
+    f = np.asarray(faces)
+    a = f.ravel()
+    b = np.roll(f, -1, axis=1).ravel()
+    c = np.roll(f, 1, axis=1).ravel()
+    centre = np.concatenate([a, a])
+    other = np.concatenate([b, c])
+    dn = neutral_vertices[other] - neutral_vertices[centre]
+    de = expression_vertices[other] - expression_vertices[centre]
+    x = np.stack([(dn * nu[centre]).sum(1), (dn * nv[centre]).sum(1)], axis=1)
+    y = np.stack([(de * eu[centre]).sum(1), (de * ev[centre]).sum(1)], axis=1)
+    n = len(neutral_vertices)
+    xx = np.zeros((n, 2, 2))
+    yx = np.zeros((n, 2, 2))
+    np.add.at(xx, centre, x[:, :, None] * x[:, None, :])
+    np.add.at(yx, centre, y[:, :, None] * x[:, None, :])
+    eye = np.eye(2)
+    ok = np.linalg.det(xx) > 1e-12
+    m = np.where(ok[:, None, None], yx, eye) @ np.linalg.inv(np.where(ok[:, None, None], xx, eye))
+    uu, sv, vt = np.linalg.svd(m)
+    # A reflection (a folded ring) is no stretch to follow.
+    sv = np.where((np.linalg.det(m) > 0)[:, None], np.clip(sv, 0.5, 2.0), 1.0)
+    m = np.where((np.linalg.det(m) > 0)[:, None, None], uu * sv[:, None, :] @ vt, eye)
+    return np.where(ok[:, None, None], m, eye)
+
+
 def _grid(centres, u, v, half: int, spacing: float) -> np.ndarray:
     """(M, 2h+1, 2h+1, 3) points of a square grid in each tangent plane."""
     k = np.arange(-half, half + 1) * spacing
@@ -184,6 +220,14 @@ def track_skin(
     reach = int(round(s.search_mm / s.spacing_mm))
     _, nu, nvv = tangent_frames(nv, faces)
     _, eu, evv = tangent_frames(ev, faces)
+    if s.follow_stretch:
+        # The expression's grid axes are the images of the neutral's: its windows are the
+        # neutral's patch as the fit has deformed it.
+        m = local_stretch(nv, nu, nvv, ev, eu, evv, faces)
+        eu, evv = (
+            m[:, 0, 0, None] * eu + m[:, 1, 0, None] * evv,
+            m[:, 0, 1, None] * eu + m[:, 1, 1, None] * evv,
+        )
     kept_v, kept_t, kept_a, kept_d = [], [], [], []
     for start in range(0, len(ids), s.batch):
         b = ids[start : start + s.batch]
@@ -230,13 +274,14 @@ def track_skin(
         a = (fi - reach) * s.spacing_mm
         c = (fj - reach) * s.spacing_mm
         goal = ev[b] + a[:, None] * eu[b] + c[:, None] * evv[b]
+        slide = np.linalg.norm(goal - ev[b], axis=1)
         hits = expression.surface.bvh.closest_points(goal[ok], s.max_gap_mm)
         on = np.asarray(hits.triangle) >= 0
         sel = np.flatnonzero(ok)[on]
         kept_v.append(b[sel])
         kept_t.append(np.asarray(hits.points)[on])
         kept_a.append(top[sel])
-        kept_d.append(np.hypot(a, c)[sel])
+        kept_d.append(slide[sel])
     cat = lambda xs, shape: np.concatenate(xs) if xs else np.zeros(shape)  # noqa: E731
     return SkinTracks(
         cat(kept_v, (0,)).astype(np.int64),

@@ -37,7 +37,9 @@ def test_a_person_outside_the_span_is_held_to_the_model_and_corrected(fitted, sc
     assert r.correction.residual_rms_after_mm < r.correction.residual_rms_mm
     assert r.dense.iterations[0]["stiffness"] == r.plan.icp_off_span.stiffness[0]
     report = r.plan.as_dict()
-    assert report["dense"]["off_span"]["landmark_weight"] == r.plan.icp_off_span.landmark_weight
+    off = report["dense"]["off_span"]
+    assert off["landmark_weight"] == r.plan.icp_off_span.landmark_weight
+    assert off["model_share_of_rest_shape"] == r.plan.method.off_span_model_share < 1.0
 
 
 def test_outside_the_span_the_default_beats_no_model(fitted, scan_data):
@@ -45,8 +47,34 @@ def test_outside_the_span_the_default_beats_no_model(fitted, scan_data):
     default = _scanned_median(fitted("O1_neutral"), truth)
     nicp = _scanned_median(fitted("O1_neutral", "nicp"), truth)
     # The bounds sit a little above what the default measures here (docs/fidelity.md).
-    assert default < 0.85
-    assert default < nicp - 0.1
+    assert default < 0.95
+    assert default < nicp - 0.05
+
+
+def test_on_the_real_scan_held_out_picks_are_met_as_closely_as_by_no_model(template):
+    """Lee Perry-Smith (a real scan, outside any model): every third pick left out of the fit
+    in turn, the fitted head's landmark vertices against the picks it did not see."""
+    from conftest import ROOT
+
+    from mimic.operators import FitOptions, fit, read_landmarks, read_mesh
+
+    d = ROOT / "data" / "lee_perry_smith"
+    scan = read_mesh(d / "LeePerrySmith.obj.xz")
+    lm = read_landmarks(d / "LeePerrySmith_landmarks.json")
+    names = list(lm.names)
+    median = {}
+    for method in ("model", "nicp"):
+        errors = []
+        for k in range(3):
+            held = names[k::3]
+            used = [n for n in names if n not in held]
+            r = fit(scan, lm, template, FitOptions(method=method, landmarks_used=used))
+            at = template.landmark_positions(held, r.vertices_in("scan")[: template.num_vertices])
+            d_mm = np.linalg.norm(at - lm.subset(held).positions, axis=1) * r.registration.scale
+            errors.append(d_mm)
+        median[method] = float(np.median(np.concatenate(errors)))
+    assert median["model"] < 0.5
+    assert median["model"] < median["nicp"] + 0.05
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,13 @@ from mimic.operators import FitOptions, fit
 from mimic.operators.dense import ScanSurface
 from mimic.operators.evaluate import scanned_mask
 from mimic.operators.expression import motion_vectors
-from mimic.operators.skin_tracking import ColouredSurface, TrackingSettings, track_skin
+from mimic.operators.skin_tracking import (
+    ColouredSurface,
+    TrackingSettings,
+    local_stretch,
+    tangent_frames,
+    track_skin,
+)
 
 
 def _sheet(n=81, spacing=0.5):
@@ -53,6 +59,49 @@ def test_a_known_slide_is_found_to_a_fraction_of_a_sample(sheets):
     err = np.linalg.norm(tracks.targets - (hv[tracks.vertices] + slide), axis=1)
     assert np.median(err) < 0.2 and err.max() < 0.6
     assert np.median(tracks.slide_mm) == pytest.approx(np.linalg.norm(slide), abs=0.2)
+
+
+def test_the_local_stretch_of_a_linear_map_is_that_map_in_the_frames():
+    v, f = _sheet(9, 2.0)
+    turn = np.array([[0.96, -0.28, 0.0], [0.28, 0.96, 0.0], [0.0, 0.0, 1.0]])
+    stretched = v @ np.diag([1.4, 0.8, 1.0]) @ turn.T
+    _, nu, nv = tangent_frames(v, f)
+    _, eu, ev = tangent_frames(stretched, f)
+    m = local_stretch(v, nu, nv, stretched, eu, ev, f)
+    # The map in world axes, from the frames: world = [eu ev] m [nu nv]^T on the plane.
+    for i in (0, 40, 80):
+        world = np.stack([eu[i], ev[i]], 1) @ m[i] @ np.stack([nu[i], nv[i]], 0)
+        assert np.allclose(world[:2, :2], (turn @ np.diag([1.4, 0.8, 1.0]))[:2, :2], atol=1e-9)
+    # A collapse is held to half, and a ring turned inside out is no stretch at all.
+    flat = v * [1.0, 0.1, 1.0]
+    _, fu, fv = tangent_frames(flat, f)
+    sv = np.linalg.svd(local_stretch(v, nu, nv, flat, fu, fv, f), compute_uv=False)
+    assert sv.min() == pytest.approx(0.5)
+    mirrored = v * [-1.0, 1.0, 1.0]
+    _, mu, mv = tangent_frames(mirrored, f[:, ::-1])
+    assert np.allclose(local_stretch(v, nu, nv, mirrored, mu, mv, f), np.eye(2))
+
+
+def test_stretched_skin_is_followed_where_its_fit_has_stretched_too():
+    v, f = _sheet()
+    grow = np.array([1.3, 1.0, 1.0])
+    neutral = ColouredSurface(ScanSurface(v, f), _pattern(v))
+    # The skin stretched by 30% along x and slid; the fitted head stretched as the skin but
+    # left short of the slide.
+    slide = np.array([1.7, 0.9, 0.0])
+    expression = ColouredSurface(ScanSurface(v, f), _pattern((v - slide) / grow))
+    hv, hf = _sheet(7, 2.0)
+    truth = hv * grow + slide
+    fitted = hv * grow
+    every = np.ones(len(hv), bool)
+    kept = track_skin(neutral, hv, expression, fitted, hf, every)
+    settings = TrackingSettings(follow_stretch=False)
+    rigid = track_skin(neutral, hv, expression, fitted, hf, every, settings)
+    err = np.linalg.norm(kept.targets - truth[kept.vertices], axis=1)
+    rigid_err = np.linalg.norm(rigid.targets - truth[rigid.vertices], axis=1)
+    assert len(kept.vertices) > 0.8 * len(hv) and np.median(err) < 0.2
+    # An unstretched patch matches the stretched skin only roughly.
+    assert np.median(rigid_err) > 2 * np.median(err)
 
 
 def test_where_the_skin_has_no_pattern_nothing_is_followed(sheets):
