@@ -657,7 +657,7 @@ def tracked_icp_options(state: FitState, plan: FitPlan):
 def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     """The skin followed by its colour from the neutral's scan to this one (skin_tracking.py),
     and the ICP run again from where it stopped, the tracks pulling each followed vertex to
-    where its skin went."""
+    where its skin went; in rounds, each following the skin from the fit the last one left."""
     ctx.report("following the skin by its colour", 0.55)
     t = state.template
     neutral_scan = state.neutral_scan

@@ -13,8 +13,13 @@ larger square, and the offset whose patch agrees best (normalised cross-correlat
 three channels) is the vertex's motion along the surface, refined to a fraction of a sample by
 a parabola through the peak. A match is kept only where the patch has a pattern to follow, the
 agreement is high, and no other offset agrees nearly as well (a repeated pattern or an edge
-along which the patch could slide). The kept matches become soft constraints of a last
-non-rigid ICP, weighted by how sure they are (see fit.stage_track).
+along which the patch could slide), and only where it slides as the matches around it do (a
+patch matched to the wrong spot slides on its own). The kept matches become soft constraints
+of a non-rigid ICP (see fit.stage_track).
+
+Skin stretches and turns in a smile, so the expression's search grid is the neutral's patch as
+the fit has deformed it around the vertex (local_stretch); and the skin is followed in rounds,
+each from the fit the round before left, whose deformation is closer to the skin's.
 """
 
 from __future__ import annotations
@@ -52,6 +57,10 @@ class TrackingSettings:
     follow_stretch: bool = True
     #: how many times the skin is followed, each round from the fit the round before left
     rounds: int = 2
+    #: a track is dropped where its slide differs by more than this from the mean slide of the
+    #: tracks around it (template mm; 0: kept regardless), `coherence_rings` edges around
+    coherence_mm: float = 2.0
+    coherence_rings: int = 3
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -283,10 +292,50 @@ def track_skin(
         kept_a.append(top[sel])
         kept_d.append(slide[sel])
     cat = lambda xs, shape: np.concatenate(xs) if xs else np.zeros(shape)  # noqa: E731
-    return SkinTracks(
+    tracks = SkinTracks(
         cat(kept_v, (0,)).astype(np.int64),
         cat(kept_t, (0, 3)),
         cat(kept_a, (0,)),
         cat(kept_d, (0,)),
         len(ids),
     )
+    if s.coherence_mm > 0 and len(tracks.vertices):
+        keep = coherent(tracks, ev, faces, s.coherence_mm, s.coherence_rings)
+        tracks = SkinTracks(
+            tracks.vertices[keep],
+            tracks.targets[keep],
+            tracks.agreement[keep],
+            tracks.slide_mm[keep],
+            tracks.candidates,
+        )
+    return tracks
+
+
+def coherent(tracks: SkinTracks, vertices, faces, limit_mm: float, rings: int) -> np.ndarray:
+    """(M,) which tracks slide as the tracks around them do: a patch matched to the wrong spot
+    (a pattern repeated, or a search started far off) slides on its own, while skin pulls its
+    neighbours along. The slides are spread `rings` times over the mesh's edges, each time
+    adding every vertex's neighbours to it, which weighs the tracks near a vertex more than
+    those far off; a track whose slide differs from that local mean by more than `limit_mm` is
+    dropped. The mean is taken twice, the second time without the tracks the first dropped,
+    so that wrong ones do not carry a right one away. (A track's own slide has a small share
+    of its mean, among the many walks to its neighbours.)"""
+    n = len(vertices)
+    f = np.asarray(faces)
+    edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    edges = np.unique(np.sort(edges, axis=1), axis=0)
+    slide = tracks.targets - vertices[tracks.vertices]
+    keep = np.ones(len(slide), bool)
+    for _ in range(2):
+        total = np.zeros((n, 4))
+        total[tracks.vertices[keep], :3] = slide[keep]
+        total[tracks.vertices[keep], 3] = 1.0
+        for _ in range(rings):
+            spread = total.copy()
+            np.add.at(spread, edges[:, 0], total[edges[:, 1]])
+            np.add.at(spread, edges[:, 1], total[edges[:, 0]])
+            total = spread
+        around = total[tracks.vertices]
+        mean = around[:, :3] / np.maximum(around[:, 3:], 1e-12)
+        keep = (around[:, 3] > 0) & (np.linalg.norm(slide - mean, axis=1) <= limit_mm)
+    return keep

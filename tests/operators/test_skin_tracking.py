@@ -12,7 +12,9 @@ from mimic.operators.evaluate import scanned_mask
 from mimic.operators.expression import motion_vectors
 from mimic.operators.skin_tracking import (
     ColouredSurface,
+    SkinTracks,
     TrackingSettings,
+    coherent,
     local_stretch,
     tangent_frames,
     track_skin,
@@ -102,6 +104,21 @@ def test_stretched_skin_is_followed_where_its_fit_has_stretched_too():
     assert len(kept.vertices) > 0.8 * len(hv) and np.median(err) < 0.2
     # An unstretched patch matches the stretched skin only roughly.
     assert np.median(rigid_err) > 2 * np.median(err)
+
+
+def test_a_track_that_slides_alone_is_dropped_and_its_neighbours_kept():
+    v, f = _sheet(9, 2.0)
+    slide = np.tile([1.0, 0.5, 0.0], (len(v), 1))
+    # Motion that varies smoothly stays coherent; one match 4 mm off its neighbours does not.
+    slide[:, 0] += 0.05 * v[:, 0]
+    slide[40] += [4.0, 0.0, 0.0]
+    ids = np.arange(len(v))
+    tracks = SkinTracks(ids, v + slide, np.ones(len(v)), np.linalg.norm(slide, axis=1), len(v))
+    keep = coherent(tracks, v, f, 2.0, 3)
+    assert not keep[40] and keep[np.arange(len(v)) != 40].all()
+    # A track with no other near it is its own mean, and is kept.
+    lone = SkinTracks(ids[:1], v[:1] + slide[:1], np.ones(1), np.ones(1), len(v))
+    assert coherent(lone, v, f, 2.0, 3).all()
 
 
 def test_where_the_skin_has_no_pattern_nothing_is_followed(sheets):
