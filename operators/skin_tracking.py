@@ -222,6 +222,9 @@ def track_skin(
         )
     for name in ("spacing_mm", "search_mm", "max_gap_mm"):
         validate.scalar(name, getattr(s, name), positive=True)
+    validate.scalar("coherence_mm", s.coherence_mm, nonnegative=True)
+    validate.integer("coherence_rings", s.coherence_rings, low=1)
+    validate.integer("rounds", s.rounds, low=1)
     nv = validate.points("neutral vertices", neutral_vertices)
     ev = validate.points("expression vertices", expression_vertices, rows=len(nv))
     ids = np.flatnonzero(validate.mask("candidates", candidates, len(nv)))

@@ -135,6 +135,12 @@ def test_bad_tracking_settings_are_refused(sheets):
         track_skin(
             neutral, hv, expression, hv, hf, np.ones(len(hv), bool), TrackingSettings(patch=6)
         )
+    for bad in ({"rounds": 0}, {"coherence_rings": 0}, {"coherence_mm": float("nan")}):
+        name = next(iter(bad))
+        with pytest.raises(ValueError, match=name):
+            track_skin(
+                neutral, hv, expression, hv, hf, np.ones(len(hv), bool), TrackingSettings(**bad)
+            )
     with pytest.raises(ValueError, match="colours should be one RGB per scan vertex"):
         ColouredSurface(neutral.surface, np.zeros((3, 3)))
 
@@ -175,3 +181,6 @@ def test_a_neutral_scan_without_its_neutral_is_refused(scan_data, template):
     n, e = scan_data("O1_neutral"), scan_data("O1_big_smile")
     with pytest.raises(ValueError, match="neutral scan is given without the neutral"):
         fit(e.mesh, e.landmarks, template, FitOptions(neutral_scan=n.mesh))
+    # Following the skin no times at all is refused before anything is fitted.
+    with pytest.raises(ValueError, match="tracking rounds"):
+        fit(e.mesh, e.landmarks, template, FitOptions(tracking=TrackingSettings(rounds=0)))
