@@ -109,7 +109,7 @@ def test_stretched_skin_is_followed_where_its_fit_has_stretched_too():
 def test_a_track_that_slides_alone_is_dropped_and_its_neighbours_kept():
     v, f = _sheet(9, 2.0)
     slide = np.tile([1.0, 0.5, 0.0], (len(v), 1))
-    # Motion that varies smoothly stays coherent; one match 4 mm off its neighbours does not.
+    # Motion that varies smoothly stays coherent; one match far off its neighbours does not.
     slide[:, 0] += 0.05 * v[:, 0]
     slide[40] += [4.0, 0.0, 0.0]
     ids = np.arange(len(v))
