@@ -10,7 +10,8 @@ import json
 import numpy as np
 from common import ROOT
 
-from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
+from mimic.operators import load_template, read_landmarks, read_mesh
+from mimic.operators.evaluate import held_out_landmark_errors
 from mimic.operators.fit import DEFAULT_METHOD, METHODS
 
 METHODS_IN_ORDER = [DEFAULT_METHOD] + [m for m in METHODS if m != DEFAULT_METHOD]
@@ -22,19 +23,9 @@ def main():
     scan = read_mesh(d / "LeePerrySmith.obj.xz")
     lm = read_landmarks(d / "LeePerrySmith_landmarks.json")
     t = load_template()
-    names = list(lm.names)
     rows = []
     for method in METHODS_IN_ORDER:
-        errors, off_span = [], []
-        for k in range(FOLDS):
-            held = names[k::FOLDS]
-            used = [n for n in names if n not in held]
-            r = fit(scan, lm, t, FitOptions(method=method, landmarks_used=used))
-            found = t.landmark_positions(held, r.vertices_in("scan")[: t.num_vertices])
-            e = np.linalg.norm(found - lm.subset(held).positions, axis=1) * r.registration.scale
-            errors += list(e)
-            off_span.append(bool(r.off_span))
-        e = np.array(errors)
+        e, off_span = held_out_landmark_errors(scan, lm, t, method, FOLDS)
         rows.append(
             {
                 "method": method,
@@ -44,7 +35,7 @@ def main():
                 "off_span_folds": sum(off_span),
             }
         )
-    print(json.dumps({"landmarks": len(names), "folds": FOLDS, "rows": rows}))
+    print(json.dumps({"landmarks": len(lm.names), "folds": FOLDS, "rows": rows}))
 
 
 if __name__ == "__main__":

@@ -87,3 +87,26 @@ def fidelity(
         "flipped_triangles": flipped,
         "scanned_mask": scanned,
     }
+
+
+def held_out_landmark_errors(scan, landmarks, template, method: str, folds: int = 3):
+    """Landmarks as a witness the fit did not see: the picks split into `folds` (every
+    folds-th name), each left out of the fit in turn. Returns (errors, off_span): each held-out
+    pick's distance from the fitted head's landmark vertex (mm, by the registration's scale),
+    and for each fold whether the fit found the person outside the model's span."""
+    from .fit import FitOptions, fit
+
+    folds = validate.integer("folds", folds, low=2)
+    names = list(landmarks.names)
+    if len(names) < 2 * folds:
+        raise InputError(f"{len(names)} landmarks are too few to hold out in {folds} folds")
+    errors, off_span = [], []
+    for k in range(folds):
+        held = names[k::folds]
+        used = [n for n in names if n not in held]
+        r = fit(scan, landmarks, template, FitOptions(method=method, landmarks_used=used))
+        at = template.landmark_positions(held, r.vertices_in("scan")[: template.num_vertices])
+        d = np.linalg.norm(at - landmarks.subset(held).positions, axis=1)
+        errors.append(d * r.registration.scale)
+        off_span.append(bool(r.off_span))
+    return np.concatenate(errors), off_span

@@ -232,6 +232,13 @@ class FitPlan:
         return doc
 
 
+def _departing(options, changes: dict):
+    """A copy of ICP `options` with the settings in `changes` replaced."""
+    return core.NonrigidIcpOptions(
+        **{**{k: getattr(options, k) for k in options.fields}, **changes}
+    )
+
+
 def _plain_options(options) -> dict:
     """An options object's fields for a report, per-vertex arrays summarised by their size."""
     out = {}
@@ -340,9 +347,7 @@ def resolve_plan(
         plan.rejection = plan.icp.rejection
         if "track" in stages:
             plan.tracking = tracking if tracking is not None else TrackingSettings()
-            plan.icp_tracked = core.NonrigidIcpOptions(
-                **{**{k: getattr(plan.icp, k) for k in plan.icp.fields}, **m.icp_tracked}
-            )
+            plan.icp_tracked = _departing(plan.icp, m.icp_tracked)
         off = m.icp_off_span_from_neutral if from_neutral else m.icp_off_span
         if m.sparse == "model" and off:
             # An override of the ICP is the user's, in or out of the span.
@@ -351,8 +356,5 @@ def resolve_plan(
                 plan.icp if icp is not None else core.NonrigidIcpOptions(**{**base, **off})
             )
             if "track" in stages:
-                o = plan.icp_off_span
-                plan.icp_tracked_off_span = core.NonrigidIcpOptions(
-                    **{**{k: getattr(o, k) for k in o.fields}, **m.icp_tracked}
-                )
+                plan.icp_tracked_off_span = _departing(plan.icp_off_span, m.icp_tracked)
     return plan

@@ -156,13 +156,13 @@ def local_stretch(neutral_vertices, nu, nv, expression_vertices, eu, ev, faces):
     np.add.at(xx, centre, x[:, :, None] * x[:, None, :])
     np.add.at(yx, centre, y[:, :, None] * x[:, None, :])
     eye = np.eye(2)
-    ok = np.linalg.det(xx) > 1e-12
-    m = np.where(ok[:, None, None], yx, eye) @ np.linalg.inv(np.where(ok[:, None, None], xx, eye))
+    # A ring too small to say (a vertex without neighbours) maps by the identity.
+    ok = (np.linalg.det(xx) > 1e-12)[:, None, None]
+    m = np.where(ok, yx, eye) @ np.linalg.inv(np.where(ok, xx, eye))
     uu, sv, vt = np.linalg.svd(m)
+    held = uu * np.clip(sv, 0.5, 2.0)[:, None, :] @ vt
     # A reflection (a folded ring) is no stretch to follow.
-    sv = np.where((np.linalg.det(m) > 0)[:, None], np.clip(sv, 0.5, 2.0), 1.0)
-    m = np.where((np.linalg.det(m) > 0)[:, None, None], uu * sv[:, None, :] @ vt, eye)
-    return np.where(ok[:, None, None], m, eye)
+    return np.where((np.linalg.det(m) > 0)[:, None, None], held, eye)
 
 
 def _grid(centres, u, v, half: int, spacing: float) -> np.ndarray:

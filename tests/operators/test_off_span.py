@@ -56,25 +56,21 @@ def test_on_the_real_scan_held_out_picks_are_met_as_closely_as_by_no_model(templ
     in turn, the fitted head's landmark vertices against the picks it did not see."""
     from conftest import ROOT
 
-    from mimic.operators import FitOptions, fit, read_landmarks, read_mesh
+    from mimic.operators import read_landmarks, read_mesh
+    from mimic.operators.evaluate import held_out_landmark_errors
 
     d = ROOT / "data" / "lee_perry_smith"
     scan = read_mesh(d / "LeePerrySmith.obj.xz")
     lm = read_landmarks(d / "LeePerrySmith_landmarks.json")
-    names = list(lm.names)
     median = {}
     for method in ("model", "nicp"):
-        errors = []
-        for k in range(3):
-            held = names[k::3]
-            used = [n for n in names if n not in held]
-            r = fit(scan, lm, template, FitOptions(method=method, landmarks_used=used))
-            at = template.landmark_positions(held, r.vertices_in("scan")[: template.num_vertices])
-            d_mm = np.linalg.norm(at - lm.subset(held).positions, axis=1) * r.registration.scale
-            errors.append(d_mm)
-        median[method] = float(np.median(np.concatenate(errors)))
+        errors, off_span = held_out_landmark_errors(scan, lm, template, method)
+        assert len(errors) == len(lm.names) and len(off_span) == 3
+        median[method] = float(np.median(errors))
     assert median["model"] < 0.5
     assert median["model"] < median["nicp"] + 0.05
+    with pytest.raises(ValueError, match="too few to hold out"):
+        held_out_landmark_errors(scan, lm.subset(list(lm.names)[:5]), template, "model")
 
 
 @pytest.fixture(scope="module")
