@@ -8,6 +8,8 @@ the figures are MakeHuman's own correspondence (all mm):
   over the face vertices that both fits put on the skin (within 1.5 mm of it);
 - motion: each smile fitted from its person's fitted neutral; the true motion of vertex i is the
   motion of its MakeHuman point from the neutral to the smile (into the neutral scan's frame);
+- chapter 4: each fitted smile's analysis against the analysis of that true motion, by the
+  same region checks as the out-of-span ICT people (common.region_checks);
 - landmarks: how far the final head's landmark vertices lie from the picks.
 
     bench/makehuman_fidelity.py       prints JSON for bench/run
@@ -18,11 +20,12 @@ import sys
 from itertools import permutations
 
 import numpy as np
-from common import ROOT
+from common import ROOT, region_checks
 from make_people import people
 
 from mimic.operators import FitOptions, fit, load_template, read_landmarks, read_mesh
 from mimic.operators._native import core
+from mimic.operators.analysis import analyse_heads, analyse_motion_of
 from mimic.operators.expression import motion_vectors
 from mimic.operators.fit import DEFAULT_METHOD, METHODS
 
@@ -72,13 +75,14 @@ def main():
                 truth["scan_from_model"],
             )
     names = [p["name"] for p in doc["people"]]
-    consistency, motion, landmarks = [], [], []
+    consistency, motion, landmarks, checks = [], [], [], []
     for method in METHODS_IN_ORDER:
-        neutrals, where = {}, {}
+        neutrals, metas, where = {}, {}, {}
         for p in names:
             scan, lm, mh, mh_faces, _ = data[p, "neutral"]
             r = fit(scan, lm, t, FitOptions(method=method))
             neutrals[p] = r.vertices_in("scan")
+            metas[p] = r.mesh("scan").meta
             where[p] = surface_points(mh, mh_faces, neutrals[p])
             landmarks.append(
                 {"method": method, "scan": f"{p}_neutral", "median": landmark_error(r, lm, t)}
@@ -110,6 +114,9 @@ def main():
             true = at(mh_s_in_n, faces_n, tri, bary) - at(mh_n, faces_n, tri, bary)
             on = face & (dist < ON_SKIN_MM)
             moving = on & (np.linalg.norm(true, axis=1) > MOVING_MM)
+            # Every vertex's truth is the motion of the MakeHuman point nearest to where the
+            # neutral's fit put it, so the muscle regions are analysed whole, as on ICT people.
+            want = analyse_motion_of(neutrals[p], true, t, neutral_meta=metas[p])
             runs = [(method, None)]
             if method != "thesis" and scan_s.colours is not None and scan_n.colours is not None:
                 runs.append((method + " + colour", scan_n))
@@ -118,6 +125,8 @@ def main():
                 r = fit(scan_s, lm_s, t, options)
                 mv = motion_vectors(neutrals[p], r.vertices_in("scan"), t).vectors
                 err = np.linalg.norm(mv - true, axis=1)
+                got = analyse_heads(neutrals[p], r.vertices_in("scan"), t, neutral_meta=metas[p])
+                checks += region_checks(got, want, smile=f"{p} smile", method=label)
                 motion.append(
                     {
                         "method": label,
@@ -143,6 +152,7 @@ def main():
                 "consistency": consistency,
                 "motion": motion,
                 "landmarks": landmarks,
+                "checks": checks,
             }
         )
     )
