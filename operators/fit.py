@@ -675,6 +675,10 @@ def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     expression = ColouredSurface(state.surface, state.scan.colours)
     face = t.regions.get("face", np.ones(t.num_vertices, bool))
     options = tracked_icp_options(state, plan)
+    # The stiffness holds to the shape the ICP before it kept (the model's expression on the
+    # neutral), not to the neutral: where no track and no scan say where the skin went (a hole
+    # at a mouth corner), the smile stays as the model made it rather than falling back.
+    rest = state.shaped or t
     for _ in range(plan.tracking.rounds):
         state.tracks = ctx.clock(
             "track_skin",
@@ -688,7 +692,7 @@ def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
             plan.tracking,
         )
         icp = icp_fit(
-            t,
+            rest,
             state.vertices,
             state.surface,
             state.targets,

@@ -10,6 +10,7 @@ from mimic.operators import FitOptions, fit
 from mimic.operators.dense import ScanSurface
 from mimic.operators.evaluate import scanned_mask
 from mimic.operators.expression import motion_vectors
+from mimic.operators.mesh_io import Mesh
 from mimic.operators.skin_tracking import (
     ColouredSurface,
     SkinTracks,
@@ -175,6 +176,28 @@ def test_colour_follows_the_sliding_skin_of_a_smile_off_the_span(fitted, scan_da
     # stay as they were.
     assert moving_tracked < 0.9 and moving_tracked < 0.65 * moving_plain
     assert all_tracked < all_plain + 0.05
+
+
+def test_where_no_skin_is_followed_the_smile_stays_as_the_model_made_it(
+    fitted, scan_data, template
+):
+    n, e = scan_data("O1_neutral"), scan_data("O1_big_smile")
+    neutral = fitted("O1_neutral").vertices_in("scan")
+    plain = fitted("O1_big_smile", from_neutral=True).vertices_in("scan")
+    # A neutral scan of one flat tone: nothing to follow, so the ICP after the tracking has only
+    # what the ICP before it had.
+    tone = np.full_like(n.mesh.colours, 160)
+    blank = Mesh(n.mesh.vertices, n.mesh.faces, meta=n.mesh.meta, colours=tone)
+    r = fit(e.mesh, e.landmarks, template, FitOptions(neutral=neutral, neutral_scan=blank))
+    assert "track" in r.stages and len(r.tracks.vertices) == 0
+    apart = np.linalg.norm(
+        motion_vectors(neutral, r.vertices_in("scan"), template).vectors
+        - motion_vectors(neutral, plain, template).vectors,
+        axis=1,
+    )[template.regions["face"]]
+    # The tracked ICP holds to the model's smile on the neutral, as the ICP before it did: it
+    # does not pull the smile back toward the neutral where nothing says where the skin went.
+    assert np.median(apart) < 0.12 and np.percentile(apart, 95) < 0.6
 
 
 def test_a_neutral_scan_without_its_neutral_is_refused(scan_data, template):
