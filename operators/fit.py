@@ -657,8 +657,8 @@ def tracked_icp_options(state: FitState, plan: FitPlan):
 
 def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     """The skin followed by its colour from the neutral's scan to this one (skin_tracking.py),
-    and the ICP run again from where it stopped, the tracks pulling each followed vertex to
-    where its skin went; in rounds, each following the skin from the fit the last one left."""
+    and the ICP run again, the tracks pulling each followed vertex to where its skin went; in
+    rounds, each following the skin from the fit the last one left."""
     ctx.report("following the skin by its colour", 0.55)
     t = state.template
     neutral_scan = state.neutral_scan
@@ -679,6 +679,10 @@ def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     # neutral), not to the neutral: where no track and no scan say where the skin went (a hole
     # at a mouth corner), the smile stays as the model made it rather than falling back.
     rest = state.shaped or t
+    # Each round's ICP starts from the fit before any tracking: a round's tracks, found from a
+    # closer fit, are better than the last round's, but an ICP started from the last round's
+    # result inherits its mistakes (where a cheek lagged, it lagged further).
+    start = state.vertices
     for _ in range(plan.tracking.rounds):
         state.tracks = ctx.clock(
             "track_skin",
@@ -693,7 +697,7 @@ def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         )
         icp = icp_fit(
             rest,
-            state.vertices,
+            start,
             state.surface,
             state.targets,
             options,

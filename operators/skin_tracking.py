@@ -42,7 +42,7 @@ class TrackingSettings:
     #: how far along the surface a vertex may have slid from where the fit put it (template mm)
     search_mm: float = 7.5
     #: the least agreement (normalised cross-correlation) of a kept match
-    min_agreement: float = 0.7
+    min_agreement: float = 0.9
     #: how much better the best offset must agree than any other not next to it
     min_margin: float = 0.02
     #: the least spread of a patch's colour (standard deviation, 0-255 steps) to follow
