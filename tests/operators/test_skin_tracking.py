@@ -172,9 +172,9 @@ def test_colour_follows_the_sliding_skin_of_a_smile_off_the_span(fitted, scan_da
     all_tracked, moving_tracked = _moving_error(
         template, neutral, tracked.vertices_in("scan"), n, e
     )
-    # Where the face moves, colour roughly halves the error (docs/fidelity.md); the still parts
-    # stay as they were.
-    assert moving_tracked < 0.9 and moving_tracked < 0.65 * moving_plain
+    # Where the face moves, colour takes more than half of the error off (docs/fidelity.md);
+    # the still parts stay as they were.
+    assert moving_tracked < 0.7 and moving_tracked < 0.5 * moving_plain
     assert all_tracked < all_plain + 0.05
 
 
