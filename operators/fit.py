@@ -115,8 +115,7 @@ class FitOptions:
             if self.neutral_scan.num_faces == 0:
                 raise InputError("the neutral scan has no triangles: its colour needs a surface")
         if self.tracking is not None:
-            validate.instance("tracking", self.tracking, TrackingSettings)
-            validate.integer("tracking rounds", self.tracking.rounds, low=1)
+            validate.instance("tracking", self.tracking, TrackingSettings).validated()
         return self
 
     def plan(self, template: Template, num_landmarks: int = 0, scan: Mesh | None = None) -> FitPlan:

@@ -62,6 +62,19 @@ class TrackingSettings:
     coherence_mm: float = 2.0
     coherence_rings: int = 3
 
+    def validated(self) -> TrackingSettings:
+        """These settings, or a clear error naming the first that cannot run."""
+        if self.patch < 3 or self.patch % 2 == 0:
+            raise InputError(
+                f"the tracking patch should be an odd number of samples >= 3, got {self.patch}"
+            )
+        for name in ("spacing_mm", "search_mm", "max_gap_mm"):
+            validate.scalar(f"tracking {name}", getattr(self, name), positive=True)
+        validate.scalar("tracking coherence_mm", self.coherence_mm, nonnegative=True)
+        validate.integer("tracking coherence_rings", self.coherence_rings, low=1)
+        validate.integer("tracking rounds", self.rounds, low=1)
+        return self
+
     def as_dict(self) -> dict:
         return dict(self.__dict__)
 
@@ -215,16 +228,7 @@ def track_skin(
     """Where each candidate vertex of the fitted expression really went, by the colour around
     it on the neutral (see the module's docstring). Both heads are one template's vertices in
     template space, each on its own scan."""
-    s = TrackingSettings() if settings is None else settings
-    if s.patch < 3 or s.patch % 2 == 0:
-        raise InputError(
-            f"the tracking patch should be an odd number of samples >= 3, got {s.patch}"
-        )
-    for name in ("spacing_mm", "search_mm", "max_gap_mm"):
-        validate.scalar(name, getattr(s, name), positive=True)
-    validate.scalar("coherence_mm", s.coherence_mm, nonnegative=True)
-    validate.integer("coherence_rings", s.coherence_rings, low=1)
-    validate.integer("rounds", s.rounds, low=1)
+    s = (TrackingSettings() if settings is None else settings).validated()
     nv = validate.points("neutral vertices", neutral_vertices)
     ev = validate.points("expression vertices", expression_vertices, rows=len(nv))
     ids = np.flatnonzero(validate.mask("candidates", candidates, len(nv)))
