@@ -102,6 +102,30 @@ def file_formats(tmp, head, runs=5):
     return out
 
 
+def colour_tracking(runs=3):
+    """An expression fitted from its person's fitted neutral at level 0, without colour and with
+    the skin followed by it (the neutral's scan given): the shipped O1's big smile."""
+    people = ROOT / "data" / "people"
+    t = load_template()
+    scans = {
+        e: (read_mesh(people / f"O1_{e}.ply.xz"), read_landmarks(people / f"O1_{e}_landmarks.json"))
+        for e in ("neutral", "big_smile")
+    }
+    neutral = fit(*scans["neutral"], t, FitOptions()).vertices_in("scan")
+    out = {"runs": runs}
+    for label, neutral_scan in (("plain", None), ("colour", scans["neutral"][0])):
+        options = FitOptions(neutral=neutral, neutral_scan=neutral_scan)
+        walls, tracking = [], []
+        for _ in range(runs):
+            t0 = time.perf_counter()
+            r = fit(*scans["big_smile"], t, options)
+            walls.append((time.perf_counter() - t0) * 1e3)
+            tracking.append(r.timings_ms.get("track_skin", 0.0))
+        out[f"{label}_ms"] = statistics.median(walls)
+        out[f"{label}_track_skin_ms"] = statistics.median(tracking)
+    return out
+
+
 def main():
     if not SCAN.is_file():
         print(json.dumps({"skipped": f"{SCAN} not found (the team's shared data)"}))
@@ -161,6 +185,7 @@ def main():
         out["vertices"] = len(head)
         out["closest_point_lanes"] = _core.closest_point_lanes()
         out["scan_vertices"], out["scan_triangles"] = scan.num_vertices, scan.num_faces
+    out["colour"] = colour_tracking()
     print(json.dumps(out))
 
 
