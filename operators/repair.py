@@ -26,20 +26,26 @@ class Repair:
         return self.folded_before - self.folded_after
 
 
-def repair_folds(vertices: np.ndarray, reference) -> Repair:
+def repair_folds(vertices: np.ndarray, reference, keep_motion: bool = False) -> Repair:
     """Folds of `vertices` against `reference` (a TemplateLevel at their level: its rest shape
-    and connectivity) taken out, changing only the vertices around them."""
-    uf = core.unfold(vertices, reference.rest, reference.topology)
+    and connectivity) taken out, changing only the vertices around them. `keep_motion`: the
+    head is the reference in motion (an expression of a person's own neutral), so a fold is
+    smoothed over with the motion around it first, rather than replaced by the reference's own
+    shape, which would put a smile's mouth corner back where it was at rest."""
+    uf = core.unfold(vertices, reference.rest, reference.topology, keep_motion=keep_motion)
     return Repair(
         np.asarray(uf.vertices), int(uf.folded_before), int(uf.folded_after), int(np.sum(uf.moved))
     )
 
 
-def repair_after_snap(unsnapped: np.ndarray, snapped: np.ndarray, reference, clock) -> Repair:
+def repair_after_snap(
+    unsnapped: np.ndarray, snapped: np.ndarray, reference, clock, keep_motion: bool = False
+) -> Repair:
     """Folds of a snapped head taken out. Folds the plain repair leaves were usually made by the
     snap, where the scan's surface creases or ends: there the head goes back to where the ICP
-    left it (`unsnapped`), and the rest is repaired again; whichever leaves fewer folds wins."""
-    first = clock("unfold", repair_folds, snapped, reference)
+    left it (`unsnapped`), and the rest is repaired again; whichever leaves fewer folds wins.
+    `keep_motion` as for repair_folds."""
+    first = clock("unfold", repair_folds, snapped, reference, keep_motion)
     if first.folded_after == 0:
         return first
     kept = clock(
@@ -50,5 +56,5 @@ def repair_after_snap(unsnapped: np.ndarray, snapped: np.ndarray, reference, clo
         reference.rest,
         reference.topology,
     )
-    again = clock("unfold", repair_folds, np.asarray(kept), reference)
+    again = clock("unfold", repair_folds, np.asarray(kept), reference, keep_motion)
     return again if again.folded_after < first.folded_after else first

@@ -47,8 +47,8 @@ Eigen::Index folded_vertices(const PointsRef& x, const Points& reference_normals
   return count;
 }
 
-UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
-                         const MeshTopology& topology, int max_rounds) {
+void check_unfold_input(const PointsRef& vertices, const PointsRef& reference,
+                        const MeshTopology& topology, int max_rounds) {
   const std::string where = "unfold";
   detail::require_topology_rows(vertices.rows(), topology, where);
   detail::require_iterations(max_rounds, where, "max_rounds");
@@ -57,6 +57,10 @@ UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
     throw InvalidInput(where + ": the reference has " + std::to_string(reference.rows()) +
                        " vertices, the mesh " + std::to_string(vertices.rows()));
   }
+}
+
+UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
+                         const MeshTopology& topology, int max_rounds) {
   const Triangles& tris = topology.triangles();
   const auto& nb = topology.neighbour_indices();
   const Points ref_normals = face_normals(reference, tris);
@@ -161,25 +165,11 @@ int folded_around(const Points& x, const Points& reference_normals, const Triang
   return count;
 }
 
-}  // namespace
-
-UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
-                    const MeshTopology& topology, int max_rounds) {
-  // The rounds grow their regions from every fold seen so far; folds that are left when those
-  // regions stop helping usually go in a fresh pass that starts from them alone.
-  UnfoldResult out = unfold_once(vertices, reference, topology, max_rounds);
-  for (int pass = 1; pass < 4 && out.folded_after > 0; ++pass) {
-    const UnfoldResult again = unfold_once(out.vertices, reference, topology, max_rounds);
-    if (again.folded_after >= out.folded_after) break;
-    out.vertices = again.vertices;
-    out.moved = out.moved.array() || again.moved.array();
-    out.folded_after = again.folded_after;
-  }
-  // A copy cannot help where the reference itself has slivers beside a hole (a mouth corner):
-  // the copy's seam turns a neighbouring sliver over. There the displacement from the
-  // reference is made harmonic over the folds and `rings` rings around them, which is smooth
-  // across such a seam, with the rings growing until no fold is left.
-  if (out.folded_after == 0) return out;
+// The displacement from the reference made harmonic over the folds and `rings` rings around them,
+// the rings growing (up to `max_rounds`) until no fold is left; each step kept only when it leaves
+// fewer folds.
+void smooth_over_folds(UnfoldResult& out, const PointsRef& reference, const MeshTopology& topology,
+                       int max_rounds) {
   const Triangles& tris = topology.triangles();
   const Points ref_normals = face_normals(reference, tris);
   for (int rings = 1; rings <= max_rounds && out.folded_after > 0; ++rings) {
@@ -201,6 +191,49 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
       out.folded_after = left;
     }
   }
+}
+
+// Up to `passes` fresh passes of similarity copies (unfold_once) from `out`'s vertices, while they
+// help.
+void copy_over_folds(UnfoldResult& out, const PointsRef& reference, const MeshTopology& topology,
+                     int max_rounds, int passes) {
+  for (int pass = 0; pass < passes && out.folded_after > 0; ++pass) {
+    const UnfoldResult again = unfold_once(out.vertices, reference, topology, max_rounds);
+    if (again.folded_after >= out.folded_after) break;
+    out.vertices = again.vertices;
+    out.moved = out.moved.array() || again.moved.array();
+    out.folded_after = again.folded_after;
+  }
+}
+
+}  // namespace
+
+UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
+                    const MeshTopology& topology, int max_rounds, bool keep_motion) {
+  check_unfold_input(vertices, reference, topology, max_rounds);
+  const Triangles& tris = topology.triangles();
+  UnfoldResult out;
+  if (keep_motion) {
+    out.vertices = vertices;
+    out.moved = Mask::Constant(vertices.rows(), false);
+    Mask unused;
+    out.folded_before = folded_vertices(vertices, face_normals(reference, tris), tris, unused);
+    out.folded_after = out.folded_before;
+    smooth_over_folds(out, reference, topology, max_rounds);
+    copy_over_folds(out, reference, topology, max_rounds, 4);
+  } else {
+    // The rounds grow their regions from every fold seen so far; folds that are left when
+    // those regions stop helping usually go in a fresh pass that starts from them alone.
+    out = unfold_once(vertices, reference, topology, max_rounds);
+    copy_over_folds(out, reference, topology, max_rounds, 3);
+    // A copy cannot help where the reference itself has slivers beside a hole (a mouth
+    // corner): the copy's seam turns a neighbouring sliver over. There the displacement from
+    // the reference is made harmonic over the folds and rings around them, which is smooth
+    // across such a seam.
+    if (out.folded_after == 0) return out;
+    smooth_over_folds(out, reference, topology, max_rounds);
+  }
+  const Points ref_normals = face_normals(reference, tris);
   // What is left is a sliver or two that any smooth change turns over: move single vertices of
   // folded triangles to their ring's mean plus the reference's offset from its own ring's mean
   // (one step toward the reference's Laplacian coordinates), each move kept only when fewer of

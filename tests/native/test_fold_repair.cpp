@@ -43,6 +43,34 @@ TEST(FoldRepair, UnfoldRemovesAFold) {
   EXPECT_TRUE((u.vertices.row(0) - moved.row(0)).isZero());
 }
 
+TEST(FoldRepair, UnfoldKeepingMotionSmoothsAFoldOverWithTheMotionAroundIt) {
+  Points v;
+  Triangles f;
+  grid(8, v, f);
+  const MeshTopology t(v.rows(), f);
+  // The sheet in motion: stretched along x, squeezed along y and tilted (no similarity makes
+  // it), with one vertex dragged across its neighbours.
+  Points motion = v;
+  motion.col(0) = 1.6 * v.col(0);
+  motion.col(1) = 0.8 * v.col(1);
+  motion.col(2) = 0.2 * v.col(0) - 0.1 * v.col(1);
+  const Eigen::Index centre = 4 * 9 + 4;
+  Points moved = motion;
+  moved.row(centre) << 12.0, 4.0, 0.0;
+  ASSERT_GT(count_flipped_triangles(v, moved, f), 0);
+  const UnfoldResult kept = unfold(moved, v, t, 4, true);
+  EXPECT_EQ(kept.folded_after, 0);
+  EXPECT_GT(kept.folded_before, 0);
+  // A harmonic displacement reproduces the motion (linear) exactly where it was lost.
+  EXPECT_LT((kept.vertices.row(centre) - motion.row(centre)).norm(), 1e-9);
+  EXPECT_FALSE(kept.moved[0]);
+  EXPECT_TRUE((kept.vertices.row(0) - moved.row(0)).isZero());
+  // A copy of the reference at rest, fitted to the ring around the fold, cannot stretch.
+  const UnfoldResult copied = unfold(moved, v, t);
+  EXPECT_EQ(copied.folded_after, 0);
+  EXPECT_GT((copied.vertices.row(centre) - motion.row(centre)).norm(), 0.1);
+}
+
 TEST(FoldRepair, KeepUnfoldedAtFoldsGoesBackOnlyAroundTheFold) {
   Points v;
   Triangles f;

@@ -33,8 +33,14 @@ struct UnfoldResult {
 /// sliver that any smooth change turns over has single vertices moved to their ring's mean plus
 /// the reference's offset from its own ring's mean, each move kept when it folds fewer of that
 /// vertex's triangles.
+///
+/// With `keep_motion`, the harmonic displacement comes first, and the copies only for the folds
+/// it leaves: for a head that is the reference in motion (an expression of the person's own
+/// neutral), where a copy of the reference's shape would undo the motion around a fold (a
+/// smile's mouth corner put back as it was at rest), while a displacement interpolated from
+/// around the fold keeps it.
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
-                    const MeshTopology& topology, int max_rounds = 4);
+                    const MeshTopology& topology, int max_rounds = 4, bool keep_motion = false);
 
 /// `after` (a head snapped onto a scan), except around the triangles it folds against
 /// `reference` that `before` (the head before the snap) does not: there it goes back to
