@@ -354,6 +354,32 @@ def test_the_neutral_may_be_given_in_any_frame(fitted, scan_data, template):
     assert np.abs(from_template - in_scan)[template.regions["face"]].max() < 0.05
 
 
+def test_a_smile_s_folds_are_smoothed_over_with_its_motion(
+    fitted, scan_data, template, monkeypatch
+):
+    # From a neutral the head is the neutral in motion: a fold (a big smile's mouth corner) is
+    # smoothed over with the motion around it, not replaced by a copy of the neutral's shape,
+    # which put the mouth corners of people of another family back where they were at rest
+    # (docs/fidelity.md, and the core test FoldRepair.UnfoldKeepingMotion...). Every repair of a fit
+    # from a neutral keeps the motion, and none of a fit from the generic head does.
+    from mimic.operators import FitOptions, fit, repair
+
+    neutral = fitted("S1_neutral").vertices_in("scan")
+    unfold, calls = repair.core.unfold, []
+
+    def recording(*args, keep_motion=False, **kwargs):
+        calls.append(keep_motion)
+        return unfold(*args, keep_motion=keep_motion, **kwargs)
+
+    monkeypatch.setattr(repair.core, "unfold", recording)
+    s = scan_data("S1_big_smile")
+    fit(s.mesh, s.landmarks, template, FitOptions(neutral=neutral))
+    assert calls and all(calls)
+    calls.clear()
+    fit(s.mesh, s.landmarks, template, FitOptions())
+    assert calls and not any(calls)
+
+
 def test_arkit_names_come_from_the_model_s_expressions(template):
     from mimic.operators.arkit import ARKIT_NAMES, arkit_shapes, arkit_sources
 
