@@ -360,8 +360,9 @@ def test_a_smile_s_folds_are_smoothed_over_with_its_motion(
     # From a neutral the head is the neutral in motion: a fold (a big smile's mouth corner) is
     # smoothed over with the motion around it, not replaced by a copy of the neutral's shape,
     # which put the mouth corners of people of another family back where they were at rest
-    # (docs/fidelity.md, and the core test FoldRepair.UnfoldKeepingMotion...). Every repair of a fit
-    # from a neutral keeps the motion, and none of a fit from the generic head does.
+    # (docs/fidelity.md; the repair itself is tested in the core's FoldRepair tests). Every
+    # repair of a fit from a neutral keeps the motion, and none of a fit from the generic head
+    # does.
     from mimic.operators import FitOptions, fit, repair
 
     neutral = fitted("S1_neutral").vertices_in("scan")
