@@ -199,6 +199,32 @@ def _normalised(x: np.ndarray, spatial, channel: int) -> tuple[np.ndarray, np.nd
     return x / np.maximum(norm, 1e-9), (norm / np.sqrt(count)).squeeze(every)
 
 
+def _correlation(area: np.ndarray, patches: np.ndarray) -> np.ndarray:
+    """(M, o, o): the normalised cross-correlation of each of `patches` (M, p, p, 3, as
+    _normalised gives them: each channel's mean removed, unit norm) with every p x p window of
+    its `area` (M, g, g, 3), each window's channel means removed. Since a patch's samples sum to
+    zero in each channel, a window's mean adds nothing to the products, and only its spread is
+    needed, which box sums give (summed-area tables) without a copy of every window."""
+    p = patches.shape[1]
+    # Centred on each area's own mean, so that the sums keep their precision.
+    a = area - area.mean(axis=(1, 2), keepdims=True)
+    win = np.lib.stride_tricks.sliding_window_view(a, (p, p), axis=(1, 2))  # (M, o, o, 3, p, p)
+    products = np.einsum("moacpq,mpqc->moa", win, patches, optimize=True)
+
+    def box(x):
+        c = np.zeros((x.shape[0], x.shape[1] + 1, x.shape[2] + 1, x.shape[3]))
+        c[:, 1:, 1:] = np.cumsum(np.cumsum(x, axis=1), axis=2)
+        return c[:, p:, p:] - c[:, :-p, p:] - c[:, p:, :-p] + c[:, :-p, :-p]
+
+    a64 = a.astype(np.float64)
+    spread2 = (box(a64 * a64) - box(a64) ** 2 / (p * p)).sum(axis=-1)
+    # A window of one flat colour agrees with nothing; elsewhere rounding may not carry a score
+    # past what a correlation can be.
+    flat = spread2 <= 1e-6
+    scores = products / np.sqrt(np.where(flat, 1.0, spread2)).astype(np.float32)
+    return np.where(flat, 0.0, np.clip(scores, -1.0, 1.0))
+
+
 def _peak_offset(scores: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple:
     """Sub-sample offsets of peaks (i, j) by a parabola through each axis's neighbours."""
     s = scores.shape[1]
@@ -261,10 +287,7 @@ def track_skin(
         area = col.reshape(m, g, g, 3)
         hole = ~found.reshape(m, g, g)
         # Every offset's window (m, o, o, p, p, 3) against the neutral's patch.
-        win = np.lib.stride_tricks.sliding_window_view(area, (s.patch, s.patch), axis=(1, 2))
-        win = np.moveaxis(win, 3, 5)
-        win, _ = _normalised(win, (3, 4), 5)
-        scores = np.einsum("moapqc,mpqc->moa", win, tmpl, optimize=True)
+        scores = _correlation(area, tmpl)
         holes = np.lib.stride_tricks.sliding_window_view(hole, (s.patch, s.patch), axis=(1, 2))
         scores = np.where(holes.any(axis=(3, 4)), -1.0, scores)
         o = scores.shape[1]
