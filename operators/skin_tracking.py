@@ -286,7 +286,7 @@ def track_skin(
         col, found = expression.read(pts, s.max_gap_mm)
         area = col.reshape(m, g, g, 3)
         hole = ~found.reshape(m, g, g)
-        # Every offset's window (m, o, o, p, p, 3) against the neutral's patch.
+        # Every offset's agreement (m, o, o) with the neutral's patch.
         scores = _correlation(area, tmpl)
         holes = np.lib.stride_tricks.sliding_window_view(hole, (s.patch, s.patch), axis=(1, 2))
         scores = np.where(holes.any(axis=(3, 4)), -1.0, scores)

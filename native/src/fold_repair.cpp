@@ -212,12 +212,13 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
                     const MeshTopology& topology, int max_rounds, bool keep_motion) {
   check_unfold_input(vertices, reference, topology, max_rounds);
   const Triangles& tris = topology.triangles();
+  const Points ref_normals = face_normals(reference, tris);
   UnfoldResult out;
   if (keep_motion) {
     out.vertices = vertices;
     out.moved = Mask::Constant(vertices.rows(), false);
     Mask unused;
-    out.folded_before = folded_vertices(vertices, face_normals(reference, tris), tris, unused);
+    out.folded_before = folded_vertices(vertices, ref_normals, tris, unused);
     out.folded_after = out.folded_before;
     smooth_over_folds(out, reference, topology, max_rounds);
     copy_over_folds(out, reference, topology, max_rounds, 4);
@@ -233,7 +234,6 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
     if (out.folded_after == 0) return out;
     smooth_over_folds(out, reference, topology, max_rounds);
   }
-  const Points ref_normals = face_normals(reference, tris);
   // What is left is a sliver or two that any smooth change turns over: move single vertices of
   // folded triangles to their ring's mean plus the reference's offset from its own ring's mean
   // (one step toward the reference's Laplacian coordinates), each move kept only when fewer of

@@ -35,10 +35,10 @@ struct UnfoldResult {
 /// vertex's triangles.
 ///
 /// With `keep_motion`, the harmonic displacement comes first, and the copies only for the folds
-/// it leaves: for a head that is the reference in motion (an expression of the person's own
-/// neutral), where a copy of the reference's shape would undo the motion around a fold (a
-/// smile's mouth corner put back as it was at rest), while a displacement interpolated from
-/// around the fold keeps it.
+/// it leaves (then the single-vertex moves, as without it): for a head that is the reference in
+/// motion (an expression of the person's own neutral), where a copy of the reference's shape would
+/// undo the motion around a fold (a smile's mouth corner put back as it was at rest), while a
+/// displacement interpolated from around the fold keeps it.
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
                     const MeshTopology& topology, int max_rounds = 4, bool keep_motion = false);
 
