@@ -10,8 +10,9 @@ For each candidate vertex: a square patch of colour samples is laid in the tange
 fitted neutral at that vertex (oriented by an edge of the mesh, so that it turns with the skin)
 and read off the neutral scan; the same plane at the expression's fitted vertex is read over a
 larger square, and the offset whose patch agrees best (normalised cross-correlation over the
-three channels) is the vertex's motion along the surface, refined to a fraction of a sample by
-a parabola through the peak. A match is kept only where the patch has a pattern to follow, the
+three channels) is the vertex's motion along the surface, refined to a fraction of a sample:
+the peak is searched again at a finer step within a sample of it, and a parabola through the
+finer peak places it. A match is kept only where the patch has a pattern to follow, the
 agreement is high, and no other offset agrees nearly as well (a repeated pattern or an edge
 along which the patch could slide), and only where it slides as the matches around it do (a
 patch matched to the wrong spot slides on its own). The kept matches become soft constraints
@@ -35,8 +36,10 @@ from .errors import InputError
 
 @dataclass(frozen=True)
 class TrackingSettings:
-    #: samples along each side of a patch (odd)
-    patch: int = 7
+    #: samples along each side of a patch (odd). A small patch lies on a curved lip without its
+    #: corners leaving the scan, and a smile bends the skin under it less than under a large
+    #: one; five samples still carry pattern enough to be found (docs/fidelity.md)
+    patch: int = 5
     #: between samples (template mm)
     spacing_mm: float = 1.25
     #: how far along the surface a vertex may have slid from where the fit put it (template mm)
@@ -61,6 +64,11 @@ class TrackingSettings:
     #: tracks around it (template mm; 0: kept regardless), `coherence_rings` edges around
     coherence_mm: float = 2.0
     coherence_rings: int = 3
+    #: the peak searched again within a sample of where it was found, at offsets this many
+    #: times finer than the spacing (0 or 1: a parabola through the coarse peak places it). A
+    #: correlation over colour read linearly between samples is no parabola near its peak, and
+    #: the parabola's error was most of a track's (docs/fidelity.md)
+    refine_steps: int = 4
 
     def validated(self) -> TrackingSettings:
         """These settings, or a clear error naming the first that cannot run."""
@@ -73,6 +81,7 @@ class TrackingSettings:
         validate.scalar("tracking coherence_mm", self.coherence_mm, nonnegative=True)
         validate.integer("tracking coherence_rings", self.coherence_rings, low=1)
         validate.integer("tracking rounds", self.rounds, low=1)
+        validate.integer("tracking refine_steps", self.refine_steps, low=0, high=16)
         return self
 
     def as_dict(self) -> dict:
@@ -242,6 +251,37 @@ def _peak_offset(scores: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple:
     return i + di, j + dj
 
 
+def _refine(expression, centres, u, v, patches, a, c, s):
+    """(a, c): each peak found again among offsets a `s.refine_steps`-th of a sample apart,
+    within a sample of (a, c), and refined by a parabola there."""
+    m, p = patches.shape[:2]
+    steps = s.refine_steps
+    q = s.spacing_mm / steps
+    n = steps * (p - 1) + 2 * steps + 1
+    k = (np.arange(n) - n // 2) * q
+    base = centres + a[:, None] * u + c[:, None] * v
+    pts = (
+        base[:, None, None, :]
+        + k[None, :, None, None] * u[:, None, None, :]
+        + k[None, None, :, None] * v[:, None, None, :]
+    )
+    col, found = expression.read(pts.reshape(-1, 3), s.max_gap_mm)
+    area = col.reshape(m, n, n, 3)
+    hole = ~found.reshape(m, n, n)
+    idx = np.arange(2 * steps + 1)[:, None] + steps * np.arange(p)[None, :]
+    ii, jj = idx[:, None, :, None], idx[None, :, None, :]
+    w = area[:, ii, jj]  # (m, o, o, p, p, 3)
+    w = w - w.mean(axis=(3, 4), keepdims=True)
+    norm = np.sqrt((w.astype(np.float64) ** 2).sum(axis=(3, 4, 5)))
+    products = np.einsum("moapqc,mpqc->moa", w, patches, optimize=True)
+    bad = hole[:, ii, jj].any(axis=(3, 4)) | (norm <= 1e-6)
+    scores = np.where(bad, -1.0, products / np.where(bad, 1.0, norm))
+    o = scores.shape[1]
+    bi, bj = np.divmod(scores.reshape(m, -1).argmax(axis=1), o)
+    fi, fj = _peak_offset(scores, bi, bj)
+    return a + (fi - steps) * q, c + (fj - steps) * q
+
+
 def track_skin(
     neutral: ColouredSurface,
     neutral_vertices: np.ndarray,
@@ -312,6 +352,9 @@ def track_skin(
         fi, fj = _peak_offset(scores, bi, bj)
         a = (fi - reach) * s.spacing_mm
         c = (fj - reach) * s.spacing_mm
+        if s.refine_steps > 1:
+            k = np.flatnonzero(ok)
+            a[k], c[k] = _refine(expression, ev[b[k]], eu[b[k]], evv[b[k]], tmpl[k], a[k], c[k], s)
         goal = ev[b] + a[:, None] * eu[b] + c[:, None] * evv[b]
         slide = np.linalg.norm(goal - ev[b], axis=1)
         hits = expression.surface.bvh.closest_points(goal[ok], s.max_gap_mm)

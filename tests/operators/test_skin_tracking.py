@@ -60,8 +60,15 @@ def test_a_known_slide_is_found_to_a_fraction_of_a_sample(sheets):
     tracks = track_skin(neutral, hv, expression, hv, hf, np.ones(len(hv), bool))
     assert len(tracks.vertices) > 0.5 * len(hv)
     err = np.linalg.norm(tracks.targets - (hv[tracks.vertices] + slide), axis=1)
-    assert np.median(err) < 0.2 and err.max() < 0.6
-    assert np.median(tracks.slide_mm) == pytest.approx(np.linalg.norm(slide), abs=0.2)
+    assert np.median(err) < 0.06 and err.max() < 0.3
+    assert np.median(tracks.slide_mm) == pytest.approx(np.linalg.norm(slide), abs=0.1)
+    # A parabola through the coarse peak alone places it several times worse: the peak is
+    # found again at a quarter of the spacing.
+    coarse = track_skin(
+        neutral, hv, expression, hv, hf, np.ones(len(hv), bool), TrackingSettings(refine_steps=0)
+    )
+    coarse_err = np.linalg.norm(coarse.targets - (hv[coarse.vertices] + slide), axis=1)
+    assert np.median(coarse_err) > 3 * np.median(err)
 
 
 def test_the_local_stretch_of_a_linear_map_is_that_map_in_the_frames():
@@ -102,9 +109,9 @@ def test_stretched_skin_is_followed_where_its_fit_has_stretched_too():
     rigid = track_skin(neutral, hv, expression, fitted, hf, every, settings)
     err = np.linalg.norm(kept.targets - truth[kept.vertices], axis=1)
     rigid_err = np.linalg.norm(rigid.targets - truth[rigid.vertices], axis=1)
-    assert len(kept.vertices) > 0.8 * len(hv) and np.median(err) < 0.2
+    assert len(kept.vertices) > 0.8 * len(hv) and np.median(err) < 0.08
     # An unstretched patch matches the stretched skin only roughly.
-    assert np.median(rigid_err) > 2 * np.median(err)
+    assert np.median(rigid_err) > 4 * np.median(err)
 
 
 def test_a_track_that_slides_alone_is_dropped_and_its_neighbours_kept():
@@ -136,7 +143,8 @@ def test_bad_tracking_settings_are_refused(sheets):
         track_skin(
             neutral, hv, expression, hv, hf, np.ones(len(hv), bool), TrackingSettings(patch=6)
         )
-    for bad in ({"rounds": 0}, {"coherence_rings": 0}, {"coherence_mm": float("nan")}):
+    bad_ones = ({"rounds": 0}, {"coherence_rings": 0}, {"coherence_mm": float("nan")})
+    for bad in bad_ones + ({"refine_steps": -1},):
         name = next(iter(bad))
         with pytest.raises(ValueError, match=name):
             track_skin(
