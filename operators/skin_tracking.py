@@ -253,11 +253,13 @@ def _peak_offset(scores: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple:
 
 def _refine(expression, centres, u, v, patches, a, c, s):
     """(a, c): each peak found again among offsets a `s.refine_steps`-th of a sample apart,
-    within a sample of (a, c), and refined by a parabola there."""
+    within half a sample of (a, c) (the parabola's estimate is that close), and refined by a
+    parabola there."""
     m, p = patches.shape[:2]
     steps = s.refine_steps
     q = s.spacing_mm / steps
-    n = steps * (p - 1) + 2 * steps + 1
+    r = (steps + 1) // 2  # fine offsets each side
+    n = steps * (p - 1) + 2 * r + 1
     k = (np.arange(n) - n // 2) * q
     base = centres + a[:, None] * u + c[:, None] * v
     pts = (
@@ -268,7 +270,7 @@ def _refine(expression, centres, u, v, patches, a, c, s):
     col, found = expression.read(pts.reshape(-1, 3), s.max_gap_mm)
     area = col.reshape(m, n, n, 3)
     hole = ~found.reshape(m, n, n)
-    idx = np.arange(2 * steps + 1)[:, None] + steps * np.arange(p)[None, :]
+    idx = np.arange(2 * r + 1)[:, None] + steps * np.arange(p)[None, :]
     ii, jj = idx[:, None, :, None], idx[None, :, None, :]
     w = area[:, ii, jj]  # (m, o, o, p, p, 3)
     w = w - w.mean(axis=(3, 4), keepdims=True)
@@ -279,7 +281,7 @@ def _refine(expression, centres, u, v, patches, a, c, s):
     o = scores.shape[1]
     bi, bj = np.divmod(scores.reshape(m, -1).argmax(axis=1), o)
     fi, fj = _peak_offset(scores, bi, bj)
-    return a + (fi - steps) * q, c + (fj - steps) * q
+    return a + (fi - r) * q, c + (fj - r) * q
 
 
 def track_skin(
