@@ -11,12 +11,12 @@ fitted neutral at that vertex (oriented by an edge of the mesh, so that it turns
 and read off the neutral scan; the same plane at the expression's fitted vertex is read over a
 larger square, and the offset whose patch agrees best (normalised cross-correlation over the
 three channels) is the vertex's motion along the surface, refined to a fraction of a sample:
-the peak is searched again at a finer step within a sample of it, and a parabola through the
-finer peak places it. A match is kept only where the patch has a pattern to follow, the
-agreement is high, and no other offset agrees nearly as well (a repeated pattern or an edge
-along which the patch could slide), and only where it slides as the matches around it do (a
-patch matched to the wrong spot slides on its own). The kept matches become soft constraints
-of a non-rigid ICP (see fit.stage_track).
+the peak is searched again at a finer step, within half a sample of where a parabola through
+it puts it, and a parabola through the finer peak places it. A match is kept only where the
+patch has a pattern to follow, the agreement is high, and no other offset agrees nearly as
+well (a repeated pattern or an edge along which the patch could slide), and only where it
+slides as the matches around it do (a patch matched to the wrong spot slides on its own). The
+kept matches become soft constraints of a non-rigid ICP (see fit.stage_track).
 
 Skin stretches and turns in a smile, so the expression's search grid is the neutral's patch as
 the fit has deformed it around the vertex (local_stretch); and the skin is followed in rounds,
@@ -64,7 +64,7 @@ class TrackingSettings:
     #: tracks around it (template mm; 0: kept regardless), `coherence_rings` edges around
     coherence_mm: float = 2.0
     coherence_rings: int = 3
-    #: the peak searched again within a sample of where it was found, at offsets this many
+    #: the peak searched again within half a sample of where it was found, at offsets this many
     #: times finer than the spacing (0 or 1: a parabola through the coarse peak places it). A
     #: correlation over colour read linearly between samples is no parabola near its peak, and
     #: the parabola's error was most of a track's (docs/fidelity.md)
