@@ -272,13 +272,11 @@ def _refine(expression, centres, u, v, patches, a, c, s):
     hole = ~found.reshape(m, n, n)
     idx = np.arange(2 * r + 1)[:, None] + steps * np.arange(p)[None, :]
     ii, jj = idx[:, None, :, None], idx[None, :, None, :]
-    w = area[:, ii, jj]  # (m, o, o, p, p, 3)
-    w = w - w.mean(axis=(3, 4), keepdims=True)
-    norm = np.sqrt((w.astype(np.float64) ** 2).sum(axis=(3, 4, 5)))
-    products = np.einsum("moapqc,mpqc->moa", w, patches, optimize=True)
-    bad = hole[:, ii, jj].any(axis=(3, 4)) | (norm <= 1e-6)
-    scores = np.where(bad, -1.0, products / np.where(bad, 1.0, norm))
-    o = scores.shape[1]
+    o = 2 * r + 1
+    # Each window scored as the coarse search scores its windows: one patch-sized area each.
+    w = area[:, ii, jj].reshape(m * o * o, p, p, 3)
+    scores = _correlation(w, np.repeat(patches, o * o, axis=0)).reshape(m, o, o)
+    scores = np.where(hole[:, ii, jj].any(axis=(3, 4)), -1.0, scores)
     bi, bj = np.divmod(scores.reshape(m, -1).argmax(axis=1), o)
     fi, fj = _peak_offset(scores, bi, bj)
     return a + (fi - r) * q, c + (fj - r) * q
