@@ -259,20 +259,15 @@ def _refine(expression, centres, u, v, patches, a, c, s):
     steps = s.refine_steps
     q = s.spacing_mm / steps
     r = (steps + 1) // 2  # fine offsets each side
-    n = steps * (p - 1) + 2 * r + 1
-    k = (np.arange(n) - n // 2) * q
-    base = centres + a[:, None] * u + c[:, None] * v
-    pts = (
-        base[:, None, None, :]
-        + k[None, :, None, None] * u[:, None, None, :]
-        + k[None, None, :, None] * v[:, None, None, :]
-    )
-    col, found = expression.read(pts.reshape(-1, 3), s.max_gap_mm)
+    o = 2 * r + 1
+    n = steps * (p - 1) + o  # fine samples along a side: every window's, at every offset
+    pts = _grid(centres + a[:, None] * u + c[:, None] * v, u, v, n // 2, q).reshape(-1, 3)
+    col, found = expression.read(pts, s.max_gap_mm)
     area = col.reshape(m, n, n, 3)
     hole = ~found.reshape(m, n, n)
-    idx = np.arange(2 * r + 1)[:, None] + steps * np.arange(p)[None, :]
+    # The window at fine offset (i, j) takes every `steps`-th fine sample from there.
+    idx = np.arange(o)[:, None] + steps * np.arange(p)[None, :]
     ii, jj = idx[:, None, :, None], idx[None, :, None, :]
-    o = 2 * r + 1
     # Each window scored as the coarse search scores its windows: one patch-sized area each.
     w = area[:, ii, jj].reshape(m * o * o, p, p, 3)
     scores = _correlation(w, np.repeat(patches, o * o, axis=0)).reshape(m, o, o)
