@@ -165,6 +165,94 @@ int folded_around(const Points& x, const Points& reference_normals, const Triang
   return count;
 }
 
+// The corners of folded triangles moved one at a time, up to `passes` passes, each move kept only
+// when fewer of that vertex's triangles are folded after it. A corner goes to its ring's mean plus
+// the reference's offset from its own ring's mean (one step toward the reference's Laplacian
+// coordinates); with `onto_edges` it may instead go where the reference's triangle puts it over
+// that triangle's other edge as the edge now lies (its shape at rest, laid on the surface there),
+// which turns a sliver back by a move the size of the sliver, not of the motion around it.
+void move_fold_corners(UnfoldResult& out, const PointsRef& reference, const Points& ref_normals,
+                       const MeshTopology& topology, int passes, bool onto_edges) {
+  if (out.folded_after == 0) return;
+  const Triangles& tris = topology.triangles();
+  const Incidence incidence(out.vertices.rows(), tris);
+  const auto& nb = topology.neighbour_indices();
+  for (int pass = 0; pass < passes && out.folded_after > 0; ++pass) {
+    Mask seeds;
+    folded_vertices(out.vertices, ref_normals, tris, seeds);
+    const Points normals = onto_edges ? vertex_normals(out.vertices, tris) : Points();
+    bool improved = false;
+    for (Eigen::Index v = 0; v < seeds.size(); ++v) {
+      if (!seeds[v] || topology.ring_end(v) == topology.ring_begin(v)) continue;
+      int best = folded_around(out.vertices, ref_normals, tris, incidence, v);
+      if (best == 0) continue;
+      const Eigen::RowVector3d old = out.vertices.row(v);
+      Eigen::RowVector3d chosen = old;
+      auto consider = [&](const Eigen::RowVector3d& candidate) {
+        out.vertices.row(v) = candidate;
+        const int folded = folded_around(out.vertices, ref_normals, tris, incidence, v);
+        if (folded < best) {
+          best = folded;
+          chosen = candidate;
+        }
+        out.vertices.row(v) = old;
+      };
+      Eigen::RowVector3d mean = Eigen::RowVector3d::Zero(), ref_mean = mean;
+      for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
+        mean += out.vertices.row(nb[static_cast<size_t>(k)]);
+        ref_mean += reference.row(nb[static_cast<size_t>(k)]);
+      }
+      const double size = topology.ring_end(v) - topology.ring_begin(v);
+      consider(mean / size + reference.row(v) - ref_mean / size);
+      if (onto_edges) {
+        const auto first = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v)]);
+        const auto last = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v) + 1]);
+        for (size_t q = first; q < last; ++q) {
+          const int f = incidence.triangles[q];
+          const Eigen::RowVector3d fa = out.vertices.row(tris(f, 0)),
+                                   fb = out.vertices.row(tris(f, 1)),
+                                   fc = out.vertices.row(tris(f, 2));
+          if (ref_normals.row(f).dot((fb - fa).cross(fc - fa)) > 0.0) continue;
+          int k = 0;
+          while (tris(f, k) != v) ++k;
+          const Eigen::Index a = tris(f, (k + 1) % 3), b = tris(f, (k + 2) % 3);
+          const Eigen::RowVector3d ra = reference.row(a), edge_ref = reference.row(b) - ra;
+          const Eigen::RowVector3d edge = out.vertices.row(b) - out.vertices.row(a);
+          const double rest_length = edge_ref.norm(), length = edge.norm();
+          const double ref_normal_length = ref_normals.row(f).norm();
+          if (!(rest_length > 1e-12 && length > 1e-12 && ref_normal_length > 1e-24)) continue;
+          // The reference's frame on its edge, and the same frame on the edge now, its normal
+          // the surface's there.
+          const Eigen::RowVector3d e1 = edge_ref / rest_length;
+          const Eigen::RowVector3d n1 = ref_normals.row(f) / ref_normal_length;
+          const Eigen::RowVector3d e2 = n1.cross(e1);
+          const Eigen::RowVector3d u1 = edge / length;
+          Eigen::RowVector3d m1 = normals.row(a) + normals.row(b);
+          m1 -= m1.dot(u1) * u1;
+          if (!(m1.norm() > 1e-12)) continue;
+          m1.normalize();
+          const Eigen::RowVector3d u2 = m1.cross(u1);
+          const Eigen::RowVector3d d = (reference.row(v) - ra) * (length / rest_length);
+          const Eigen::RowVector3d candidate =
+              out.vertices.row(a) + d.dot(e1) * u1 + d.dot(e2) * u2 + d.dot(n1) * m1;
+          // A move no larger than the triangle: a corner is put back, not sent across the face.
+          const double reach = std::max(
+              {length, (out.vertices.row(a) - old).norm(), (out.vertices.row(b) - old).norm()});
+          if ((candidate - old).norm() <= reach) consider(candidate);
+        }
+      }
+      if (chosen != old) {
+        out.vertices.row(v) = chosen;
+        out.moved[v] = true;
+        improved = true;
+      }
+    }
+    Mask unused;
+    out.folded_after = folded_vertices(out.vertices, ref_normals, tris, unused);
+    if (!improved) break;
+  }
+}
+
 // The displacement from the reference made harmonic over the folds and `rings` rings around them,
 // the rings growing (up to `max_rounds`) until no fold is left; each step kept only when it leaves
 // fewer folds.
@@ -206,6 +294,26 @@ void copy_over_folds(UnfoldResult& out, const PointsRef& reference, const MeshTo
   }
 }
 
+// The repair of a head in motion: with `least_first`, the corners of folded triangles moved first
+// (move_fold_corners, onto their edges as well), then the harmonic displacement for the folds
+// they leave; otherwise the harmonic displacement first. Then the copies for what is left, and
+// the corners again.
+UnfoldResult unfold_in_motion(const PointsRef& vertices, const PointsRef& reference,
+                              const Points& ref_normals, const MeshTopology& topology,
+                              int max_rounds, bool least_first) {
+  UnfoldResult out;
+  out.vertices = vertices;
+  out.moved = Mask::Constant(vertices.rows(), false);
+  Mask unused;
+  out.folded_before = folded_vertices(vertices, ref_normals, topology.triangles(), unused);
+  out.folded_after = out.folded_before;
+  if (least_first) move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
+  if (out.folded_after > 0) smooth_over_folds(out, reference, topology, max_rounds);
+  copy_over_folds(out, reference, topology, max_rounds, 4);
+  move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
+  return out;
+}
+
 }  // namespace
 
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
@@ -213,62 +321,32 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
   check_unfold_input(vertices, reference, topology, max_rounds);
   const Triangles& tris = topology.triangles();
   const Points ref_normals = face_normals(reference, tris);
-  UnfoldResult out;
   if (keep_motion) {
-    out.vertices = vertices;
-    out.moved = Mask::Constant(vertices.rows(), false);
-    Mask unused;
-    out.folded_before = folded_vertices(vertices, ref_normals, tris, unused);
-    out.folded_after = out.folded_before;
-    smooth_over_folds(out, reference, topology, max_rounds);
-    copy_over_folds(out, reference, topology, max_rounds, 4);
-  } else {
-    // The rounds grow their regions from every fold seen so far; folds that are left when
-    // those regions stop helping usually go in a fresh pass that starts from them alone.
-    out = unfold_once(vertices, reference, topology, max_rounds);
-    copy_over_folds(out, reference, topology, max_rounds, 3);
-    // A copy cannot help where the reference itself has slivers beside a hole (a mouth
-    // corner): the copy's seam turns a neighbouring sliver over. There the displacement from
-    // the reference is made harmonic over the folds and rings around them, which is smooth
-    // across such a seam.
-    if (out.folded_after == 0) return out;
-    smooth_over_folds(out, reference, topology, max_rounds);
+    // The least change first: most folds of a head in motion are slivers (a mouth corner's)
+    // that a small crossing motion turned over, and their corners go back without touching the
+    // motion around them, while a band made harmonic, and still more a copy of the reference,
+    // takes some of the motion of the skin around the fold with it. Where that leaves more
+    // folds than the harmonic band first would, the band wins: a fold left is worse.
+    UnfoldResult least =
+        unfold_in_motion(vertices, reference, ref_normals, topology, max_rounds, true);
+    if (least.folded_after == 0) return least;
+    UnfoldResult banded =
+        unfold_in_motion(vertices, reference, ref_normals, topology, max_rounds, false);
+    return banded.folded_after < least.folded_after ? banded : least;
   }
-  // What is left is a sliver or two that any smooth change turns over: move single vertices of
-  // folded triangles to their ring's mean plus the reference's offset from its own ring's mean
-  // (one step toward the reference's Laplacian coordinates), each move kept only when fewer of
-  // that vertex's triangles are folded after it.
-  if (out.folded_after > 0) {
-    const Incidence incidence(vertices.rows(), tris);
-    const auto& nb = topology.neighbour_indices();
-    for (int pass = 0; pass < 4 * max_rounds && out.folded_after > 0; ++pass) {
-      Mask seeds;
-      folded_vertices(out.vertices, ref_normals, tris, seeds);
-      bool improved = false;
-      for (Eigen::Index v = 0; v < seeds.size(); ++v) {
-        if (!seeds[v] || topology.ring_end(v) == topology.ring_begin(v)) continue;
-        const int before = folded_around(out.vertices, ref_normals, tris, incidence, v);
-        if (before == 0) continue;
-        Eigen::RowVector3d mean = Eigen::RowVector3d::Zero(), ref_mean = mean;
-        for (int k = topology.ring_begin(v); k < topology.ring_end(v); ++k) {
-          mean += out.vertices.row(nb[static_cast<size_t>(k)]);
-          ref_mean += reference.row(nb[static_cast<size_t>(k)]);
-        }
-        const double size = topology.ring_end(v) - topology.ring_begin(v);
-        const Eigen::RowVector3d old = out.vertices.row(v);
-        out.vertices.row(v) = mean / size + reference.row(v) - ref_mean / size;
-        if (folded_around(out.vertices, ref_normals, tris, incidence, v) < before) {
-          improved = true;
-          out.moved[v] = true;
-        } else {
-          out.vertices.row(v) = old;
-        }
-      }
-      Mask unused;
-      out.folded_after = folded_vertices(out.vertices, ref_normals, tris, unused);
-      if (!improved) break;
-    }
-  }
+  // The rounds grow their regions from every fold seen so far; folds that are left when those
+  // regions stop helping usually go in a fresh pass that starts from them alone.
+  UnfoldResult out = unfold_once(vertices, reference, topology, max_rounds);
+  copy_over_folds(out, reference, topology, max_rounds, 3);
+  // A copy cannot help where the reference itself has slivers beside a hole (a mouth corner):
+  // the copy's seam turns a neighbouring sliver over. There the displacement from the
+  // reference is made harmonic over the folds and rings around them, which is smooth across
+  // such a seam.
+  if (out.folded_after == 0) return out;
+  smooth_over_folds(out, reference, topology, max_rounds);
+  // What is left is a sliver or two that any smooth change turns over: their corners are moved
+  // one at a time.
+  move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, false);
   return out;
 }
 

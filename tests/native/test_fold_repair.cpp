@@ -71,6 +71,46 @@ TEST(FoldRepair, UnfoldKeepingMotionSmoothsAFoldOverWithTheMotionAroundIt) {
   EXPECT_GT((copied.vertices.row(centre) - motion.row(centre)).norm(), 0.1);
 }
 
+TEST(FoldRepair, UnfoldKeepingMotionTurnsASliverBackWithoutTouchingTheMotionAroundIt) {
+  Points v;
+  Triangles f;
+  grid(8, v, f);
+  // At rest, row 5 lies a tenth of a unit above row 4: the triangles between them are slivers,
+  // as beside a mouth corner.
+  for (int j = 0; j <= 8; ++j) v(5 * 9 + j, 1) = 4.1;
+  const MeshTopology t(v.rows(), f);
+  // In motion the skin slides along x, most at the middle (a smile's corner pulled out) ...
+  Points motion = v;
+  for (Eigen::Index k = 0; k < v.rows(); ++k) {
+    const double dx = v(k, 0) - 4.0, dy = v(k, 1) - 4.0;
+    motion(k, 0) += 1.5 * std::exp(-(dx * dx + dy * dy) / 4.0);
+  }
+  ASSERT_EQ(count_flipped_triangles(v, motion, f), 0);
+  // ... and one corner of the slivers crosses the row beside it.
+  const Eigen::Index crossed = 5 * 9 + 4;
+  Points moved = motion;
+  moved(crossed, 1) -= 0.2;
+  ASSERT_GT(count_flipped_triangles(v, moved, f), 0);
+  const UnfoldResult kept = unfold(moved, v, t, 4, true);
+  EXPECT_GT(kept.folded_before, 0);
+  EXPECT_EQ(kept.folded_after, 0);
+  // One corner of the folded slivers moves, by no more than a sliver's width plus the crossing,
+  // and the motion everywhere else stays as it was, its peak included.
+  ASSERT_EQ(kept.moved.count(), 1);
+  Eigen::Index corner = 0;
+  while (!kept.moved[corner]) ++corner;
+  EXPECT_LE(std::abs(corner - crossed), 9);  // the crossed vertex or one of its ring's
+  EXPECT_LT((kept.vertices.row(corner) - moved.row(corner)).norm(), 0.3);
+  Points rest_of_it = kept.vertices - moved;
+  rest_of_it.row(corner).setZero();
+  EXPECT_TRUE(rest_of_it.isZero());
+  // The repair of a head from the generic template copies the rest shape in around the fold,
+  // which takes the slide with it.
+  const UnfoldResult copied = unfold(moved, v, t);
+  EXPECT_EQ(copied.folded_after, 0);
+  EXPECT_GT((copied.vertices - motion).rowwise().norm().maxCoeff(), 0.5);
+}
+
 TEST(FoldRepair, KeepUnfoldedAtFoldsGoesBackOnlyAroundTheFold) {
   Points v;
   Triangles f;

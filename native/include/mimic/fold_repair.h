@@ -34,11 +34,15 @@ struct UnfoldResult {
 /// the reference's offset from its own ring's mean, each move kept when it folds fewer of that
 /// vertex's triangles.
 ///
-/// With `keep_motion`, the harmonic displacement comes first, and the copies only for the folds
-/// it leaves (then the single-vertex moves, as without it): for a head that is the reference in
-/// motion (an expression of the person's own neutral), where a copy of the reference's shape would
-/// undo the motion around a fold (a smile's mouth corner put back as it was at rest), while a
-/// displacement interpolated from around the fold keeps it.
+/// With `keep_motion`, for a head that is the reference in motion (an expression of the person's
+/// own neutral), the least change comes first: each corner of a folded triangle may also go where
+/// the reference's triangle puts it over the triangle's other edge as that edge now lies, a move
+/// the size of the triangle; then the harmonic displacement for the folds those moves leave; and
+/// the copies only for what is left after that (then the single-vertex moves again). A copy of the
+/// reference's shape undoes the motion around a fold (a smile's mouth corner put back as it was at
+/// rest), and a displacement made harmonic over a band loses what is largest inside it (the
+/// mouth corner is where a smile moves most), while most folds of a head in motion are slivers
+/// that a small crossing motion turned over.
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
                     const MeshTopology& topology, int max_rounds = 4, bool keep_motion = false);
 
