@@ -30,8 +30,9 @@ def repair_folds(vertices: np.ndarray, reference, keep_motion: bool = False) -> 
     """Folds of `vertices` against `reference` (a TemplateLevel at their level: its rest shape
     and connectivity) taken out, changing only the vertices around them. `keep_motion`: the
     head is the reference in motion (an expression of a person's own neutral), so a fold is
-    smoothed over with the motion around it first, rather than replaced by the reference's own
-    shape, which would put a smile's mouth corner back where it was at rest."""
+    taken out by the least change first: its corners moved one at a time, then the motion
+    around it made smooth over it, and only then the reference's own shape copied in, which
+    would put a smile's mouth corner back where it was at rest (native fold_repair.h)."""
     uf = core.unfold(vertices, reference.rest, reference.topology, keep_motion=keep_motion)
     return Repair(
         np.asarray(uf.vertices), int(uf.folded_before), int(uf.folded_after), int(np.sum(uf.moved))
