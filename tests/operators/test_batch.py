@@ -450,6 +450,9 @@ def test_ctrl_c_stops_cleanly_and_the_next_run_continues(reference, tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # A test run from a background job (`./test.sh &`) has Ctrl-C ignored, and so would the
+        # batch, as a background job should: here it stands for one run in a terminal.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     journal = mine / JOURNAL_NAME
     deadline = time.monotonic() + 120
