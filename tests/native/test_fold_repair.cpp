@@ -99,7 +99,14 @@ TEST(FoldRepair, UnfoldKeepingMotionTurnsASliverBackWithoutTouchingTheMotionArou
   ASSERT_EQ(kept.moved.count(), 1);
   Eigen::Index corner = 0;
   while (!kept.moved[corner]) ++corner;
-  EXPECT_LE(std::abs(corner - crossed), 9);  // the crossed vertex or one of its ring's
+  // ... a corner of a triangle that was folded
+  const Points rest_normals = face_normals(v, f), folded_normals = face_normals(moved, f);
+  bool on_a_fold = false;
+  for (Eigen::Index k = 0; k < f.rows(); ++k) {
+    const bool folded = !(rest_normals.row(k).dot(folded_normals.row(k)) > 0.0);
+    on_a_fold |= folded && (f.row(k).array() == corner).any();
+  }
+  EXPECT_TRUE(on_a_fold);
   EXPECT_LT((kept.vertices.row(corner) - moved.row(corner)).norm(), 0.3);
   Points rest_of_it = kept.vertices - moved;
   rest_of_it.row(corner).setZero();
