@@ -308,7 +308,7 @@ UnfoldResult unfold_in_motion(const PointsRef& vertices, const PointsRef& refere
   out.folded_before = folded_vertices(vertices, ref_normals, topology.triangles(), unused);
   out.folded_after = out.folded_before;
   if (least_first) move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
-  if (out.folded_after > 0) smooth_over_folds(out, reference, topology, max_rounds);
+  smooth_over_folds(out, reference, topology, max_rounds);
   copy_over_folds(out, reference, topology, max_rounds, 4);
   move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
   return out;

@@ -99,7 +99,7 @@ TEST(FoldRepair, UnfoldKeepingMotionTurnsASliverBackWithoutTouchingTheMotionArou
   ASSERT_EQ(kept.moved.count(), 1);
   Eigen::Index corner = 0;
   while (!kept.moved[corner]) ++corner;
-  // ... a corner of a triangle that was folded
+  // The vertex that moved is a corner of a triangle that was folded.
   const Points rest_normals = face_normals(v, f), folded_normals = face_normals(moved, f);
   bool on_a_fold = false;
   for (Eigen::Index k = 0; k < f.rows(); ++k) {
