@@ -48,10 +48,10 @@ Eigen::Index folded_vertices(const PointsRef& x, const Points& reference_normals
 }
 
 void check_unfold_input(const PointsRef& vertices, const PointsRef& reference,
-                        const MeshTopology& topology, int max_rounds) {
-  const std::string where = "unfold";
+                        const MeshTopology& topology, int rounds, const std::string& where,
+                        const std::string& rounds_name, int fewest_rounds) {
   detail::require_topology_rows(vertices.rows(), topology, where);
-  detail::require_iterations(max_rounds, where, "max_rounds");
+  detail::require_iterations(rounds, where, rounds_name, fewest_rounds);
   detail::require_finite(vertices, where, "vertices");
   if (reference.rows() != vertices.rows()) {
     throw InvalidInput(where + ": the reference has " + std::to_string(reference.rows()) +
@@ -253,6 +253,81 @@ void move_fold_corners(UnfoldResult& out, const PointsRef& reference, const Poin
   }
 }
 
+// open_folds (fold_repair.h) on `out`, against the reference's unit face normals. Only the
+// triangles of vertices that moved are looked at again: the work follows the folds, not the mesh.
+void hold_folds_open(UnfoldResult& out, const PointsRef& reference, const Points& ref_normals,
+                     const Triangles& tris, const Incidence& incidence, int rounds) {
+  if (out.folded_after == 0) return;
+  // Held above zero, not at it, so that rounding and the next round's steps of its neighbours
+  // do not turn it back.
+  constexpr double kHeldArea = 0.1;
+  const Eigen::Index n = out.vertices.rows();
+  auto signed_area = [&](const Points& x, Eigen::Index f) {
+    const Eigen::RowVector3d a = x.row(tris(f, 0)), b = x.row(tris(f, 1)), c = x.row(tris(f, 2));
+    return ref_normals.row(f).dot((b - a).cross(c - a));
+  };
+  std::vector<char> held(static_cast<size_t>(tris.rows()), 0);
+  std::vector<Eigen::Index> active;
+  for (Eigen::Index f = 0; f < tris.rows(); ++f) {
+    if (!(signed_area(out.vertices, f) > 0.0)) {
+      held[static_cast<size_t>(f)] = 1;
+      active.push_back(f);
+    }
+  }
+  Points step = Points::Zero(n, 3);
+  Eigen::VectorXi count = Eigen::VectorXi::Zero(n);
+  std::vector<Eigen::Index> touched;
+  for (int round = 0; round < rounds; ++round) {
+    touched.clear();
+    for (Eigen::Index f : active) {
+      const Eigen::Index ia = tris(f, 0), ib = tris(f, 1), ic = tris(f, 2);
+      const Eigen::RowVector3d a = out.vertices.row(ia), b = out.vertices.row(ib),
+                               c = out.vertices.row(ic);
+      const Eigen::RowVector3d nf = ref_normals.row(f);
+      const double target = kHeldArea * (reference.row(ib) - reference.row(ia))
+                                            .cross(reference.row(ic) - reference.row(ia))
+                                            .norm();
+      const double now = nf.dot((b - a).cross(c - a));
+      if (now >= target) continue;
+      const Eigen::RowVector3d gb = (c - a).cross(nf), gc = nf.cross(b - a), ga = -(gb + gc);
+      const double norm2 = ga.squaredNorm() + gb.squaredNorm() + gc.squaredNorm();
+      if (!(norm2 > 0.0)) continue;  // degenerate at rest: no direction opens it
+      const double s = (target - now) / norm2;
+      const Eigen::Index corners[3] = {ia, ib, ic};
+      const Eigen::RowVector3d grads[3] = {ga, gb, gc};
+      for (int k = 0; k < 3; ++k) {
+        if (count[corners[k]] == 0) touched.push_back(corners[k]);
+        step.row(corners[k]) += s * grads[k];
+        ++count[corners[k]];
+      }
+    }
+    if (touched.empty()) break;
+    for (Eigen::Index v : touched) {
+      out.vertices.row(v) += step.row(v) / count[v];
+      out.moved[v] = true;
+      step.row(v).setZero();
+      count[v] = 0;
+    }
+    bool folded = false;
+    for (Eigen::Index v : touched) {
+      const auto first = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v)]);
+      const auto last = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v) + 1]);
+      for (size_t q = first; q < last; ++q) {
+        const int f = incidence.triangles[q];
+        if (signed_area(out.vertices, f) > 0.0) continue;
+        folded = true;
+        if (!held[static_cast<size_t>(f)]) {
+          held[static_cast<size_t>(f)] = 1;
+          active.push_back(f);
+        }
+      }
+    }
+    if (!folded) break;
+  }
+  Mask unused;
+  out.folded_after = folded_vertices(out.vertices, ref_normals, tris, unused);
+}
+
 // The displacement from the reference made harmonic over the folds and `rings` rings around them,
 // the rings growing (up to `max_rounds`) until no fold is left; each step kept only when it leaves
 // fewer folds.
@@ -307,7 +382,11 @@ UnfoldResult unfold_in_motion(const PointsRef& vertices, const PointsRef& refere
   Mask unused;
   out.folded_before = folded_vertices(vertices, ref_normals, topology.triangles(), unused);
   out.folded_after = out.folded_before;
-  if (least_first) move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
+  if (least_first) {
+    move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
+    hold_folds_open(out, reference, ref_normals, topology.triangles(),
+                    Incidence(vertices.rows(), topology.triangles()), kOpenFoldsRounds);
+  }
   smooth_over_folds(out, reference, topology, max_rounds);
   copy_over_folds(out, reference, topology, max_rounds, 4);
   move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
@@ -318,7 +397,7 @@ UnfoldResult unfold_in_motion(const PointsRef& vertices, const PointsRef& refere
 
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
                     const MeshTopology& topology, int max_rounds, bool keep_motion) {
-  check_unfold_input(vertices, reference, topology, max_rounds);
+  check_unfold_input(vertices, reference, topology, max_rounds, "unfold", "max_rounds", 0);
   const Triangles& tris = topology.triangles();
   const Points ref_normals = face_normals(reference, tris);
   if (keep_motion) {
@@ -347,6 +426,21 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
   // What is left is a sliver or two that any smooth change turns over: their corners are moved
   // one at a time.
   move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, false);
+  return out;
+}
+
+UnfoldResult open_folds(const PointsRef& vertices, const PointsRef& reference,
+                        const MeshTopology& topology, int rounds) {
+  check_unfold_input(vertices, reference, topology, rounds, __func__, "rounds", 1);
+  const Triangles& tris = topology.triangles();
+  const Points ref_normals = face_normals(reference, tris);
+  UnfoldResult out;
+  out.vertices = vertices;
+  out.moved = Mask::Constant(vertices.rows(), false);
+  Mask unused;
+  out.folded_before = folded_vertices(vertices, ref_normals, tris, unused);
+  out.folded_after = out.folded_before;
+  hold_folds_open(out, reference, ref_normals, tris, Incidence(vertices.rows(), tris), rounds);
   return out;
 }
 

@@ -13,6 +13,24 @@ namespace {
 
 using namespace mimic::testing;
 
+// An 8 by 8 grid whose row 5 lies a tenth of a unit above row 4 at rest: the triangles between
+// them are slivers, as beside a mouth corner.
+void sliver_sheet(Points& v, Triangles& f) {
+  grid(8, v, f);
+  for (int j = 0; j <= 8; ++j) v(5 * 9 + j, 1) = 4.1;
+}
+
+// The corners of the triangles of `moved` turned over against `rest`.
+Mask corners_of_folds(const Points& rest, const Points& moved, const Triangles& f) {
+  const Points rest_normals = face_normals(rest, f), moved_normals = face_normals(moved, f);
+  Mask corners = Mask::Constant(rest.rows(), false);
+  for (Eigen::Index k = 0; k < f.rows(); ++k) {
+    if (rest_normals.row(k).dot(moved_normals.row(k)) > 0.0) continue;
+    for (int c = 0; c < 3; ++c) corners[f(k, c)] = true;
+  }
+  return corners;
+}
+
 TEST(FoldRepair, CountsFlippedTriangles) {
   Points v;
   Triangles f;
@@ -74,10 +92,7 @@ TEST(FoldRepair, UnfoldKeepingMotionSmoothsAFoldOverWithTheMotionAroundIt) {
 TEST(FoldRepair, UnfoldKeepingMotionTurnsASliverBackWithoutTouchingTheMotionAroundIt) {
   Points v;
   Triangles f;
-  grid(8, v, f);
-  // At rest, row 5 lies a tenth of a unit above row 4: the triangles between them are slivers,
-  // as beside a mouth corner.
-  for (int j = 0; j <= 8; ++j) v(5 * 9 + j, 1) = 4.1;
+  sliver_sheet(v, f);
   const MeshTopology t(v.rows(), f);
   // In motion the skin slides along x, most at the middle (a smile's corner pulled out) ...
   Points motion = v;
@@ -100,13 +115,7 @@ TEST(FoldRepair, UnfoldKeepingMotionTurnsASliverBackWithoutTouchingTheMotionArou
   Eigen::Index corner = 0;
   while (!kept.moved[corner]) ++corner;
   // The vertex that moved is a corner of a triangle that was folded.
-  const Points rest_normals = face_normals(v, f), folded_normals = face_normals(moved, f);
-  bool on_a_fold = false;
-  for (Eigen::Index k = 0; k < f.rows(); ++k) {
-    const bool folded = !(rest_normals.row(k).dot(folded_normals.row(k)) > 0.0);
-    on_a_fold |= folded && (f.row(k).array() == corner).any();
-  }
-  EXPECT_TRUE(on_a_fold);
+  EXPECT_TRUE(corners_of_folds(v, moved, f)[corner]);
   EXPECT_LT((kept.vertices.row(corner) - moved.row(corner)).norm(), 0.3);
   Points rest_of_it = kept.vertices - moved;
   rest_of_it.row(corner).setZero();
@@ -116,6 +125,41 @@ TEST(FoldRepair, UnfoldKeepingMotionTurnsASliverBackWithoutTouchingTheMotionArou
   const UnfoldResult copied = unfold(moved, v, t);
   EXPECT_EQ(copied.folded_after, 0);
   EXPECT_GT((copied.vertices - motion).rowwise().norm().maxCoeff(), 0.5);
+}
+
+TEST(FoldRepair, OpenFoldsSlidesOnlyTheFoldsCornersOverTheSurface) {
+  Points v;
+  Triangles f;
+  sliver_sheet(v, f);
+  const MeshTopology t(v.rows(), f);
+  // In motion five corners of row 5 are pushed down past row 4, a crease the snap crossed.
+  Points moved = v;
+  for (int j = 2; j <= 6; ++j) moved(5 * 9 + j, 1) -= 0.8;
+  const Mask on_a_fold = corners_of_folds(v, moved, f);
+  const UnfoldResult opened = open_folds(moved, v, t);
+  EXPECT_GT(opened.folded_before, 0);
+  EXPECT_EQ(opened.folded_after, 0);
+  EXPECT_EQ(count_flipped_triangles(v, opened.vertices, f), 0);
+  const Eigen::VectorXd change = (opened.vertices - moved).rowwise().norm();
+  for (Eigen::Index k = 0; k < v.rows(); ++k) {
+    EXPECT_EQ(opened.moved[k], change[k] > 0.0) << k;
+    // Only corners of the folds move, each by less than the push ...
+    if (!on_a_fold[k]) EXPECT_EQ(change[k], 0.0) << k;
+    EXPECT_LT(change[k], 0.8) << k;
+    // ... and over the sheet, not off it.
+    EXPECT_EQ(opened.vertices(k, 2), moved(k, 2)) << k;
+  }
+  EXPECT_GT(opened.moved.count(), 0);
+  // A head without folds is returned as it is.
+  const UnfoldResult untouched = open_folds(v, v, t);
+  EXPECT_EQ(untouched.folded_before, 0);
+  EXPECT_EQ(untouched.moved.count(), 0);
+  EXPECT_TRUE(untouched.vertices == v);
+  EXPECT_THROW(open_folds(moved, v, t, 0), InvalidInput);
+  Points broken = moved;
+  broken(3, 1) = std::nan("");
+  EXPECT_THROW(open_folds(broken, v, t), InvalidInput);
+  EXPECT_THROW(open_folds(moved, v.topRows(9), t), InvalidInput);
 }
 
 TEST(FoldRepair, KeepUnfoldedAtFoldsGoesBackOnlyAroundTheFold) {

@@ -37,7 +37,8 @@ struct UnfoldResult {
 /// With `keep_motion`, for a head that is the reference in motion (an expression of the person's
 /// own neutral), the least change comes first: each corner of a folded triangle may also go where
 /// the reference's triangle puts it over the triangle's other edge as that edge now lies, a move
-/// the size of the triangle; then the harmonic displacement for the folds those moves leave; and
+/// the size of the triangle; then the folds those moves leave are opened by open_folds (below);
+/// then the harmonic displacement for the folds that are left; and
 /// the copies only for what is left after that (then the single-vertex moves again). A copy of the
 /// reference's shape undoes the motion around a fold (a smile's mouth corner put back as it was at
 /// rest), and a displacement made harmonic over a band loses what is largest inside it (the
@@ -45,6 +46,23 @@ struct UnfoldResult {
 /// that a small crossing motion turned over.
 UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
                     const MeshTopology& topology, int max_rounds = 4, bool keep_motion = false);
+
+/// Rounds of open_folds that unfold(keep_motion) allows: each round moves the held corners a
+/// little, and a tangle of many folds where a scan creases needs many rounds.
+inline constexpr int kOpenFoldsRounds = 5000;
+
+/// The least change that opens the folds of `vertices` against `reference`: each triangle
+/// turned over is held to a signed area, along its normal at rest, of at least a tenth of its
+/// area at rest, and each round moves the corners of the held triangles below that by the
+/// shortest step that meets it (along the gradient, which lies in the triangle's plane at rest,
+/// so corners slide over the surface), each vertex by the mean of its triangles' steps. A
+/// triangle a step turns over is held from then on. It stops when nothing is folded or after
+/// `rounds` rounds; only corners of held triangles move. unfold(keep_motion) runs it after the
+/// single-corner moves: a cluster of folds where a scan creases (a smile's mouth corner) opens
+/// by moving its own corners, most of them by a fraction of a millimetre, where a band made
+/// smooth or a copy of the reference would move the motion of hundreds of vertices around it.
+UnfoldResult open_folds(const PointsRef& vertices, const PointsRef& reference,
+                        const MeshTopology& topology, int rounds = kOpenFoldsRounds);
 
 /// `after` (a head snapped onto a scan), except around the triangles it folds against
 /// `reference` that `before` (the head before the snap) does not: there it goes back to
