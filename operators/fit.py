@@ -501,7 +501,7 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
                 plan.model,
                 state.excluded,
             )
-        repaired = repair_folds(mf.vertices, t.at(0), keep_motion=plan.from_neutral)
+        repaired = repair_folds(mf.vertices, t.at(0))
         state.model_fit = replace(mf, vertices=repaired.vertices, folds_removed=repaired.removed)
         state.vertices = repaired.vertices
         if plan.from_neutral:
@@ -592,7 +592,6 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
             repair_folds,
             state.vertices,
             state.template.at(0),
-            keep_motion=plan.from_neutral,
         ).vertices
 
 
@@ -716,7 +715,6 @@ def stage_track(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
             repair_folds,
             state.vertices,
             state.template.at(0),
-            keep_motion=plan.from_neutral,
         ).vertices
 
 
@@ -748,18 +746,17 @@ def stage_snap(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
 
 
 def stage_repair(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
-    """Folds against the template taken out; the dense stage's result assembled. From a
-    neutral the template is the person's neutral and the head is that face in motion: a fold is
-    smoothed over with the motion around it (repair_folds's keep_motion)."""
+    """Folds against the template taken out, by the least change (repair_folds); the dense
+    stage's result assembled. From a neutral the template is the person's neutral and the head
+    is that face in motion."""
     level = state.template.at(plan.level)  # its rest shape is what a fold is measured against
-    keep = plan.from_neutral
     if state.unsnapped is not None:
-        r = repair_after_snap(state.unsnapped, state.vertices, level, ctx.clock, keep)
+        r = repair_after_snap(state.unsnapped, state.vertices, level, ctx.clock)
     else:
         state.matched, state.rejected = matches_on_scan(
             state.vertices, level, state.surface, state.orientation, plan.rejection
         )
-        r = ctx.clock("unfold", repair_folds, state.vertices, level, keep)
+        r = ctx.clock("unfold", repair_folds, state.vertices, level)
     state.vertices = r.vertices
     state.dense = DenseResult(
         r.vertices,

@@ -116,7 +116,8 @@ def test_shape_key_clone_matches_the_command_line_and_survives_a_reload(head_fil
     assert bpy.ops.mimic.clone_expression() == {"FINISHED"}
     assert s2.data.shape_keys.key_blocks.keys() == ["Basis", "big_smile from S1"]
     cloned = _key(s2, "big_smile from S1")
-    # 3. The same as the command line's clone of the fitted files, within 1e-4 mm.
+    # 3. The same as the command line's clone of the fitted files, within a micrometre: Blender
+    # keeps the heads in float32, and the clone's solve carries that rounding a little further.
     out = tmp_path / "clone.ply"
     assert (
         cli.main(
@@ -135,7 +136,7 @@ def test_shape_key_clone_matches_the_command_line_and_survives_a_reload(head_fil
         == 0
     )
     expected = _z_up(read_mesh(out).vertices)
-    assert np.abs(cloned - expected).max() < 1e-4
+    assert np.abs(cloned - expected).max() < 1e-3
     assert np.linalg.norm(cloned - mesh_vertices(s2), axis=1).max() > 8.0  # it smiles
     # 4. Saved and reopened, the keys are intact.
     path = str(tmp_path / "heads.blend")

@@ -354,15 +354,14 @@ def test_the_neutral_may_be_given_in_any_frame(fitted, scan_data, template):
     assert np.abs(from_template - in_scan)[template.regions["face"]].max() < 0.05
 
 
-def test_a_smile_s_folds_are_smoothed_over_with_its_motion(
+def test_every_fold_of_a_fit_is_taken_out_by_the_least_change(
     fitted, scan_data, template, monkeypatch
 ):
-    # From a neutral the head is the neutral in motion: a fold (a big smile's mouth corner) is
-    # smoothed over with the motion around it, not replaced by a copy of the neutral's shape,
-    # which put the mouth corners of people of another family back where they were at rest
-    # (docs/fidelity.md; the repair itself is tested in the core's FoldRepair tests). Every
-    # repair of a fit from a neutral keeps the motion, and none of a fit from the generic head
-    # does.
+    # A fold (a big smile's mouth corner) is opened where it is, not replaced by a copy of the
+    # reference's shape, which put the mouth corners of people of another family back where
+    # they were at rest (docs/fidelity.md, items 6 to 9; the repair itself is tested in the
+    # core's FoldRepair tests). Every repair takes that path, from a neutral and from the
+    # generic head alike.
     from mimic.operators import FitOptions, fit, repair
 
     neutral = fitted("S1_neutral").vertices_in("scan")
@@ -378,7 +377,7 @@ def test_a_smile_s_folds_are_smoothed_over_with_its_motion(
     assert calls and all(calls)
     calls.clear()
     fit(s.mesh, s.landmarks, template, FitOptions())
-    assert calls and not any(calls)
+    assert calls and all(calls)
 
 
 def test_arkit_names_come_from_the_model_s_expressions(template):

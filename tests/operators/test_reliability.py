@@ -368,11 +368,13 @@ def test_a_ball_fitted_as_a_face_is_written_but_flagged(tmp_path):
     ball, lm = sphere_scan(tmp_path)
     r = run("fit", ball, "-l", lm, "-o", tmp_path / "o.ply", "-r", tmp_path / "r.json", "-q")
     assert r.returncode == 3, r.stderr
-    assert "warning: fitted, but badly: the fitted head lies" in r.stderr
+    # The ICP wraps the head round the ball, landmarks and all, and no fold is left to undo
+    # it: what gives the ball away is the head's size, twice a person's (the landmarks say mm).
+    assert "warning: fitted, but badly: the head comes out" in r.stderr
     assert (tmp_path / "o.ply").is_file()
     verdict = json.loads((tmp_path / "r.json").read_text())["verdict"]
-    assert not verdict["ok"] and verdict["figures"]["landmark_median_mm"] > 10
-    assert any("the scan lies" in p for p in verdict["problems"])
+    assert not verdict["ok"] and verdict["figures"]["size_vs_template"] > 1.4
+    assert any("the landmarks' unit or placement is wrong" in p for p in verdict["problems"])
     r = run("fit", ball, "-l", lm, "-o", tmp_path / "o.ply", "-q", "--accept-poor")
     assert r.returncode == 0 and "fitted, but badly" in r.stderr
 
