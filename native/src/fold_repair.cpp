@@ -133,6 +133,18 @@ UnfoldResult unfold_once(const PointsRef& vertices, const PointsRef& reference,
   return out;
 }
 
+// `vertices` as a repair starts from them: nothing moved, their folds counted.
+UnfoldResult unrepaired(const PointsRef& vertices, const Points& ref_normals,
+                        const Triangles& tris) {
+  UnfoldResult out;
+  out.vertices = vertices;
+  out.moved = Mask::Constant(vertices.rows(), false);
+  Mask unused;
+  out.folded_before = folded_vertices(vertices, ref_normals, tris, unused);
+  out.folded_after = out.folded_before;
+  return out;
+}
+
 // Each vertex's triangles, CSR.
 struct Incidence {
   std::vector<int> offsets, triangles;
@@ -152,15 +164,20 @@ struct Incidence {
 };
 
 // How many of vertex v's triangles are turned over against the reference's normals.
+// Triangle f's doubled area in `x` along the reference's normal: not above zero when folded.
+double signed_area(const Points& x, const Points& reference_normals, const Triangles& tris,
+                   Eigen::Index f) {
+  const Eigen::RowVector3d a = x.row(tris(f, 0)), b = x.row(tris(f, 1)), c = x.row(tris(f, 2));
+  return reference_normals.row(f).dot((b - a).cross(c - a));
+}
+
 int folded_around(const Points& x, const Points& reference_normals, const Triangles& tris,
                   const Incidence& inc, Eigen::Index v) {
   int count = 0;
   const auto first = static_cast<size_t>(inc.offsets[static_cast<size_t>(v)]);
   const auto last = static_cast<size_t>(inc.offsets[static_cast<size_t>(v) + 1]);
   for (size_t k = first; k < last; ++k) {
-    const int f = inc.triangles[k];
-    const Eigen::RowVector3d a = x.row(tris(f, 0)), b = x.row(tris(f, 1)), c = x.row(tris(f, 2));
-    if (!(reference_normals.row(f).dot((b - a).cross(c - a)) > 0.0)) ++count;
+    if (!(signed_area(x, reference_normals, tris, inc.triangles[k]) > 0.0)) ++count;
   }
   return count;
 }
@@ -262,14 +279,10 @@ void hold_folds_open(UnfoldResult& out, const PointsRef& reference, const Points
   // do not turn it back.
   constexpr double kHeldArea = 0.1;
   const Eigen::Index n = out.vertices.rows();
-  auto signed_area = [&](const Points& x, Eigen::Index f) {
-    const Eigen::RowVector3d a = x.row(tris(f, 0)), b = x.row(tris(f, 1)), c = x.row(tris(f, 2));
-    return ref_normals.row(f).dot((b - a).cross(c - a));
-  };
   std::vector<char> held(static_cast<size_t>(tris.rows()), 0);
   std::vector<Eigen::Index> active;
   for (Eigen::Index f = 0; f < tris.rows(); ++f) {
-    if (!(signed_area(out.vertices, f) > 0.0)) {
+    if (!(signed_area(out.vertices, ref_normals, tris, f) > 0.0)) {
       held[static_cast<size_t>(f)] = 1;
       active.push_back(f);
     }
@@ -314,7 +327,7 @@ void hold_folds_open(UnfoldResult& out, const PointsRef& reference, const Points
       const auto last = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v) + 1]);
       for (size_t q = first; q < last; ++q) {
         const int f = incidence.triangles[q];
-        if (signed_area(out.vertices, f) > 0.0) continue;
+        if (signed_area(out.vertices, ref_normals, tris, f) > 0.0) continue;
         folded = true;
         if (!held[static_cast<size_t>(f)]) {
           held[static_cast<size_t>(f)] = 1;
@@ -376,12 +389,7 @@ void copy_over_folds(UnfoldResult& out, const PointsRef& reference, const MeshTo
 UnfoldResult unfold_in_motion(const PointsRef& vertices, const PointsRef& reference,
                               const Points& ref_normals, const MeshTopology& topology,
                               int max_rounds, bool least_first) {
-  UnfoldResult out;
-  out.vertices = vertices;
-  out.moved = Mask::Constant(vertices.rows(), false);
-  Mask unused;
-  out.folded_before = folded_vertices(vertices, ref_normals, topology.triangles(), unused);
-  out.folded_after = out.folded_before;
+  UnfoldResult out = unrepaired(vertices, ref_normals, topology.triangles());
   if (least_first) {
     move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
     hold_folds_open(out, reference, ref_normals, topology.triangles(),
@@ -434,12 +442,7 @@ UnfoldResult open_folds(const PointsRef& vertices, const PointsRef& reference,
   check_unfold_input(vertices, reference, topology, rounds, __func__, "rounds", 1);
   const Triangles& tris = topology.triangles();
   const Points ref_normals = face_normals(reference, tris);
-  UnfoldResult out;
-  out.vertices = vertices;
-  out.moved = Mask::Constant(vertices.rows(), false);
-  Mask unused;
-  out.folded_before = folded_vertices(vertices, ref_normals, tris, unused);
-  out.folded_after = out.folded_before;
+  UnfoldResult out = unrepaired(vertices, ref_normals, tris);
   hold_folds_open(out, reference, ref_normals, tris, Incidence(vertices.rows(), tris), rounds);
   return out;
 }
