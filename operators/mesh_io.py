@@ -134,15 +134,27 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
 def _triangle_uvs(polygons, triangles, texcoords, polygon_uvs) -> np.ndarray:
     """(F,3,2): each triangle corner's texture coordinates, taken from the corner of the
     polygon it came from (triangulate keeps the polygons' order, len(p) - 2 triangles each)."""
-    sizes = np.fromiter((len(p) for p in polygons), np.int64, len(polygons))
-    of_polygon = np.repeat(np.arange(len(polygons)), sizes - 2)
-    out = np.empty((len(triangles), 3), np.int64)
-    for t, (tri, p) in enumerate(zip(np.asarray(triangles).tolist(), of_polygon.tolist())):
-        corners = list(polygons[p])
-        out[t] = [polygon_uvs[p][corners.index(v)] for v in tri]
+    corners, uv_ids = _padded(polygons), _padded(polygon_uvs)
+    sizes = (corners >= 0).sum(axis=1)
+    of_polygon = np.repeat(np.arange(len(corners)), sizes - 2)
+    tri = np.asarray(triangles, np.int64)
+    # Where each triangle corner sits in its polygon: the first corner with its vertex.
+    at = (corners[of_polygon][:, None, :] == tri[:, :, None]).argmax(axis=2)
+    out = uv_ids[of_polygon[:, None], at]
     if out.size and (out.min() < 0 or out.max() >= len(texcoords)):
         raise InputError(f"a face refers to texture coordinate {out.max() + 1}, outside the file's")
     return texcoords[out]
+
+
+def _padded(polygons) -> np.ndarray:
+    """(P,K) int64 from polygons of up to K corners, padded with -1."""
+    if isinstance(polygons, np.ndarray):
+        return polygons.astype(np.int64, copy=False)
+    sizes = np.fromiter((len(p) for p in polygons), np.int64, len(polygons))
+    out = np.full((len(polygons), int(sizes.max(initial=0))), -1, np.int64)
+    if len(polygons):
+        out[np.arange(out.shape[1]) < sizes[:, None]] = np.concatenate(polygons)
+    return out
 
 
 _META_TAG = "mimic:"

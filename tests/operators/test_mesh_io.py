@@ -101,6 +101,24 @@ def test_obj_with_slashes_negative_indices_and_compression(tmp_path):
         assert np.array_equal(m.faces[2], [0, 1, 3])
 
 
+def test_obj_texture_coordinates_follow_each_corner_through_the_triangulation(tmp_path):
+    # A quad, a triangle and a pentagon, each with texture coordinates of its own at a shared
+    # vertex (a seam), and one face counting its coordinates back from the last read.
+    text = (
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nv 3 0.5 0\n"
+        + "".join(f"vt {k / 10} {k / 100}\n" for k in range(1, 13))
+        + "f 1/1 2/2 3/3 4/4\nf 2/5 5/6 3/7\nf 5/8 7/9 6/10 3/11 -6/-1\n"
+    )
+    (tmp_path / "m.obj").write_text(text)
+    m = read_mesh(tmp_path / "m.obj")
+    uv_of = [{0: 1, 1: 2, 2: 3, 3: 4}, {1: 5, 4: 6, 2: 7}, {4: 8, 6: 9, 5: 10, 2: 11, 1: 12}]
+    of_face = [0, 0, 1, 2, 2, 2]
+    assert m.corner_uv.shape == (6, 3, 2)
+    for f, tri in enumerate(m.faces):
+        want = [[uv_of[of_face[f]][v] / 10, uv_of[of_face[f]][v] / 100] for v in tri]
+        assert np.allclose(m.corner_uv[f], want, rtol=0, atol=1e-12), f
+
+
 def test_quads_split_along_the_shorter_diagonal():
     v = np.array([[0, 0, 0], [3, 0, 0], [3.2, 1, 0], [0, 1, 0]], float)  # 0-2 longer than 1-3
     tris = triangulate(np.array([[0, 1, 2, 3]]), v)
