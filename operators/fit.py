@@ -184,10 +184,11 @@ class FitResult:
         validate.choice("frame", frame, ("template", "scan"))
         return self.vertices if frame == "template" else self.registration.to_scan(self.vertices)
 
-    def mesh(self, frame: str = "template") -> Mesh:
+    def mesh(self, frame: str = "template", uv: bool = True) -> Mesh:
         """The fitted head as a Mesh, recording its template, level and frame (kept in the files
         Mimic writes, so that expressions can check what they are given), with the template's
-        UV layout (an OBJ keeps it)."""
+        UV layout unless `uv` is False (an OBJ keeps it, a PLY does not, and at level 2 the
+        layout takes longer to refine than the file to write)."""
         rotation, mm = self.pose_in(frame)
         return Mesh(
             self.vertices_in(frame),
@@ -199,7 +200,7 @@ class FitResult:
                 "template_rotation": ",".join(f"{x:.12g}" for x in rotation.ravel()),
                 "mm_per_unit": f"{mm:.12g}",
             },
-            corner_uv=self.template.at(self.level).corner_uv,
+            corner_uv=self.template.at(self.level).corner_uv if uv else None,
         )
 
     def pose_in(self, frame: str) -> tuple[np.ndarray, float]:

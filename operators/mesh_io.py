@@ -205,6 +205,12 @@ def write_mesh(path: str | os.PathLike, mesh: Mesh) -> None:
     write_atomic(path, payload)
 
 
+def keeps_uv(path: str | os.PathLike) -> bool:
+    """Whether write_mesh keeps a Mesh's texture coordinates in a file of this name (OBJ does,
+    PLY does not)."""
+    return Path(path).suffix.lower() == ".obj"
+
+
 def triangulate(polygons: list[np.ndarray] | np.ndarray, vertices: np.ndarray) -> np.ndarray:
     """(F,3) triangles from polygons: triangles pass through, quads are split along their shorter
     diagonal, larger polygons are fanned from their first corner."""

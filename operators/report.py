@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ._native import core
 from .fit import FitResult
+from .mesh_io import keeps_uv
 from .outputs import json_bytes, plain, write_atomic
 from .quality import measure
 
@@ -101,10 +102,11 @@ def judged_fit(
 ):
     """(the head as a Mesh recording who and what it is, its report with the head's record and
     the verdict, the verdict) for a fit; the report and verdict are None when the fit stopped
-    before the scan's surface was met. What the command line and the batch write."""
+    before the scan's surface was met. What the command line and the batch write. The head
+    carries the template's UV layout unless `output_path` names a format that drops it."""
     from .verdict import judge
 
-    mesh = result.mesh(frame)
+    mesh = result.mesh(frame, uv=output_path is None or keeps_uv(output_path))
     mesh.meta.update({k: v for k, v in (("person", person), ("expression", expression)) if v})
     if result.scan_surface is None:
         return mesh, None, None

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import ROOT, SCANS, run_blender
 
-from mimic.operators import read_mesh
+from mimic.operators import load_template, read_mesh
 
 MIMIC = str(ROOT / "mimic")
 #: The interpreter Debian's Blender runs on, with the NumPy it sees.
@@ -61,6 +61,8 @@ def test_fit_writes_the_head_and_a_report(tmp_path):
     doc = json.loads((tmp_path / "r.json").read_text())
     scan_frame = read_mesh(tmp_path / "s.ply").vertices
     template_frame = read_mesh(tmp_path / "t.obj").vertices
+    # An OBJ keeps the template's UV layout (to the six decimals it writes).
+    assert np.abs(read_mesh(tmp_path / "t.obj").corner_uv - load_template().corner_uv).max() < 1e-6
     assert len(scan_frame) == 11248 and doc["output"]["vertices"] == 11248
     # The two frames differ by exactly the reported registration.
     m = np.asarray(doc["registration"]["template_from_scan"])
