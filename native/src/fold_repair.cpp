@@ -36,11 +36,15 @@ namespace {
 // corners flagged in `verts`.
 Eigen::Index folded_vertices(const PointsRef& x, const Points& reference_normals,
                              const Triangles& tris, Mask& verts) {
-  const Points fn = face_normals(x, tris);
   verts = Mask::Constant(x.rows(), false);
   Eigen::Index count = 0;
   for (Eigen::Index f = 0; f < tris.rows(); ++f) {
-    if (reference_normals.row(f).dot(fn.row(f)) > 0.0) continue;
+    // Each face's unit normal as face_normals makes it, without a copy of them all: a repair
+    // counts its folds after every pass.
+    const Eigen::RowVector3d a = x.row(tris(f, 0));
+    const Eigen::RowVector3d c = (x.row(tris(f, 1)) - a).cross(x.row(tris(f, 2)) - a);
+    const double len = c.norm();
+    if (len > 0.0 && reference_normals.row(f).dot(c / len) > 0.0) continue;
     ++count;
     for (int k = 0; k < 3; ++k) verts[tris(f, k)] = true;
   }
@@ -182,6 +186,22 @@ int folded_around(const Points& x, const Points& reference_normals, const Triang
   return count;
 }
 
+// Vertex v's unit normal as vertex_normals (normals.h) makes it: the cross products of its
+// triangles, each taken from the triangle's first corner, summed in the triangles' order.
+Eigen::RowVector3d vertex_normal(const Points& x, const Triangles& tris, const Incidence& inc,
+                                 Eigen::Index v) {
+  Eigen::RowVector3d n = Eigen::RowVector3d::Zero();
+  const auto first = static_cast<size_t>(inc.offsets[static_cast<size_t>(v)]);
+  const auto last = static_cast<size_t>(inc.offsets[static_cast<size_t>(v) + 1]);
+  for (size_t k = first; k < last; ++k) {
+    const int f = inc.triangles[k];
+    const Eigen::RowVector3d a = x.row(tris(f, 0));
+    n += (x.row(tris(f, 1)) - a).cross(x.row(tris(f, 2)) - a);
+  }
+  const double len = n.norm();
+  return len > 0.0 ? Eigen::RowVector3d(n / len) : n;
+}
+
 // The corners of folded triangles moved one at a time, up to `passes` passes, each move kept only
 // when fewer of that vertex's triangles are folded after it. A corner goes to its ring's mean plus
 // the reference's offset from its own ring's mean (one step toward the reference's Laplacian
@@ -189,15 +209,30 @@ int folded_around(const Points& x, const Points& reference_normals, const Triang
 // that triangle's other edge as the edge now lies (its shape at rest, laid on the surface there),
 // which turns a sliver back by a move the size of the sliver, not of the motion around it.
 void move_fold_corners(UnfoldResult& out, const PointsRef& reference, const Points& ref_normals,
-                       const MeshTopology& topology, int passes, bool onto_edges) {
+                       const MeshTopology& topology, const Incidence& incidence, int passes,
+                       bool onto_edges) {
   if (out.folded_after == 0) return;
   const Triangles& tris = topology.triangles();
-  const Incidence incidence(out.vertices.rows(), tris);
   const auto& nb = topology.neighbour_indices();
+  Mask seeds;
+  folded_vertices(out.vertices, ref_normals, tris, seeds);
+  Points normals = onto_edges ? Points(out.vertices.rows(), 3) : Points();
   for (int pass = 0; pass < passes && out.folded_after > 0; ++pass) {
-    Mask seeds;
-    folded_vertices(out.vertices, ref_normals, tris, seeds);
-    const Points normals = onto_edges ? vertex_normals(out.vertices, tris) : Points();
+    // The vertex normals at the pass's start, as vertex_normals gives them, but only where a
+    // move onto an edge may read them: at the corners of the seeds' triangles.
+    if (onto_edges) {
+      for (Eigen::Index v = 0; v < seeds.size(); ++v) {
+        if (!seeds[v]) continue;
+        const auto first = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v)]);
+        const auto last = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v) + 1]);
+        for (size_t q = first; q < last; ++q) {
+          const int f = incidence.triangles[q];
+          for (int k = 0; k < 3; ++k) {
+            normals.row(tris(f, k)) = vertex_normal(out.vertices, tris, incidence, tris(f, k));
+          }
+        }
+      }
+    }
     bool improved = false;
     for (Eigen::Index v = 0; v < seeds.size(); ++v) {
       if (!seeds[v] || topology.ring_end(v) == topology.ring_begin(v)) continue;
@@ -264,8 +299,7 @@ void move_fold_corners(UnfoldResult& out, const PointsRef& reference, const Poin
         improved = true;
       }
     }
-    Mask unused;
-    out.folded_after = folded_vertices(out.vertices, ref_normals, tris, unused);
+    out.folded_after = folded_vertices(out.vertices, ref_normals, tris, seeds);
     if (!improved) break;
   }
 }
@@ -346,6 +380,7 @@ void hold_folds_open(UnfoldResult& out, const PointsRef& reference, const Points
 // fewer folds.
 void smooth_over_folds(UnfoldResult& out, const PointsRef& reference, const MeshTopology& topology,
                        int max_rounds) {
+  if (out.folded_after == 0) return;
   const Triangles& tris = topology.triangles();
   const Points ref_normals = face_normals(reference, tris);
   for (int rings = 1; rings <= max_rounds && out.folded_after > 0; ++rings) {
@@ -389,15 +424,17 @@ void copy_over_folds(UnfoldResult& out, const PointsRef& reference, const MeshTo
 UnfoldResult unfold_in_motion(const PointsRef& vertices, const PointsRef& reference,
                               const Points& ref_normals, const MeshTopology& topology,
                               int max_rounds, bool least_first) {
-  UnfoldResult out = unrepaired(vertices, ref_normals, topology.triangles());
+  const Triangles& tris = topology.triangles();
+  UnfoldResult out = unrepaired(vertices, ref_normals, tris);
+  if (out.folded_after == 0) return out;
+  const Incidence incidence(vertices.rows(), tris);
   if (least_first) {
-    move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
-    hold_folds_open(out, reference, ref_normals, topology.triangles(),
-                    Incidence(vertices.rows(), topology.triangles()), kOpenFoldsRounds);
+    move_fold_corners(out, reference, ref_normals, topology, incidence, 4 * max_rounds, true);
+    hold_folds_open(out, reference, ref_normals, tris, incidence, kOpenFoldsRounds);
   }
   smooth_over_folds(out, reference, topology, max_rounds);
   copy_over_folds(out, reference, topology, max_rounds, 4);
-  move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, true);
+  move_fold_corners(out, reference, ref_normals, topology, incidence, 4 * max_rounds, true);
   return out;
 }
 
@@ -433,7 +470,9 @@ UnfoldResult unfold(const PointsRef& vertices, const PointsRef& reference,
   smooth_over_folds(out, reference, topology, max_rounds);
   // What is left is a sliver or two that any smooth change turns over: their corners are moved
   // one at a time.
-  move_fold_corners(out, reference, ref_normals, topology, 4 * max_rounds, false);
+  if (out.folded_after == 0) return out;
+  move_fold_corners(out, reference, ref_normals, topology, Incidence(vertices.rows(), tris),
+                    4 * max_rounds, false);
   return out;
 }
 
