@@ -32,6 +32,12 @@ Eigen::Index count_flipped_triangles(const PointsRef& reference, const PointsRef
 
 namespace {
 
+// Triangle f's edges from its first corner crossed: along its normal, twice its area.
+Eigen::RowVector3d face_cross(const PointsRef& x, const Triangles& tris, Eigen::Index f) {
+  const Eigen::RowVector3d a = x.row(tris(f, 0));
+  return (x.row(tris(f, 1)) - a).cross(x.row(tris(f, 2)) - a);
+}
+
 // The triangles of `x` turned over against the reference's face normals: their count, with their
 // corners flagged in `verts`.
 Eigen::Index folded_vertices(const PointsRef& x, const Points& reference_normals,
@@ -41,8 +47,7 @@ Eigen::Index folded_vertices(const PointsRef& x, const Points& reference_normals
   for (Eigen::Index f = 0; f < tris.rows(); ++f) {
     // Each face's unit normal as face_normals makes it, without a copy of them all: a repair
     // counts its folds after every pass.
-    const Eigen::RowVector3d a = x.row(tris(f, 0));
-    const Eigen::RowVector3d c = (x.row(tris(f, 1)) - a).cross(x.row(tris(f, 2)) - a);
+    const Eigen::RowVector3d c = face_cross(x, tris, f);
     const double len = c.norm();
     if (len > 0.0 && reference_normals.row(f).dot(c / len) > 0.0) continue;
     ++count;
@@ -165,23 +170,30 @@ struct Incidence {
       }
     }
   }
+  // Vertex v's triangles, in the order of their indices: `for (int f : incidence.of(v))`.
+  struct Range {
+    const int *first, *last;
+    const int* begin() const { return first; }
+    const int* end() const { return last; }
+  };
+  Range of(Eigen::Index v) const {
+    const int* base = triangles.data();
+    return {base + offsets[static_cast<size_t>(v)], base + offsets[static_cast<size_t>(v) + 1]};
+  }
 };
 
-// How many of vertex v's triangles are turned over against the reference's normals.
 // Triangle f's doubled area in `x` along the reference's normal: not above zero when folded.
-double signed_area(const Points& x, const Points& reference_normals, const Triangles& tris,
+double signed_area(const PointsRef& x, const Points& reference_normals, const Triangles& tris,
                    Eigen::Index f) {
-  const Eigen::RowVector3d a = x.row(tris(f, 0)), b = x.row(tris(f, 1)), c = x.row(tris(f, 2));
-  return reference_normals.row(f).dot((b - a).cross(c - a));
+  return reference_normals.row(f).dot(face_cross(x, tris, f));
 }
 
+// How many of vertex v's triangles are turned over against the reference's normals.
 int folded_around(const Points& x, const Points& reference_normals, const Triangles& tris,
                   const Incidence& inc, Eigen::Index v) {
   int count = 0;
-  const auto first = static_cast<size_t>(inc.offsets[static_cast<size_t>(v)]);
-  const auto last = static_cast<size_t>(inc.offsets[static_cast<size_t>(v) + 1]);
-  for (size_t k = first; k < last; ++k) {
-    if (!(signed_area(x, reference_normals, tris, inc.triangles[k]) > 0.0)) ++count;
+  for (int f : inc.of(v)) {
+    if (!(signed_area(x, reference_normals, tris, f) > 0.0)) ++count;
   }
   return count;
 }
@@ -191,13 +203,7 @@ int folded_around(const Points& x, const Points& reference_normals, const Triang
 Eigen::RowVector3d vertex_normal(const Points& x, const Triangles& tris, const Incidence& inc,
                                  Eigen::Index v) {
   Eigen::RowVector3d n = Eigen::RowVector3d::Zero();
-  const auto first = static_cast<size_t>(inc.offsets[static_cast<size_t>(v)]);
-  const auto last = static_cast<size_t>(inc.offsets[static_cast<size_t>(v) + 1]);
-  for (size_t k = first; k < last; ++k) {
-    const int f = inc.triangles[k];
-    const Eigen::RowVector3d a = x.row(tris(f, 0));
-    n += (x.row(tris(f, 1)) - a).cross(x.row(tris(f, 2)) - a);
-  }
+  for (int f : inc.of(v)) n += face_cross(x, tris, f);
   const double len = n.norm();
   return len > 0.0 ? Eigen::RowVector3d(n / len) : n;
 }
@@ -223,10 +229,7 @@ void move_fold_corners(UnfoldResult& out, const PointsRef& reference, const Poin
     if (onto_edges) {
       for (Eigen::Index v = 0; v < seeds.size(); ++v) {
         if (!seeds[v]) continue;
-        const auto first = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v)]);
-        const auto last = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v) + 1]);
-        for (size_t q = first; q < last; ++q) {
-          const int f = incidence.triangles[q];
+        for (int f : incidence.of(v)) {
           for (int k = 0; k < 3; ++k) {
             normals.row(tris(f, k)) = vertex_normal(out.vertices, tris, incidence, tris(f, k));
           }
@@ -257,14 +260,8 @@ void move_fold_corners(UnfoldResult& out, const PointsRef& reference, const Poin
       const double size = topology.ring_end(v) - topology.ring_begin(v);
       consider(mean / size + reference.row(v) - ref_mean / size);
       if (onto_edges) {
-        const auto first = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v)]);
-        const auto last = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v) + 1]);
-        for (size_t q = first; q < last; ++q) {
-          const int f = incidence.triangles[q];
-          const Eigen::RowVector3d fa = out.vertices.row(tris(f, 0)),
-                                   fb = out.vertices.row(tris(f, 1)),
-                                   fc = out.vertices.row(tris(f, 2));
-          if (ref_normals.row(f).dot((fb - fa).cross(fc - fa)) > 0.0) continue;
+        for (int f : incidence.of(v)) {
+          if (signed_area(out.vertices, ref_normals, tris, f) > 0.0) continue;
           int k = 0;
           while (tris(f, k) != v) ++k;
           const Eigen::Index a = tris(f, (k + 1) % 3), b = tris(f, (k + 2) % 3);
@@ -331,10 +328,8 @@ void hold_folds_open(UnfoldResult& out, const PointsRef& reference, const Points
       const Eigen::RowVector3d a = out.vertices.row(ia), b = out.vertices.row(ib),
                                c = out.vertices.row(ic);
       const Eigen::RowVector3d nf = ref_normals.row(f);
-      const double target = kHeldArea * (reference.row(ib) - reference.row(ia))
-                                            .cross(reference.row(ic) - reference.row(ia))
-                                            .norm();
-      const double now = nf.dot((b - a).cross(c - a));
+      const double target = kHeldArea * face_cross(reference, tris, f).norm();
+      const double now = signed_area(out.vertices, ref_normals, tris, f);
       if (now >= target) continue;
       const Eigen::RowVector3d gb = (c - a).cross(nf), gc = nf.cross(b - a), ga = -(gb + gc);
       const double norm2 = ga.squaredNorm() + gb.squaredNorm() + gc.squaredNorm();
@@ -357,10 +352,7 @@ void hold_folds_open(UnfoldResult& out, const PointsRef& reference, const Points
     }
     bool folded = false;
     for (Eigen::Index v : touched) {
-      const auto first = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v)]);
-      const auto last = static_cast<size_t>(incidence.offsets[static_cast<size_t>(v) + 1]);
-      for (size_t q = first; q < last; ++q) {
-        const int f = incidence.triangles[q];
+      for (int f : incidence.of(v)) {
         if (signed_area(out.vertices, ref_normals, tris, f) > 0.0) continue;
         folded = true;
         if (!held[static_cast<size_t>(f)]) {
