@@ -155,6 +155,14 @@ TEST(FoldRepair, OpenFoldsSlidesOnlyTheFoldsCornersOverTheSurface) {
   EXPECT_EQ(untouched.folded_before, 0);
   EXPECT_EQ(untouched.moved.count(), 0);
   EXPECT_TRUE(untouched.vertices == v);
+  // So does the whole repair, in either mode.
+  for (const bool keep_motion : {false, true}) {
+    const UnfoldResult as_it_was = unfold(v, v, t, 4, keep_motion);
+    EXPECT_EQ(as_it_was.folded_before, 0);
+    EXPECT_EQ(as_it_was.folded_after, 0);
+    EXPECT_EQ(as_it_was.moved.count(), 0);
+    EXPECT_TRUE(as_it_was.vertices == v);
+  }
   EXPECT_THROW(open_folds(moved, v, t, 0), InvalidInput);
   Points broken = moved;
   broken(3, 1) = std::nan("");
