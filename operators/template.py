@@ -97,6 +97,7 @@ class Template:
         self._shared_levels: dict[int, dict] = {}
         self._model = None
         self._icp = [None]  # a list, so that with_shape's copies share one
+        self._edges = [None]  # the number of edges, counted once (shared the same way)
         #: the template whose shape the shared parts are measured on (with_shape's copies keep
         #: their original's)
         self._origin = self
@@ -165,8 +166,10 @@ class Template:
         triangles of each. Counted, not refined, so a head of the wrong size is told apart
         without building the stencils."""
         levels = MAX_LEVEL + 1 if levels is None else levels
-        e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        v, edges, f = self.num_vertices, len(np.unique(e, axis=0)), len(self.faces)
+        if self._edges[0] is None:
+            e = np.sort(self.faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+            self._edges[0] = len(np.unique(e, axis=0))
+        v, edges, f = self.num_vertices, self._edges[0], len(self.faces)
         counts = []
         for _ in range(levels):
             counts.append(v)
@@ -208,6 +211,7 @@ class Template:
             other.regions["fitted"] = self.at(0).fitted
         other._shared_levels = self._shared_levels
         other._icp = self._icp
+        other._edges = self._edges
         other._origin = self._origin
         return other
 
