@@ -260,6 +260,7 @@ class VIEW3D_PT_mimic_analysis(_MimicPanel, bpy.types.Panel):
         else:
             box.label(text="yellow: 0 mm")
             box.label(text=f"red: {record['length_scale_mm']:.1f} mm")
+        box.label(text="pale grey: not analysed")
         for plane, figures in record["planes"].items():
             q = figures["quadrants"]
             box.separator()

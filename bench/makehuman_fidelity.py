@@ -115,7 +115,7 @@ def main():
             on = face & (dist < ON_SKIN_MM)
             moving = on & (np.linalg.norm(true, axis=1) > MOVING_MM)
             # Every vertex's truth is the motion of the MakeHuman point nearest to where the
-            # neutral's fit put it, so the muscle regions are analysed whole, as on ICT people.
+            # neutral's fit put it. (The analysis reads the part of each region a scan sees.)
             want = analyse_motion_of(neutrals[p], true, t, neutral_meta=metas[p])
             runs = [(method, None)]
             if method != "thesis" and scan_s.colours is not None and scan_n.colours is not None:

@@ -122,14 +122,18 @@ class ExpressionAnalysis:
 
 def analysed_regions(template: Template, level: int) -> dict:
     """The regions analysed: the face (`analysis`), each muscle's two sides, and each muscle
-    with both sides together under its own name."""
+    with both sides together under its own name; each of them over the skin a scan sees (the
+    template's fitted region). The rest of a region, such as the inner lips, takes no data from
+    any scan: a fitted head's motion there is the fit's prior, not a measurement."""
+    at_level = template.at(level)
+    seen = at_level.fitted
     regions = {}
     if FACE_REGION in template.regions:
-        regions[FACE_REGION] = template.at(level).region(FACE_REGION)
+        regions[FACE_REGION] = at_level.region(FACE_REGION) & seen
     for muscle in MUSCLES:
         sides = [f"{muscle}_{s}" for s in "LR"]
         if all(s in template.regions for s in sides):
-            left, right = (template.at(level).region(s) for s in sides)
+            left, right = (at_level.region(s) & seen for s in sides)
             regions[sides[0]], regions[sides[1]] = left, right
             regions[muscle] = left | right
     if not regions:

@@ -81,14 +81,16 @@ def test_one_muscle_alone_and_its_symmetry(head_files):
     assert bpy.ops.mimic.analyse_expression(region="zygomaticus_major") == {"FINISHED"}
     record = json.loads(neutral["mimic_analysis"])
     assert 0.5 < record["symmetry"] < 1.0
-    # The left zygomaticus pulls up and out: Q1 on the front plane; everything outside grey.
+    # The left zygomaticus pulls up and out: Q1 on the front plane; everything outside grey,
+    # and so is the muscle's part no scan sees.
     from mimic.operators import load_template
 
     t = load_template()
     rgba = _colours(neutral, "mimic_quadrants_xy")
-    outside = ~t.regions["zygomaticus_major_L"] & ~t.regions["zygomaticus_major_R"]
+    seen = t.regions["fitted"]
+    outside = ~(t.regions["zygomaticus_major_L"] | t.regions["zygomaticus_major_R"]) | ~seen
     assert np.allclose(rgba[outside, :3], 0.78, atol=1e-3)
-    left = t.regions["zygomaticus_major_L"]
+    left = t.regions["zygomaticus_major_L"] & seen
     blue = np.all(np.abs(rgba[left, :3] - [0.1, 0.25, 0.95]) < 1e-3, axis=1)
     assert blue.mean() > 0.8
 

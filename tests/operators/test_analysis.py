@@ -79,8 +79,10 @@ def test_the_core_agrees_with_numpy_on_a_real_smile(template):
         assert np.nanmax(np.abs(got - ref[plane]["angle"])) < 1e-9
         assert np.array_equal(np.asarray(p.quadrant), ref[plane]["quadrant"])
         assert np.array_equal(np.asarray(p.quadrant_bits), ref[plane]["bits"])
-    # The statistics of a muscle, against NumPy's percentiles and shares.
-    m = template.regions["zygomaticus_major_L"]
+    # The statistics of a muscle, against NumPy's percentiles and shares: over the part of it
+    # a scan sees.
+    m = template.regions["zygomaticus_major_L"] & template.regions["fitted"]
+    assert np.array_equal(a.regions["zygomaticus_major_L"], m) and m.sum() == 147
     s = a.statistics["zygomaticus_major_L"].front
     lengths = ref["front"]["length"][m]
     assert s.absolute.mean == pytest.approx(lengths.mean(), abs=1e-12)
@@ -189,6 +191,23 @@ def test_no_motion_is_all_still_with_a_warning(template):
     assert doc["regions"]["zygomaticus_major"]["symmetry"] == 1.0
 
 
+def test_a_region_is_analysed_over_the_skin_a_scan_sees(template):
+    # The lips moving 2 mm up, the inner lips (which no scan sees) 5 mm sideways: the ring of
+    # the lips reads the 2 mm alone, and the inner lips stay in the per-vertex maps.
+    lips = template.regions["orbicularis_oris_L"] | template.regions["orbicularis_oris_R"]
+    seen = template.regions["fitted"]
+    motion = np.zeros((template.num_vertices, 3))
+    motion[lips & seen] = [0.0, 2.0, 0.0]
+    motion[lips & ~seen] = [5.0, 0.0, 0.0]
+    a = analyse_expression(motion, template)
+    s = a.statistics["orbicularis_oris"].front
+    assert a.regions["orbicularis_oris"].sum() == (lips & seen).sum() == 857
+    assert s.absolute.mean == pytest.approx(2.0, abs=1e-12)
+    assert s.quadrants[0] == s.quadrants[1] == 1.0 and s.quadrants[4] == 0.0
+    assert np.asarray(a.per_vertex.front.length_absolute)[lips & ~seen] == pytest.approx(5.0)
+    assert a.statistics["analysis"].front.absolute.p95 == pytest.approx(2.0, abs=1e-12)
+
+
 def test_orientation_colours_follow_the_thesis():
     rgb = orientation_colours(np.array([0.0, 90.0, 180.0, 270.0, 45.0, np.nan]))
     assert np.allclose(rgb[[0, 2]], [1, 0, 0]) and np.allclose(rgb[[1, 3]], [1, 1, 0])
@@ -255,7 +274,7 @@ def test_analyse_one_expression(heads, tmp_path):
     assert set(zyg["xy"]["quadrants"]) == {"Q1", "Q2", "Q3", "Q4", "still"}
     assert len(zyg["xy"]["orientation_histogram"]) == 12
     assert set(zyg["xy"]["length_mm"]) == {"absolute", "vertical", "horizontal"}
-    assert zyg["vertices"] == 352
+    assert zyg["vertices"] == 294  # the 352 of both sides less the 58 no scan sees
     maps = np.load(out / "maps.npz")
     for plane in ("xy", "yz"):
         assert maps[f"colour_orientation_{plane}"].shape == (11248, 3)
