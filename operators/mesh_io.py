@@ -20,6 +20,7 @@ import lzma
 import os
 import sys
 import tempfile
+import warnings
 import zlib
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -406,11 +407,15 @@ def _ply_bytes(mesh: Mesh) -> bytes:
 def _read_obj(data: bytes):
     """(vertices, polygons, uv): uv is (texture coordinates, each polygon's coordinate ids) when
     every face gives them, else None."""
+    lines = data.decode("utf-8", "replace").splitlines()
+    uniform = _read_uniform_obj(lines)
+    if uniform is not None:
+        return uniform
     verts: list[list[str]] = []
     texcoords: list[list[str]] = []
     polygons: list[list[int]] = []
     polygon_uvs: list[list[int]] = []
-    for line in data.decode("utf-8", "replace").splitlines():
+    for line in lines:
         if line.startswith("v "):
             verts.append(line.split()[1:4])
         elif line.startswith("vt "):
@@ -438,6 +443,49 @@ def _read_obj(data: bytes):
         except ValueError:
             raise InputError("a 'vt' line has fewer than 2 numbers") from None
     return vertices, polygons, uv
+
+
+def _read_uniform_obj(lines: list[str]):
+    """_read_obj's answer read by NumPy in one pass per kind of line, for the common file whose
+    `v` lines hold 3 numbers, `vt` lines 2, and whose faces all have one number of corners, one
+    layout (v, v/vt or v/vt/vn) and indices counted from the file's start; None for any other
+    file, which _read_obj reads line by line."""
+    v = [line[2:] for line in lines if line.startswith("v ")]
+    vt = [line[3:] for line in lines if line.startswith("vt ")]
+    f = [line[2:].strip() for line in lines if line.startswith("f ")]
+    if not v or not f:
+        return None
+    first = f[0].split()
+    k, slashes = len(first), first[0].count("/")
+    text = " ".join(f)
+    if (
+        k < 3
+        or slashes > 2
+        or "//" in text
+        or "\t" in text
+        or text.count("/") != len(f) * k * slashes
+        or any(line.count(" ") != k - 1 for line in f)
+    ):
+        return None
+    with warnings.catch_warnings():
+        # NumPy warns (and is to raise) where text is left unread: the line-by-line reader
+        # then says what is wrong with the file.
+        warnings.simplefilter("error", DeprecationWarning)
+        try:
+            vertices = np.fromstring(" ".join(v), np.float64, sep=" ")
+            texcoords = np.fromstring(" ".join(vt), np.float64, sep=" ")
+            ids = np.fromstring(text.replace("/", " "), np.int64, sep=" ")
+        except (DeprecationWarning, ValueError):
+            return None
+    if vertices.size != 3 * len(v) or texcoords.size != 2 * len(vt):
+        return None
+    if ids.size != len(f) * k * (slashes + 1) or ids.min() < 1:
+        return None
+    ids = ids.reshape(len(f), k, slashes + 1) - 1
+    uv = None
+    if slashes >= 1 and len(vt):
+        uv = (texcoords.reshape(-1, 2), ids[:, :, 1])
+    return vertices.reshape(-1, 3), ids[:, :, 0], uv
 
 
 def _obj_bytes(mesh: Mesh) -> bytes:

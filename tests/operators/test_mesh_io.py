@@ -119,6 +119,48 @@ def test_obj_texture_coordinates_follow_each_corner_through_the_triangulation(tm
         assert np.allclose(m.corner_uv[f], want, rtol=0, atol=1e-12), f
 
 
+def _line_by_line(monkeypatch, path):
+    """read_mesh as the OBJ reader's line-by-line path reads the file."""
+    from mimic.operators import mesh_io
+
+    with monkeypatch.context() as m:
+        m.setattr(mesh_io, "_read_uniform_obj", lambda lines: None)
+        return read_mesh(path)
+
+
+def test_a_uniform_obj_reads_as_the_line_by_line_reader_reads_it(tmp_path, monkeypatch):
+    # Quads with v/vt/vn corners and the template's own head (quads with v/vt) take the
+    # one-pass reader; a file it does not cover (a vertex colour, a face counted back, a
+    # comment after a face) falls back, and both read the same mesh.
+    from mimic.operators.mesh_io import _read_uniform_obj
+    from mimic.operators.template import DEFAULT_TEMPLATE, TEMPLATES_DIR
+
+    quads = (
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\n"
+        + "".join(f"vt {k / 10} {k / 100}\n" for k in range(1, 9))
+        + "vn 0 0 1\nf 1/1/1 2/2/1 3/3/1 4/4/1\nf 2/5/1 5/6/1 6/7/1  3/8/1\n"
+    )
+    (tmp_path / "quads.obj").write_text(quads.replace("1/1/1 4/4/1", "1/1/1  4/4/1"))
+    (tmp_path / "uniform.obj").write_text(quads.replace("  ", " "))
+    (tmp_path / "colour.obj").write_text("v 0 0 0 1 0 0\nv 1 0 0 1 0 0\nv 0 1 0 1 0 0\nf 1 2 3\n")
+    (tmp_path / "back.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n")
+    (tmp_path / "note.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 # a note\n")
+    head = TEMPLATES_DIR / DEFAULT_TEMPLATE / "head.obj"
+    for path in [head, *(tmp_path / f"{n}.obj" for n in ("quads", "uniform", "colour", "back"))]:
+        one_pass = _read_uniform_obj(path.read_text().splitlines()) is not None
+        assert one_pass == (path.stem in ("head", "uniform")), path.name
+        a, b = read_mesh(path), _line_by_line(monkeypatch, path)
+        assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+        assert (a.corner_uv is None) == (b.corner_uv is None), path.name
+        if a.corner_uv is not None:
+            assert np.array_equal(a.corner_uv, b.corner_uv), path.name
+    m = read_mesh(tmp_path / "uniform.obj")
+    assert m.num_faces == 4 and m.corner_uv[0, 0].tolist() == [0.1, 0.01]
+    assert read_mesh(head).corner_uv.shape == (22288, 3, 2)
+    with pytest.raises(ValueError, match="note.obj"):
+        read_mesh(tmp_path / "note.obj")
+
+
 def test_quads_split_along_the_shorter_diagonal():
     v = np.array([[0, 0, 0], [3, 0, 0], [3.2, 1, 0], [0, 1, 0]], float)  # 0-2 longer than 1-3
     tris = triangulate(np.array([[0, 1, 2, 3]]), v)
