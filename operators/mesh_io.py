@@ -18,6 +18,7 @@ import gzip
 import io
 import lzma
 import os
+import re
 import sys
 import tempfile
 import warnings
@@ -465,6 +466,8 @@ def _read_uniform_obj(lines: list[str]):
         or "\t" in text
         or text.count("/") != len(f) * k * slashes
         or any(line.count(" ") != k - 1 for line in f)
+        # (with the counts above, no corner having more slashes means every one has as many)
+        or re.search("/" + "[^ /]*/" * slashes, text)
     ):
         return None
     with warnings.catch_warnings():

@@ -130,8 +130,9 @@ def _line_by_line(monkeypatch, path):
 
 def test_a_uniform_obj_reads_as_the_line_by_line_reader_reads_it(tmp_path, monkeypatch):
     # Quads with v/vt/vn corners and the template's own head (quads with v/vt) take the
-    # one-pass reader; a file it does not cover (a vertex colour, a face counted back, a
-    # comment after a face) falls back, and both read the same mesh.
+    # one-pass reader; a file it does not cover (uneven spacing, a vertex colour, a face
+    # counted back, mixed corner layouts, a comment after a face) falls back, and both read
+    # the same mesh.
     from mimic.operators.mesh_io import _read_uniform_obj
     from mimic.operators.template import DEFAULT_TEMPLATE, TEMPLATES_DIR
 
@@ -140,13 +141,17 @@ def test_a_uniform_obj_reads_as_the_line_by_line_reader_reads_it(tmp_path, monke
         + "".join(f"vt {k / 10} {k / 100}\n" for k in range(1, 9))
         + "vn 0 0 1\nf 1/1/1 2/2/1 3/3/1 4/4/1\nf 2/5/1 5/6/1 6/7/1  3/8/1\n"
     )
-    (tmp_path / "quads.obj").write_text(quads.replace("1/1/1 4/4/1", "1/1/1  4/4/1"))
+    (tmp_path / "quads.obj").write_text(quads)  # two spaces between two corners
     (tmp_path / "uniform.obj").write_text(quads.replace("  ", " "))
     (tmp_path / "colour.obj").write_text("v 0 0 0 1 0 0\nv 1 0 0 1 0 0\nv 0 1 0 1 0 0\nf 1 2 3\n")
     (tmp_path / "back.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n")
     (tmp_path / "note.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 # a note\n")
+    # As many corners and slashes as a uniform file has, but one corner v/vt/vn and one v.
+    odd = quads.split("vn")[0] + "f 1/1 2/2/1 3/3 4\nf 2/5 5/6 6/7 3/8\n"
+    (tmp_path / "odd.obj").write_text(odd)
     head = TEMPLATES_DIR / DEFAULT_TEMPLATE / "head.obj"
-    for path in [head, *(tmp_path / f"{n}.obj" for n in ("quads", "uniform", "colour", "back"))]:
+    others = ("quads", "uniform", "colour", "back", "odd")
+    for path in [head, *(tmp_path / f"{n}.obj" for n in others)]:
         one_pass = _read_uniform_obj(path.read_text().splitlines()) is not None
         assert one_pass == (path.stem in ("head", "uniform")), path.name
         a, b = read_mesh(path), _line_by_line(monkeypatch, path)
