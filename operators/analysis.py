@@ -120,6 +120,11 @@ class ExpressionAnalysis:
     pose: HeadPose | None = None
 
 
+#: Every analysed region is taken within this region of the template (TemplateLevel.fitted):
+#: the skin a scan sees. analysis.json records it, and the batch keys its analyses by it.
+REGIONS_WITHIN = "fitted"
+
+
 def analysed_regions(template: Template, level: int) -> dict:
     """The regions analysed: the face (`analysis`), each muscle's two sides, and each muscle
     with both sides together under its own name; each of them over the skin a scan sees (the
@@ -280,6 +285,7 @@ def analysis_doc(a: ExpressionAnalysis, length_scale_mm: float) -> dict:
         "level": a.level,
         "min_motion_mm": a.min_motion_mm,
         "quadrant_overlap_deg": a.quadrant_overlap_deg,
+        "regions_within": REGIONS_WITHIN,
         "length_scale_mm": length_scale_mm,
         "frame": "template axes, mm",
         "warnings": list(a.warnings),

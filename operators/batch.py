@@ -34,6 +34,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from .analysis import REGIONS_WITHIN
 from .analysis_sheets import can_render, sheet_names
 from .database import NEUTRAL, Database
 from .errors import EXIT_BUG, EXIT_INPUT, InputError, classify, expected_errors
@@ -188,6 +189,8 @@ def plan_items(database: Database, out: Path, options: BatchOptions) -> list[dic
                         **template,
                         "min_motion_mm": options.min_motion_mm,
                         "length_scale_mm": options.length_scale_mm,
+                        # (an analysis made when the regions were taken whole is made again)
+                        "regions_within": REGIONS_WITHIN,
                     },
                     [f"fit/{person}/{NEUTRAL}", f"motion/{person}/{expression}"],
                 )

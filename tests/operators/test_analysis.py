@@ -265,6 +265,7 @@ def test_analyse_one_expression(heads, tmp_path):
     doc = json.loads((out / "analysis.json").read_text())
     assert doc["template"] == "ict_skin" and doc["min_motion_mm"] == 0.5
     assert doc["quadrant_overlap_deg"] == 3 and doc["length_scale_mm"] > 5
+    assert doc["regions_within"] == "fitted"
     assert doc["expression"] == "big_smile" and doc["person"] == "S1"
     expected = {"analysis"} | set(MUSCLES) | {f"{m}_{s}" for m in MUSCLES for s in "LR"}
     assert set(doc["regions"]) == expected

@@ -177,6 +177,9 @@ def test_the_graph_puts_every_item_after_what_it_needs(reference):
     assert by_id["fit/S1/big_smile"]["deps"] == ["fit/S1/neutral"]
     assert by_id["clone/S1/big_smile/S2"]["files"]["head"] == "clones/S2/big_smile_from_S1.ply"
     assert set(by_id["comparison"]["deps"]) == {"analysis/S1/big_smile", "analysis/S2/big_smile"}
+    # An analysis is keyed by what its regions are taken within, so that one made over the
+    # whole regions (before they were the skin a scan sees) is made again.
+    assert by_id["analysis/S1/big_smile"]["options"]["regions_within"] == "fitted"
 
 
 # --- a run, and the next ----------------------------------------------------------------------
