@@ -192,8 +192,8 @@ def test_no_motion_is_all_still_with_a_warning(template):
 
 
 def test_a_region_is_analysed_over_the_skin_a_scan_sees(template):
-    # The lips moving 2 mm up, the inner lips (which no scan sees) 5 mm sideways: the ring of
-    # the lips reads the 2 mm alone, and the inner lips stay in the per-vertex maps.
+    # The lips moving up, their inside (which no scan sees) further and sideways: the ring of
+    # the lips reads the lips' own motion alone, and the per-vertex maps keep the inside's.
     lips = template.regions["orbicularis_oris_L"] | template.regions["orbicularis_oris_R"]
     seen = template.regions["fitted"]
     motion = np.zeros((template.num_vertices, 3))
@@ -275,7 +275,7 @@ def test_analyse_one_expression(heads, tmp_path):
     assert set(zyg["xy"]["quadrants"]) == {"Q1", "Q2", "Q3", "Q4", "still"}
     assert len(zyg["xy"]["orientation_histogram"]) == 12
     assert set(zyg["xy"]["length_mm"]) == {"absolute", "vertical", "horizontal"}
-    assert zyg["vertices"] == 294  # the 352 of both sides less the 58 no scan sees
+    assert zyg["vertices"] == 294  # both sides, less the part of them no scan sees
     maps = np.load(out / "maps.npz")
     for plane in ("xy", "yz"):
         assert maps[f"colour_orientation_{plane}"].shape == (11248, 3)
