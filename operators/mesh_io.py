@@ -196,21 +196,17 @@ def write_mesh(path: str | os.PathLike, mesh: Mesh) -> None:
     path = Path(validate.path("path", path))
     validate.instance("mesh", mesh, Mesh)
     kind = path.suffix.lower()
-    if kind == ".ply":
-        payload = _ply_bytes(mesh)
-    elif kind == ".obj":
-        payload = _obj_bytes(mesh)
-    else:
+    if kind not in _WRITERS:
         raise InputError(
             f"{path.name}: can write .ply or .obj, not {kind or 'a file without suffix'}"
         )
-    write_atomic(path, payload)
+    write_atomic(path, _WRITERS[kind][0](mesh))
 
 
 def keeps_uv(path: str | os.PathLike) -> bool:
-    """Whether write_mesh keeps a Mesh's texture coordinates in a file of this name (OBJ does,
-    PLY does not)."""
-    return Path(path).suffix.lower() == ".obj"
+    """Whether write_mesh keeps a Mesh's texture coordinates in a file of this name."""
+    writer = _WRITERS.get(Path(path).suffix.lower())
+    return writer is not None and writer[1]
 
 
 def triangulate(polygons: list[np.ndarray] | np.ndarray, vertices: np.ndarray) -> np.ndarray:
@@ -519,3 +515,7 @@ def _read_with_meshio(path: Path, kind: str):
     m = meshio.read(path)
     polys = [c.data for c in m.cells if c.type in ("triangle", "quad", "polygon")]
     return np.asarray(m.points, np.float64)[:, :3], (np.concatenate(polys) if polys else [])
+
+
+#: What write_mesh writes for each suffix, and whether that format keeps texture coordinates.
+_WRITERS = {".ply": (_ply_bytes, False), ".obj": (_obj_bytes, True)}

@@ -119,6 +119,22 @@ def test_obj_texture_coordinates_follow_each_corner_through_the_triangulation(tm
         assert np.allclose(m.corner_uv[f], want, rtol=0, atol=1e-12), f
 
 
+def test_the_formats_that_keep_texture_coordinates_are_the_ones_written_with_them(tmp_path):
+    from mimic.operators.mesh_io import keeps_uv
+
+    m = Mesh(
+        np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float),
+        np.array([[0, 1, 2]]),
+        corner_uv=np.array([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]]),
+    )
+    for name in ("head.obj", "head.OBJ", "head.ply"):
+        write_mesh(tmp_path / name, m)
+        back = read_mesh(tmp_path / name)
+        assert keeps_uv(name) == (back.corner_uv is not None), name
+    assert np.array_equal(read_mesh(tmp_path / "head.obj").corner_uv, m.corner_uv)
+    assert not keeps_uv("head.stl") and not keeps_uv("head")
+
+
 def _line_by_line(monkeypatch, path):
     """read_mesh as the OBJ reader's line-by-line path reads the file."""
     from mimic.operators import mesh_io
