@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import (
+    FACE_REGION,
     MUSCLES,
     QUADRANT_COLOURS,
     STILL_COLOUR,
@@ -77,6 +78,27 @@ def sheet_names(muscles: bool = True) -> list[tuple[str, str | None, str, str, s
     return out
 
 
+#: What a sheet shows where nothing is analysed: a person without the expression, and the skin
+#: outside the region drawn, or outside what a scan sees.
+NOT_ANALYSED = STILL_COLOUR * 1.3
+
+
+def sheet_colours(
+    a: ExpressionAnalysis | None, colours: dict | None, key: str, plane: str, muscle, n: int
+) -> np.ndarray:
+    """One head's colours (n,3) on a sheet: map `key` on `plane` of the analysis `a` (its
+    `colours` as analysis.maps makes them) over the region analysed, the muscle's or the
+    face's, and pale grey elsewhere. The analysed regions are over the skin a scan sees
+    (analysis.analysed_regions), so a head's unseen skin, such as the inside of the lips,
+    is grey as it is in Blender: its motion is the fit's prior, not a measurement."""
+    grey = np.tile(NOT_ANALYSED, (n, 1))
+    region = muscle if muscle else FACE_REGION
+    if a is None or region not in a.regions:
+        return grey
+    seen = a.regions[region]
+    return np.where(seen[:, None], colours[f"colour_{key}_{plane}"], grey)
+
+
 def render_sheets(
     analyses: dict[tuple[str, str], ExpressionAnalysis],
     neutrals: dict[str, np.ndarray],
@@ -123,7 +145,6 @@ def render_sheets(
                         {"mesh": r, "view": view, "row": r, "col": c * len(VIEWS) + k}
                     )
                     cells.append((person, e))
-        grey = np.tile(STILL_COLOUR * 1.3, (len(face), 1))
         sheets = []
         for stem, muscle, key, name, plane in sheet_names(muscles):
             if only and stem not in only:
@@ -131,9 +152,8 @@ def render_sheets(
             paths = []
             for i, cell in enumerate(cells):
                 a = analyses.get(cell)
-                rgb = grey.copy() if a is None else colour_maps[cell][f"colour_{key}_{plane}"]
-                if muscle and a is not None:
-                    rgb[~a.regions[muscle]] = grey[~a.regions[muscle]]
+                colours = None if a is None else colour_maps[cell]
+                rgb = sheet_colours(a, colours, key, plane, muscle, len(face))
                 p = tmp / f"c_{stem}_{i}.npy"
                 np.save(p, rgb)
                 paths.append(str(p))
@@ -234,5 +254,12 @@ def compose(render: Path, out: Path, people, expressions, title, legend, scale_m
         lg.set_xlim(-0.1, 5.6)
         lg.set_ylim(-0.8, 1.1)
         lg.set_axis_off()
+    fig.text(
+        0.03,
+        0.012,
+        "pale grey: not analysed (outside the region, or skin no scan sees)",
+        fontsize=8,
+        color="0.3",
+    )
     fig.savefig(out, dpi=100)
     plt.close(fig)

@@ -208,6 +208,31 @@ def test_a_region_is_analysed_over_the_skin_a_scan_sees(template):
     assert a.statistics["analysis"].front.absolute.p95 == pytest.approx(2.0, abs=1e-12)
 
 
+def test_a_sheet_greys_the_skin_its_region_does_not_analyse(template):
+    # The thesis's figure sheets draw the face's maps and each muscle's: the inside of the lips,
+    # which no scan sees, is grey on the face's sheets as on the muscles', and so is every
+    # vertex of a head without the expression.
+    from mimic.operators.analysis import maps
+    from mimic.operators.analysis_sheets import NOT_ANALYSED, sheet_colours
+
+    lips = template.regions["orbicularis_oris_L"] | template.regions["orbicularis_oris_R"]
+    seen = template.regions["fitted"]
+    motion = np.zeros((template.num_vertices, 3))
+    motion[lips] = [0.0, 2.0, 0.0]
+    a = analyse_expression(motion, template)
+    colours = maps(a, 5.0)
+    n = template.num_vertices
+    face = sheet_colours(a, colours, "quadrants", "xy", None, n)
+    assert np.array_equal(face[lips & seen], colours["colour_quadrants_xy"][lips & seen])
+    assert np.array_equal(face[lips & ~seen], np.tile(NOT_ANALYSED, ((lips & ~seen).sum(), 1)))
+    assert (face[a.regions["analysis"]] != NOT_ANALYSED).any(axis=1).all()
+    zyg = sheet_colours(a, colours, "length_absolute", "xy", "zygomaticus_major", n)
+    inside = a.regions["zygomaticus_major"]
+    assert np.array_equal(zyg[inside], colours["colour_length_absolute_xy"][inside])
+    assert (zyg[~inside] == NOT_ANALYSED).all()
+    assert (sheet_colours(None, None, "quadrants", "xy", None, n) == NOT_ANALYSED).all()
+
+
 def test_orientation_colours_follow_the_thesis():
     rgb = orientation_colours(np.array([0.0, 90.0, 180.0, 270.0, 45.0, np.nan]))
     assert np.allclose(rgb[[0, 2]], [1, 0, 0]) and np.allclose(rgb[[1, 3]], [1, 1, 0])
