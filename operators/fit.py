@@ -501,6 +501,7 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
                 state.targets,
                 plan.model,
                 state.excluded,
+                plan.method.off_span_detail,
             )
         repaired = repair_folds(mf.vertices, t.at(0))
         state.model_fit = replace(mf, vertices=repaired.vertices, folds_removed=repaired.removed)

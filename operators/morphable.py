@@ -18,11 +18,15 @@ with matches re-found (closest point, rejected by distance, normal angle and sca
 every step. Each step is a small bound-constrained least-squares problem (K + 7 unknowns). The
 core solves it (fit_shape_model, native/include/mimic/shape_model_fit.h); this module reads and
 checks the model, sets the bounds and priors, and repairs folds in the result.
+
+Off the span (fit_model_in_span), the model is given a field of smooth detail besides its own
+modes (DetailField): bumps along the generic head's normals, each a column of the same solve.
 """
 
 from __future__ import annotations
 
 import os
+import weakref
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -131,6 +135,75 @@ TYPICAL_IDENTITY_RMS = 1.1
 MAX_SPAN_ROUNDS = 4
 
 
+@dataclass(frozen=True)
+class DetailField:
+    """Shape beyond the model's people, as a smooth displacement along the normals.
+
+    Off the span, the model can only explain a shape its people do not have by stretching its
+    identity modes. Each stretched mode slides the skin along the surface, and a displacement
+    along the normals slides none. So the rounds of fit_model_in_span that hold the identity
+    back are given this field as well, and the shape the identity no longer explains goes into
+    it. The field is `centres` Gaussian bumps of `length_mm` (template mm) along the generic
+    head's vertex normals. Their centres are spread evenly over the fitted region, by farthest
+    points from the vertex nearest its centroid. Each bump's height (mm) is a coefficient with
+    a Gaussian prior of weight `prior`, on the scale of PRIOR_WEIGHTS, so the data decide
+    wherever they reach."""
+
+    length_mm: float = 30.0
+    centres: int = 80
+    prior: float = 10.0
+
+    def validated(self, fitted_vertices: int) -> DetailField:
+        """These settings, or a clear error naming the first that cannot run."""
+        validate.scalar("detail length_mm", self.length_mm, positive=True)
+        validate.integer("detail centres", self.centres, low=1, high=fitted_vertices)
+        validate.scalar("detail prior", self.prior, positive=True)
+        return self
+
+    def as_dict(self) -> dict:
+        return {"length_mm": self.length_mm, "centres": self.centres, "prior": self.prior}
+
+
+#: Each model's bases with a detail field, made once per (model, field): the model's own
+#: columns followed by the field's, (3N, K + M) float32.
+_WITH_DETAIL: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def detail_basis(template, detail: DetailField) -> np.ndarray:
+    """(N, 3, M) float32: the bumps of `detail` on `template` (the generic head the model is
+    of), each along its vertex normals, in mm per mm of height."""
+    fitted = np.flatnonzero(template.at(0).fitted)
+    detail.validated(len(fitted))
+    v = template.vertices
+    normals = np.asarray(core.vertex_normals(v, template.faces))
+    p = v[fitted]
+    first = int(np.argmin(((p - p.mean(axis=0)) ** 2).sum(axis=1)))
+    centres = [first]
+    far = ((p - p[first]) ** 2).sum(axis=1)
+    for _ in range(detail.centres - 1):
+        k = int(np.argmax(far))
+        centres.append(k)
+        np.minimum(far, ((p - p[k]) ** 2).sum(axis=1), out=far)
+    c = p[centres]
+    d2 = (v**2).sum(axis=1)[:, None] + (c**2).sum(axis=1)[None, :] - 2.0 * (v @ c.T)
+    bumps = np.exp(-np.maximum(d2, 0.0) / (2.0 * detail.length_mm**2)).astype(np.float32)
+    return normals.astype(np.float32)[:, :, None] * bumps[:, None, :]
+
+
+def _basis_with_detail(model: MorphableModel, template, detail: DetailField) -> np.ndarray:
+    """The model's basis with `detail`'s columns after its own, (3N, K + M), made once. The
+    field is of `template`, the generic head the model was built for (load_model checked it),
+    so the model alone names it."""
+    per_model = _WITH_DETAIL.setdefault(model, {})
+    if detail not in per_model:
+        extra = detail_basis(template, detail)
+        n = model.num_vertices
+        per_model[detail] = np.ascontiguousarray(
+            np.concatenate([model.basis, extra], axis=2).reshape(n * 3, -1)
+        )
+    return per_model[detail]
+
+
 @dataclass
 class ModelFit:
     vertices: np.ndarray  #: (N,3) the model's shape on the scan, template space, unfolded
@@ -147,6 +220,12 @@ class ModelFit:
     identity_prior: float = 1.0
     #: each model fit of fit_model_in_span: (identity prior, identity RMS)
     span_rounds: list = field(default_factory=list)
+    #: the detail field the result was fitted with (None: the model's modes alone), and its
+    #: heights (mm)
+    detail: DetailField | None = None
+    detail_heights: np.ndarray | None = None
+    #: root mean square of the detail's displacement over the fitted region (mm)
+    detail_rms_mm: float = 0.0
 
     @property
     def identity_rms(self) -> float:
@@ -183,6 +262,9 @@ class ModelFit:
             "identity_prior": self.identity_prior,
             "in_span": self.in_span,
             "span_rounds": [{"identity_prior": p, "identity_rms": q} for p, q in self.span_rounds],
+            "detail": None
+            if self.detail is None
+            else {**self.detail.as_dict(), "rms_mm": self.detail_rms_mm},
         }
 
 
@@ -197,6 +279,7 @@ def fit_model(
     expression_scale: float = 1.0,
     identity_prior: float = 1.0,
     expression_prior: float = 1.0,
+    detail: DetailField | None = None,
 ) -> ModelFit:
     """Fits `model` (offsets from `template`'s vertices) to `scan` (a ScanSurface in template
     space) and the landmark `targets` (template space), by the core's fit_shape_model with
@@ -208,9 +291,12 @@ def fit_model(
     (real millimetres of motion) are scaled by: template space holds a person scaled to the
     template's size. The shape may fold (expression shapes combined can fold the inner lips, as
     the model's own people do): the caller repairs it (see repair.py). `identity_prior` and
-    `expression_prior` multiply the priors' weights (PRIOR_WEIGHTS)."""
+    `expression_prior` multiply the priors' weights (PRIOR_WEIGHTS). `detail` (from the generic
+    head only) adds a field of smooth shape beyond the model's modes: see DetailField."""
     identity_prior = validate.scalar("identity_prior", identity_prior, positive=True)
     expression_prior = validate.scalar("expression_prior", expression_prior, positive=True)
+    if detail is not None and expressions_only:
+        raise InputError("a detail field is for a person's shape, not for an expression")
     base = template.vertices
     e = model.is_expression
     lower = np.where(e, 0.0, -np.inf)
@@ -224,11 +310,21 @@ def fit_model(
         PRIOR_WEIGHTS["expression"] * expression_prior,
         PRIOR_WEIGHTS["identity"] * identity_prior,
     )
+    scale = np.where(e, float(expression_scale), 1.0)
+    basis = model.basis.reshape(model.num_vertices * 3, -1)
+    k = model.num_components
+    if detail is not None:
+        basis = _basis_with_detail(model, template, detail)
+        m = basis.shape[1] - k
+        lower = np.concatenate([lower, np.full(m, -np.inf)])
+        upper = np.concatenate([upper, np.full(m, np.inf)])
+        prior = np.concatenate([prior, np.full(m, float(detail.prior))])
+        scale = np.concatenate([scale, np.ones(m)])
     corners, weights, positions = template.landmark_constraints(targets, exclude)
     r = core.fit_shape_model(
         base,
-        model.basis.reshape(model.num_vertices * 3, -1),
-        np.where(e, float(expression_scale), 1.0),
+        basis,
+        scale,
         prior,
         lower,
         upper,
@@ -249,9 +345,10 @@ def fit_model(
         }
         for it in r.iterations
     ]
-    return ModelFit(
+    c = np.asarray(r.coefficients)
+    result = ModelFit(
         np.asarray(r.vertices),
-        np.asarray(r.coefficients),
+        c[:k],
         model,
         np.asarray(r.rotation),
         np.asarray(r.translation),
@@ -262,10 +359,23 @@ def fit_model(
         log,
         identity_prior,
     )
+    if detail is not None:
+        heights = c[k:]
+        shift = (basis[:, k:] @ heights.astype(np.float32)).reshape(-1, 3)
+        seen = template.at(0).fitted
+        result.detail, result.detail_heights = detail, heights
+        result.detail_rms_mm = float(np.sqrt((shift[seen].astype(np.float64) ** 2).sum(1).mean()))
+    return result
 
 
 def fit_model_in_span(
-    model: MorphableModel, template, scan, targets: Landmarks, settings, exclude=()
+    model: MorphableModel,
+    template,
+    scan,
+    targets: Landmarks,
+    settings,
+    exclude=(),
+    detail: DetailField | None = None,
 ) -> ModelFit:
     """fit_model of a person's identity and expressions, with the identity kept within the
     model's typical people: while the identity's RMS exceeds TYPICAL_IDENTITY_RMS, the fit is
@@ -276,7 +386,11 @@ def fit_model_in_span(
 
     The expressions' prior rises with the identity's, by its square: they are the model's other
     way of explaining a shape it does not have (a brow raised, an eye narrowed, on a neutral
-    face), and each slides the skin as a stretched identity mode does (docs/fidelity.md)."""
+    face), and each slides the skin as a stretched identity mode does (docs/fidelity.md).
+
+    The rounds after the first are given `detail` (a DetailField, or None for none): the shape
+    the held-back identity no longer explains is then taken along the normals, where it slides
+    no skin, rather than left to the ICP from a shape that lacks it."""
     prior, rounds = 1.0, []
     while True:
         mf = fit_model(
@@ -288,6 +402,7 @@ def fit_model_in_span(
             exclude,
             identity_prior=prior,
             expression_prior=prior**2,
+            detail=detail if rounds else None,
         )
         rounds.append((prior, mf.identity_rms))
         if mf.identity_rms <= TYPICAL_IDENTITY_RMS or len(rounds) >= MAX_SPAN_ROUNDS:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 from . import validate
 from ._native import core
 from .errors import InputError
+from .morphable import DetailField
 from .skin_tracking import TrackingSettings
 
 #: The stages of a fit, in the order they may run. A plan lists the ones its method runs.
@@ -56,6 +57,9 @@ class Method:
     #: stiffness holds to: 0 the generic head's, 1 the model's. Off the span the model's shape
     #: is a start and only in part a prior: the rest of its detail is other people's.
     off_span_model_share: float = 1.0
+    #: sparse == "model", from the generic head: the smooth shape beyond the model's people
+    #: that the model's rounds off the span may take, along the normals (None: none)
+    off_span_detail: DetailField | None = None
     #: sparse == "model", from a neutral: the ICP's departures where the model's expressions
     #: leave the moving landmarks further off than their noise (an expression the model cannot
     #: make): then the landmarks pull as in nicp, and the stiffness stays the model's, which
@@ -133,6 +137,9 @@ METHODS = {
         # picks of the real scan and on people of another family: docs/fidelity.md).
         icp_off_span={"stiffness": [100.0, 30.0, 10.0, 3.0, 1.0], "landmark_weight": 3.0},
         off_span_model_share=0.25,
+        # What the held-back identity no longer explains goes along the normals, which slides
+        # no skin (chosen on the same three sets: docs/fidelity.md).
+        off_span_detail=DetailField(length_mm=30.0, centres=80, prior=10.0),
         icp_off_span_from_neutral={"landmark_weight": 1.0},
     ),
 }
@@ -199,6 +206,8 @@ class FitPlan:
                     "noise_mm": m.landmark_noise_mm,
                     "length_mm": m.residual_length_mm,
                 }
+                if m.off_span_detail is not None:
+                    doc["sparse"]["off_span_detail"] = m.off_span_detail.as_dict()
         if self.runs("dense"):
             doc["dense"] = (
                 {"kind": "nicp", **_plain_options(self.icp)}

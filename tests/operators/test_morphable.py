@@ -10,7 +10,8 @@ from conftest import SCANS
 from mimic import _core as core
 from mimic._core import bounded_least_squares
 from mimic.operators import FitOptions, Landmarks, Mesh, fit, load_template
-from mimic.operators.morphable import load_model
+from mimic.operators.dense import ScanSurface
+from mimic.operators.morphable import DetailField, detail_basis, fit_model_in_span, load_model
 
 
 def _box_qp_by_enumeration(h, g, lower, upper):
@@ -110,6 +111,67 @@ def test_a_head_the_model_made_is_recovered(template, model):
     # Every face vertex lands where it really is, to a small fraction of a millimetre.
     err = np.linalg.norm(r.vertices_in("scan") - scan_vertices, axis=1)[template.regions["face"]]
     assert np.median(err) < 0.05 and np.percentile(err, 95) < 0.3
+
+
+def test_a_detail_field_is_bumps_along_the_normals_spread_over_the_fitted_skin(template):
+    detail = DetailField(length_mm=30.0, centres=12, prior=10.0)
+    b = detail_basis(template, detail)
+    assert b.shape == (template.num_vertices, 3, 12) and b.dtype == np.float32
+    normals = np.asarray(core.vertex_normals(template.vertices, template.faces))
+    # Each bump moves every vertex along its own normal, by at most its height, and by all of
+    # it at its centre, a vertex of the fitted region.
+    across = np.cross(b.transpose(2, 0, 1), normals[None])
+    assert np.abs(across).max() < 1e-6
+    size = np.linalg.norm(b, axis=1)
+    assert size.max() <= 1.0 + 1e-6
+    peaks = size.argmax(axis=0)
+    assert np.allclose(size[peaks, np.arange(12)], 1.0, atol=1e-6)
+    assert template.at(0).fitted[peaks].all() and len(set(peaks)) == 12
+    # Spread out: no two centres nearer than a third of the length.
+    p = template.vertices[peaks]
+    gaps = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(12) * 1e9
+    assert gaps.min() > 10.0
+    fitted = int(template.at(0).fitted.sum())
+    for bad, match in (
+        (DetailField(centres=0), "detail centres"),
+        (DetailField(centres=fitted + 1), "detail centres"),
+        (DetailField(length_mm=-1.0), "detail length_mm"),
+        (DetailField(prior=float("nan")), "detail prior"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            detail_basis(template, bad)
+
+
+def test_a_shape_beyond_the_model_s_people_is_taken_along_the_normals(template, model):
+    """A person of the model's span, plus a smooth displacement along the normals that no
+    person of the model has (3.3 mm RMS over the fitted skin): the rounds that hold the
+    identity back put that displacement into the detail field, and every vertex lands near
+    where it really is; without the field the identity stretches to explain it and the skin
+    slides by millimetres."""
+    rng = np.random.default_rng(5)
+    c = np.zeros(model.num_components)
+    c[:100] = rng.normal(size=100) * np.linspace(0.8, 0.2, 100)
+    detail = DetailField()
+    b = detail_basis(template, detail)
+    shift = (b.reshape(-1, b.shape[2]) @ (2.0 * rng.normal(size=b.shape[2]))).reshape(-1, 3)
+    head = model.shape(template.vertices, c) + shift
+    names = template.landmark_sets["ibug68"]
+    lm = Landmarks(names, template.landmark_positions(names, head), "mm")
+    surface = ScanSurface(head, template.faces)
+    face = template.regions["face"] & template.at(0).fitted
+    error = {}
+    for field in (detail, None):
+        mf = fit_model_in_span(model, template, surface, lm, core.ShapeModelFitOptions(), (), field)
+        assert not mf.in_span and len(mf.span_rounds) > 1
+        error[field] = np.linalg.norm(mf.vertices - head, axis=1)[face]
+        if field is not None:
+            assert mf.detail == detail and len(mf.detail_heights) == detail.centres
+            assert 2.0 < mf.detail_rms_mm < 3.3
+            assert mf.as_dict()["detail"]["rms_mm"] == mf.detail_rms_mm
+        else:
+            assert mf.detail is None and mf.as_dict()["detail"] is None
+    assert np.median(error[detail]) < 0.8 and np.percentile(error[detail], 95) < 2.0
+    assert np.median(error[None]) > 2.0 * np.median(error[detail])
 
 
 def test_it_finds_the_smile_on_a_real_scan(fitted):

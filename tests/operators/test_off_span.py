@@ -21,6 +21,7 @@ def test_a_person_of_the_span_is_fitted_once_and_left_uncorrected(fitted):
     mf = r.model_fit
     assert len(mf.span_rounds) == 1 and mf.span_rounds[0][0] == 1.0
     assert mf.in_span and mf.identity_rms <= TYPICAL_IDENTITY_RMS
+    assert mf.detail is None and mf.detail_rms_mm == 0.0
     assert not r.correction.applied and not r.off_span
     # The ICP ran the in-span settings: its first stiffness is the plan's.
     assert r.dense.iterations[0]["stiffness"] == r.plan.icp.stiffness[0]
@@ -33,6 +34,9 @@ def test_a_person_outside_the_span_is_held_to_the_model_and_corrected(fitted, sc
     assert mf.span_rounds[0][1] > 1.25 and not mf.in_span
     assert mf.identity_rms <= TYPICAL_IDENTITY_RMS + 0.05
     assert [p for p, _ in mf.span_rounds] == sorted(p for p, _ in mf.span_rounds)
+    # What the held-back identity left, the detail field took along the normals.
+    assert mf.detail == r.plan.method.off_span_detail and 0.3 < mf.detail_rms_mm < 1.0
+    assert r.plan.as_dict()["sparse"]["off_span_detail"] == mf.detail.as_dict()
     assert r.correction.applied and r.off_span
     assert r.correction.residual_rms_after_mm < r.correction.residual_rms_mm
     assert r.dense.iterations[0]["stiffness"] == r.plan.icp_off_span.stiffness[0]
