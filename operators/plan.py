@@ -138,7 +138,8 @@ METHODS = {
         icp_off_span={"stiffness": [100.0, 30.0, 10.0, 3.0, 1.0], "landmark_weight": 3.0},
         off_span_model_share=0.25,
         # What the held-back identity no longer explains goes along the normals, which slides
-        # no skin (chosen on the same three sets: docs/fidelity.md).
+        # no skin (chosen on the people off the span, checked on the people of another family
+        # and the real scan: docs/fidelity.md).
         off_span_detail=DetailField(length_mm=30.0, centres=80, prior=10.0),
         icp_off_span_from_neutral={"landmark_weight": 1.0},
     ),
