@@ -19,10 +19,10 @@ from .operators.analysis import (
     MUSCLES,
     PLANES,
     QUADRANT_COLOURS,
-    STILL_COLOUR,
     analyse_heads,
     length_scale,
     maps,
+    region_colours,
 )
 from .operators.errors import InputError, expected_errors
 
@@ -171,11 +171,10 @@ class MIMIC_OT_analyse_expression(bpy.types.Operator):
             scale = length_scale([a])
             colours = maps(a, scale)
             mask = a.regions[self.region]
-            grey = np.tile(STILL_COLOUR * 1.3, (len(mask), 1))
             attributes = {}
             for kind, _, _ in MAP_ITEMS:
                 for plane in PLANES:
-                    rgb = np.where(mask[:, None], colours[f"colour_{kind}_{plane}"], grey)
+                    rgb = region_colours(colours[f"colour_{kind}_{plane}"], mask)
                     attributes[attribute_name(kind, plane)] = np.hstack(
                         [rgb, np.ones((len(rgb), 1))]
                     )

@@ -46,6 +46,8 @@ QUADRANT_COLOURS = np.array(
     [[0.6, 0.6, 0.6], [0.1, 0.25, 0.95], [0.9, 0.1, 0.1], [0.1, 0.7, 0.2], [0.0, 0.0, 0.0]]
 )
 STILL_COLOUR = np.array([0.6, 0.6, 0.6])
+#: Skin a map does not analyse (outside the region shown, or skin no scan sees): paler than still.
+NOT_ANALYSED_COLOUR = STILL_COLOUR * 1.3
 #: The length percentile that sets a map's full scale when none is given.
 LENGTH_SCALE_PERCENTILE = 99.0
 BOOTSTRAP_SAMPLES = 1000
@@ -342,6 +344,18 @@ def length_colours(lengths: np.ndarray, scale_mm: float) -> np.ndarray:
 def quadrant_colours(quadrant: np.ndarray) -> np.ndarray:
     """Each vertex in the colour of the quadrant its exact angle lies in; grey if still."""
     return QUADRANT_COLOURS[np.asarray(quadrant, int)]
+
+
+def region_colours(rgb: np.ndarray, region: np.ndarray | None) -> np.ndarray:
+    """A map's colours (N,3) within `region` (an analysed region's mask), pale grey elsewhere;
+    all grey for no region. The analysed regions are over the skin a scan sees
+    (analysed_regions), so a head's unseen skin, such as the inside of the lips, is grey too:
+    its motion is the fit's prior, not a measurement. Blender's maps and the figure sheets
+    both colour this way."""
+    grey = np.broadcast_to(NOT_ANALYSED_COLOUR, (len(rgb), 3))
+    if region is None:
+        return grey.copy()
+    return np.where(region[:, None], rgb, grey)
 
 
 def maps(a: ExpressionAnalysis, length_scale_mm: float) -> dict:

@@ -29,6 +29,7 @@ from .analysis import (
     length_scale,
     maps,
     orientation_colours,
+    region_colours,
 )
 from .background import run_blender
 from .errors import InputError
@@ -78,25 +79,17 @@ def sheet_names(muscles: bool = True) -> list[tuple[str, str | None, str, str, s
     return out
 
 
-#: What a sheet shows where nothing is analysed: a person without the expression, and the skin
-#: outside the region drawn, or outside what a scan sees.
-NOT_ANALYSED = STILL_COLOUR * 1.3
-
-
 def sheet_colours(
     a: ExpressionAnalysis | None, colours: dict | None, key: str, plane: str, muscle, n: int
 ) -> np.ndarray:
     """One head's colours (n,3) on a sheet: map `key` on `plane` of the analysis `a` (its
     `colours` as analysis.maps makes them) over the region analysed, the muscle's or the
-    face's, and pale grey elsewhere. The analysed regions are over the skin a scan sees
-    (analysis.analysed_regions), so a head's unseen skin, such as the inside of the lips,
-    is grey as it is in Blender: its motion is the fit's prior, not a measurement."""
-    grey = np.tile(NOT_ANALYSED, (n, 1))
+    face's, and pale grey elsewhere (analysis.region_colours), all of it for a person without
+    the expression."""
     region = muscle if muscle else FACE_REGION
     if a is None or region not in a.regions:
-        return grey
-    seen = a.regions[region]
-    return np.where(seen[:, None], colours[f"colour_{key}_{plane}"], grey)
+        return region_colours(np.zeros((n, 3)), None)
+    return region_colours(colours[f"colour_{key}_{plane}"], a.regions[region])
 
 
 def render_sheets(

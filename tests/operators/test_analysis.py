@@ -212,8 +212,9 @@ def test_a_sheet_greys_the_skin_its_region_does_not_analyse(template):
     # The thesis's figure sheets draw the face's maps and each muscle's: the inside of the lips,
     # which no scan sees, is grey on the face's sheets as on the muscles', and so is every
     # vertex of a head without the expression.
+    from mimic.operators.analysis import NOT_ANALYSED_COLOUR as NOT_ANALYSED
     from mimic.operators.analysis import maps
-    from mimic.operators.analysis_sheets import NOT_ANALYSED, sheet_colours
+    from mimic.operators.analysis_sheets import sheet_colours
 
     lips = template.regions["orbicularis_oris_L"] | template.regions["orbicularis_oris_R"]
     seen = template.regions["fitted"]
