@@ -50,7 +50,9 @@ struct NonrigidIcp::Problem {
   Mask candidates;
   double orientation = 1.0;
   bool oriented = false;
-  Eigen::CholmodSupernodalLLT<Sparse> llt{};
+  // Simplicial: a head's system is too sparse for the supernodal factorisation's dense
+  // blocks to pay, least of all on the reference BLAS a Debian machine has by default.
+  Eigen::CholmodSimplicialLLT<Sparse> llt{};
   bool analysed = false;
   Eigen::VectorXd weights{};  // the stage's data weights (1: takes data)
   double stage_beta = 0.0;
