@@ -371,6 +371,8 @@ class MIMIC_OT_fit_template(bpy.types.Operator):
         }
         if result.tracks is not None:
             info["tracks"] = result.tracks.as_dict()
+        if result.rest_share is not None:
+            info["rest_share"] = result.rest_share.as_dict()
         if quality is not None:
             info["quality"] = quality.as_dict()
         if verdict is not None:

@@ -174,6 +174,9 @@ class FitResult:
     #: from a neutral (method "model"): what the model's expressions leave of the moving
     #: landmarks, which decides off_span there
     expression_residual: ExpressionResidual | None = None
+    #: off the span (method "model", from the generic head): the share of the model's shape the
+    #: ICP held to, and how it was chosen
+    rest_share: RestShareChoice | None = None
 
     @property
     def method(self) -> Method:
@@ -396,6 +399,7 @@ class FitState:
     model_fit: ModelFit | None = None
     correction: ResidualCorrection | None = None
     expression_residual: ExpressionResidual | None = None
+    rest_share: RestShareChoice | None = None
     #: the person's fitted neutral as given and its scan (stage "track")
     neutral: np.ndarray | None = None
     neutral_scan: Mesh | None = None
@@ -511,21 +515,9 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
                 t, state.vertices, state.targets, plan.method.landmark_noise_mm, state.excluded
             )
         if plan.corrects_residuals:
-            m = plan.method
-            state.correction = ctx.clock(
-                "residual_correction",
-                residual_correction,
-                t,
-                state.vertices,
-                state.targets,
-                noise_mm=m.landmark_noise_mm,
-                length_mm=m.residual_length_mm,
-                exclude=state.excluded,
+            state.correction, state.vertices = corrected_by_landmarks(
+                t, plan, state.vertices, state.targets, state.excluded, ctx.clock
             )
-            if state.correction.applied:
-                state.vertices = ctx.clock(
-                    "unfold_correction", repair_folds, state.correction.vertices, t.at(0)
-                ).vertices
         state.shaped = t.with_shape(state.vertices)
     else:
         ctx.report("rbf warp", 0.25)
@@ -534,6 +526,110 @@ def stage_sparse(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
             "rbf", sparse_fit, t, state.targets, **m.warp, exclude=state.excluded
         )
         state.vertices = state.sparse.vertices
+
+
+def corrected_by_landmarks(template, plan, vertices, targets, exclude, clock):
+    """(correction, vertices): the landmarks' residual on the model's shape `vertices` spread
+    over the head (sparse.residual_correction), and the shape corrected and unfolded, or as it
+    was when the residual is within the picks' noise."""
+    m = plan.method
+    correction = clock(
+        "residual_correction",
+        residual_correction,
+        template,
+        vertices,
+        targets,
+        noise_mm=m.landmark_noise_mm,
+        length_mm=m.residual_length_mm,
+        exclude=exclude,
+    )
+    if correction.applied:
+        vertices = clock(
+            "unfold_correction", repair_folds, correction.vertices, template.at(0)
+        ).vertices
+    return correction, vertices
+
+
+@dataclass
+class RestShareChoice:
+    """Off the span: how much of the model's shape the ICP's stiffness held to, chosen for this
+    person by the landmarks it was not given (choose_rest_share)."""
+
+    shares: tuple  #: the method's candidates
+    folds: int
+    #: for each share, the mean distance (template mm) from the held-out picks to the landmarks
+    #: of the heads fitted without them; None when there were too few landmarks to hold out
+    held_out_mm: tuple | None
+    chosen: float
+
+    def as_dict(self) -> dict:
+        return {
+            "shares": list(self.shares),
+            "folds": self.folds,
+            "held_out_mean_mm": None if self.held_out_mm is None else list(self.held_out_mm),
+            "chosen": self.chosen,
+        }
+
+
+def choose_rest_share(state: FitState, plan: FitPlan) -> RestShareChoice:
+    """Off the span, the share of the model's shape that the ICP keeps as its rest shape, chosen
+    among the method's candidates for this person. The model lays out the skin as its own
+    people's: right for a person who resembles them, wrong for one of another family, and
+    nothing on the surface says which. The landmarks do. They are split into folds (every
+    folds-th name). Each fold in turn is left out of the model's last fit (at the identity
+    prior and with the detail field the person's rounds ended with), of the landmarks'
+    correction and of one ICP per candidate. The share whose heads land nearest the picks they
+    were not given (mean distance) is kept. With too few landmarks to split, the first
+    candidate is."""
+    m, t, mf = plan.method, state.template, state.model_fit
+    shares, folds = tuple(m.off_span_model_shares), m.off_span_share_folds
+    names = [n for n in state.targets.names if n not in set(state.excluded)]
+    if len(names) < 2 * folds:
+        return RestShareChoice(shares, folds, None, shares[0])
+    settings = icp_options(state, plan)
+    untimed = FitContext().clock
+    errors: list[list[np.ndarray]] = [[] for _ in shares]
+    for k in range(folds):
+        held = names[k::folds]
+        exclude = tuple(state.excluded) + tuple(held)
+        fold_fit = fit_model(
+            state.model,
+            t,
+            state.surface,
+            state.targets,
+            plan.model,
+            exclude,
+            identity_prior=mf.identity_prior,
+            expression_prior=mf.identity_prior**2,
+            detail=mf.detail,
+        )
+        shape = repair_folds(fold_fit.vertices, t.at(0)).vertices
+        if plan.corrects_residuals:
+            _, shape = corrected_by_landmarks(t, plan, shape, state.targets, exclude, untimed)
+        want = state.targets.subset(held).positions
+        for i, share in enumerate(shares):
+            rest = t.with_shape(t.vertices + share * (shape - t.vertices))
+            icp = icp_fit(rest, shape, state.surface, state.targets, settings, exclude)
+            errors[i].append(
+                np.linalg.norm(t.landmark_positions(held, icp.vertices) - want, axis=1)
+            )
+    means = tuple(float(np.mean(np.concatenate(e))) for e in errors)
+    return RestShareChoice(shares, folds, means, shares[int(np.argmin(means))])
+
+
+def _rest_shape(state: FitState, plan: FitPlan, ctx: FitContext) -> Template:
+    """The shape the ICP's stiffness holds to: the model's (or the person's neutral, or the
+    generic head's), and off the span one between the generic head's and the model's."""
+    shares = plan.method.off_span_model_shares
+    if state.shaped is None or plan.from_neutral or shares == (1.0,) or not off_span(state):
+        return state.shaped or state.template
+    share = shares[0]
+    if len(shares) > 1:
+        ctx.report("choosing the rest shape by held-out landmarks", 0.35)
+        state.rest_share = ctx.clock("rest_share", choose_rest_share, state, plan)
+        share = state.rest_share.chosen
+    t = state.template
+    return t.with_shape(t.vertices + share * (state.vertices - t.vertices))
 
 
 def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
@@ -551,13 +647,6 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
         )
         state.vertices = state.dense.vertices
         return
-    ctx.report("non-rigid ICP", 0.35)
-    shaped = state.shaped or state.template
-    share = plan.method.off_span_model_share
-    if state.shaped is not None and not plan.from_neutral and share != 1.0 and off_span(state):
-        # Off the span the stiffness holds to a shape between the generic head and the model's.
-        t = state.template
-        shaped = t.with_shape(t.vertices + share * (state.vertices - t.vertices))
     # The refined template's stencils, topology and rest shape (what a fold is measured against)
     # do not depend on the scan: build them beside the ICP, which runs on level 0.
     refined = state.template.at(plan.level)
@@ -571,6 +660,8 @@ def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:
     state.helper = threading.Thread(target=prepare)
     state.helper.start()
     try:
+        shaped = _rest_shape(state, plan, ctx)
+        ctx.report("non-rigid ICP", 0.4)
         icp = icp_fit(
             shaped,
             state.vertices,
@@ -871,4 +962,5 @@ def fit(
         off_span(state),
         state.tracks,
         state.expression_residual,
+        state.rest_share,
     )

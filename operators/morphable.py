@@ -20,7 +20,8 @@ core solves it (fit_shape_model, native/include/mimic/shape_model_fit.h); this m
 checks the model, sets the bounds and priors, and repairs folds in the result.
 
 Off the span (fit_model_in_span), the model is given a field of smooth detail besides its own
-modes (DetailField): bumps along the generic head's normals, each a column of the same solve.
+modes (DetailField): the part along the generic head's normals of a smooth displacement, three
+columns of the same solve for each of its bumps.
 """
 
 from __future__ import annotations
@@ -137,21 +138,25 @@ MAX_SPAN_ROUNDS = 4
 
 @dataclass(frozen=True)
 class DetailField:
-    """Shape beyond the model's people, as a smooth displacement along the normals.
+    """Shape beyond the model's people, as the part along the normals of a smooth displacement.
 
     Off the span, the model can only explain a shape its people do not have by stretching its
     identity modes. Each stretched mode slides the skin along the surface, and a displacement
     along the normals slides none. So the rounds of fit_model_in_span that hold the identity
     back are given this field as well, and the shape the identity no longer explains goes into
-    it. The field is `centres` Gaussian bumps of `length_mm` (template mm) along the generic
-    head's vertex normals. Their centres are spread evenly over the fitted region, by farthest
-    points from the vertex nearest its centroid. Each bump's height (mm) is a coefficient with
-    a Gaussian prior of weight `prior`, on the scale of PRIOR_WEIGHTS, so the data decide
+    it. The field is a smooth displacement of `centres` Gaussian bumps of `length_mm` (template
+    mm), each with an amplitude in every direction, of which only the part along the generic
+    head's vertex normals is kept. A bump therefore moves a vertex by as much as the
+    amplitude's direction agrees with the vertex's normal: one amplitude can raise a cheek and
+    leave the nose's side beside it still, which a bump of one height along every normal cannot.
+    The centres are spread evenly over the fitted region, by farthest points from the vertex
+    nearest its centroid. Each amplitude's three components (mm) are coefficients with a
+    Gaussian prior of weight `prior`, on the scale of PRIOR_WEIGHTS, so the data decide
     wherever they reach."""
 
     length_mm: float = 30.0
     centres: int = 80
-    prior: float = 10.0
+    prior: float = 3.0
 
     def validated(self, fitted_vertices: int) -> DetailField:
         """These settings, or a clear error naming the first that cannot run."""
@@ -170,8 +175,9 @@ _WITH_DETAIL: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def detail_basis(template, detail: DetailField) -> np.ndarray:
-    """(N, 3, M) float32: the bumps of `detail` on `template` (the generic head the model is
-    of), each along its vertex normals, in mm per mm of height."""
+    """(N, 3, 3M) float32: the columns of `detail` on `template` (the generic head the model is
+    of), in mm per mm of amplitude: column 3k + j is bump k's amplitude along axis j, projected
+    onto each vertex's normal."""
     fitted = np.flatnonzero(template.at(0).fitted)
     detail.validated(len(fitted))
     v = template.vertices
@@ -186,8 +192,10 @@ def detail_basis(template, detail: DetailField) -> np.ndarray:
         np.minimum(far, ((p - p[k]) ** 2).sum(axis=1), out=far)
     c = p[centres]
     d2 = (v**2).sum(axis=1)[:, None] + (c**2).sum(axis=1)[None, :] - 2.0 * (v @ c.T)
-    bumps = np.exp(-np.maximum(d2, 0.0) / (2.0 * detail.length_mm**2)).astype(np.float32)
-    return normals.astype(np.float32)[:, :, None] * bumps[:, None, :]
+    bumps = np.exp(-np.maximum(d2, 0.0) / (2.0 * detail.length_mm**2))
+    # normals[v] * normals[v, j] * bumps[v, k], laid out as column 3k + j.
+    along = (bumps[:, :, None] * normals[:, None, :]).reshape(len(v), -1)
+    return (normals[:, :, None] * along[:, None, :]).astype(np.float32)
 
 
 def _basis_with_detail(model: MorphableModel, template, detail: DetailField) -> np.ndarray:
@@ -221,9 +229,9 @@ class ModelFit:
     #: each model fit of fit_model_in_span: (identity prior, identity RMS)
     span_rounds: list = field(default_factory=list)
     #: the detail field the result was fitted with (None: the model's modes alone), and its
-    #: heights (mm)
+    #: bumps' amplitudes, (centres, 3) mm
     detail: DetailField | None = None
-    detail_heights: np.ndarray | None = None
+    detail_amplitudes: np.ndarray | None = None
     #: root mean square of the detail's displacement over the fitted region (mm)
     detail_rms_mm: float = 0.0
 
@@ -360,10 +368,10 @@ def fit_model(
         identity_prior,
     )
     if detail is not None:
-        heights = c[k:]
-        shift = (basis[:, k:] @ heights.astype(np.float32)).reshape(-1, 3)
+        amplitudes = c[k:]
+        shift = (basis[:, k:] @ amplitudes.astype(np.float32)).reshape(-1, 3)
         seen = template.at(0).fitted
-        result.detail, result.detail_heights = detail, heights
+        result.detail, result.detail_amplitudes = detail, amplitudes.reshape(-1, 3)
         result.detail_rms_mm = float(np.sqrt((shift[seen].astype(np.float64) ** 2).sum(1).mean()))
     return result
 

@@ -55,8 +55,11 @@ class Method:
     icp_off_span: dict = field(default_factory=dict)
     #: and how much of the model's shape that ICP keeps as its rest shape, the shape its
     #: stiffness holds to: 0 the generic head's, 1 the model's. Off the span the model's shape
-    #: is a start and only in part a prior: the rest of its detail is other people's.
-    off_span_model_share: float = 1.0
+    #: is a start and only in part a prior: how much of its layout of the skin is this person's
+    #: the fit cannot know beforehand. Given more than one share, it chooses among them for each
+    #: person by the landmarks, held out in `off_span_share_folds` folds (fit.choose_rest_share).
+    off_span_model_shares: tuple = (1.0,)
+    off_span_share_folds: int = 2
     #: sparse == "model", from the generic head: the smooth shape beyond the model's people
     #: that the model's rounds off the span may take, along the normals (None: none)
     off_span_detail: DetailField | None = None
@@ -73,6 +76,20 @@ class Method:
     #: a landmark of weight one.
     icp_tracked: dict = field(default_factory=lambda: {"stiffness": [3.0, 1.0]})
     track_weight: float = 3.0
+
+    def __post_init__(self):
+        shares = self.off_span_model_shares
+        if not shares or not all(0.0 <= float(x) <= 1.0 for x in shares):
+            raise ValueError(
+                f"method {self.name}: off_span_model_shares must be one or more shares in "
+                f"[0, 1], not {shares!r}"
+            )
+        folds = self.off_span_share_folds
+        if len(shares) > 1 and not (isinstance(folds, int) and folds >= 2):
+            raise ValueError(
+                f"method {self.name}: choosing among shares needs off_span_share_folds of at "
+                f"least 2, not {folds!r}"
+            )
 
     @property
     def warp(self) -> dict:
@@ -136,11 +153,15 @@ METHODS = {
         # best witness of where the skin lies, pull harder than in nicp (chosen on held-out
         # picks of the real scan and on people of another family: docs/fidelity.md).
         icp_off_span={"stiffness": [100.0, 30.0, 10.0, 3.0, 1.0], "landmark_weight": 3.0},
-        off_span_model_share=0.25,
+        # Chosen per person by held-out picks: a person whose skin the model lays out as its own
+        # people's keeps three quarters of its shape; one whose picks its layout misses (people
+        # of another family, the real scan) a quarter (docs/fidelity.md).
+        off_span_model_shares=(0.25, 0.75),
+        off_span_share_folds=2,
         # What the held-back identity no longer explains goes along the normals, which slides
         # no skin (chosen on the people off the span, checked on the people of another family
         # and the real scan: docs/fidelity.md).
-        off_span_detail=DetailField(length_mm=30.0, centres=80, prior=10.0),
+        off_span_detail=DetailField(length_mm=30.0, centres=80, prior=3.0),
         icp_off_span_from_neutral={"landmark_weight": 1.0},
     ),
 }
@@ -218,7 +239,10 @@ class FitPlan:
                         | (
                             {}
                             if self.from_neutral
-                            else {"model_share_of_rest_shape": m.off_span_model_share}
+                            else {
+                                "model_shares_of_rest_shape": list(m.off_span_model_shares),
+                                "share_folds": m.off_span_share_folds,
+                            }
                         )
                     }
                     if self.icp_off_span is not None

@@ -76,6 +76,7 @@ def fit_report(
         "model": None if result.model_fit is None else result.model_fit.as_dict(),
         "residual_correction": None if result.correction is None else result.correction.as_dict(),
         "off_span": result.off_span,
+        "rest_share": None if result.rest_share is None else result.rest_share.as_dict(),
         "expression_residual": (
             None if result.expression_residual is None else result.expression_residual.as_dict()
         ),

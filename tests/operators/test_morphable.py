@@ -113,20 +113,35 @@ def test_a_head_the_model_made_is_recovered(template, model):
     assert np.median(err) < 0.05 and np.percentile(err, 95) < 0.3
 
 
-def test_a_detail_field_is_bumps_along_the_normals_spread_over_the_fitted_skin(template):
-    detail = DetailField(length_mm=30.0, centres=12, prior=10.0)
+def test_a_detail_field_is_the_normal_part_of_smooth_bumps_spread_over_the_fitted_skin(template):
+    detail = DetailField(length_mm=30.0, centres=12, prior=3.0)
     b = detail_basis(template, detail)
-    assert b.shape == (template.num_vertices, 3, 12) and b.dtype == np.float32
+    assert b.shape == (template.num_vertices, 3, 36) and b.dtype == np.float32
     normals = np.asarray(core.vertex_normals(template.vertices, template.faces))
-    # Each bump moves every vertex along its own normal, by at most its height, and by all of
-    # it at its centre, a vertex of the fitted region.
+    # Every column moves every vertex along its own normal only.
     across = np.cross(b.transpose(2, 0, 1), normals[None])
     assert np.abs(across).max() < 1e-6
-    size = np.linalg.norm(b, axis=1)
-    assert size.max() <= 1.0 + 1e-6
-    peaks = size.argmax(axis=0)
-    assert np.allclose(size[peaks, np.arange(12)], 1.0, atol=1e-6)
+    # Column 3k + j is bump k's amplitude along axis j: the three together move a vertex by
+    # its normal's agreement with the amplitude, at most the bump's value, all of it at the
+    # bump's centre, a vertex of the fitted region.
+    bumps = np.linalg.norm(b.reshape(len(b), 3, 12, 3), axis=(1, 3))
+    assert bumps.max() <= 1.0 + 1e-6
+    peaks = bumps.argmax(axis=0)
+    assert np.allclose(bumps[peaks, np.arange(12)], 1.0, atol=1e-6)
     assert template.at(0).fitted[peaks].all() and len(set(peaks)) == 12
+    k, c = 4, peaks[4]
+    per_bump = b.reshape(len(b), 3, 12, 3)[:, :, k, :]
+    along = per_bump @ normals[c]  # an amplitude of 1 mm along the centre's normal
+    assert np.allclose(along[c], normals[c], atol=1e-6)
+    side = np.cross(normals[c], [0.0, 0.0, 1.0])
+    assert np.abs(per_bump[c] @ (side / np.linalg.norm(side))).max() < 1e-6  # across: none
+    # Elsewhere the same amplitude moves a vertex by the bump's value times its normal's
+    # agreement with the centre's: less where the normal turns away, back where it turns round.
+    agree = normals @ normals[c]
+    assert np.allclose(along, (bumps[:, k] * agree)[:, None] * normals, atol=1e-6)
+    # Within reach of some bumps (the nose's, the ears') the normals turn by more than 60°.
+    turned = [(normals[bumps[:, j] > 0.5] @ normals[peaks[j]] < 0.5).any() for j in range(12)]
+    assert 0 < sum(turned) < 12
     # Spread out: no two centres nearer than a third of the length.
     p = template.vertices[peaks]
     gaps = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(12) * 1e9
@@ -144,10 +159,10 @@ def test_a_detail_field_is_bumps_along_the_normals_spread_over_the_fitted_skin(t
 
 def test_a_shape_beyond_the_model_s_people_is_taken_along_the_normals(template, model):
     """A person of the model's span, plus a smooth displacement along the normals that no
-    person of the model has (3.3 mm RMS over the fitted skin): the rounds that hold the
-    identity back put that displacement into the detail field, and every vertex lands near
-    where it really is; without the field the identity stretches to explain it and the skin
-    slides by millimetres."""
+    person of the model has (a detail field's, some millimetres RMS over the fitted skin): the
+    rounds that hold the identity back put that displacement into the detail field, and every
+    vertex lands near where it really is; without the field the identity stretches to explain
+    it and the skin slides by millimetres."""
     rng = np.random.default_rng(5)
     c = np.zeros(model.num_components)
     c[:100] = rng.normal(size=100) * np.linspace(0.8, 0.2, 100)
@@ -165,12 +180,14 @@ def test_a_shape_beyond_the_model_s_people_is_taken_along_the_normals(template, 
         assert not mf.in_span and len(mf.span_rounds) > 1
         error[field] = np.linalg.norm(mf.vertices - head, axis=1)[face]
         if field is not None:
-            assert mf.detail == detail and len(mf.detail_heights) == detail.centres
-            assert 2.0 < mf.detail_rms_mm < 3.3
+            assert mf.detail == detail and mf.detail_amplitudes.shape == (detail.centres, 3)
+            # Most of the displacement goes into the field, and no more than all of it.
+            rms = np.sqrt((shift[template.at(0).fitted] ** 2).sum(axis=1).mean())
+            assert 0.75 * rms < mf.detail_rms_mm < 1.05 * rms
             assert mf.as_dict()["detail"]["rms_mm"] == mf.detail_rms_mm
         else:
             assert mf.detail is None and mf.as_dict()["detail"] is None
-    assert np.median(error[detail]) < 0.8 and np.percentile(error[detail], 95) < 2.0
+    assert np.median(error[detail]) < 0.6 and np.percentile(error[detail], 95) < 1.4
     assert np.median(error[None]) > 2.0 * np.median(error[detail])
 
 

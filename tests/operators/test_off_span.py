@@ -1,13 +1,17 @@
 """People outside the morphable model's span (data/people: O1, a smooth identity warp and a
 smile of modulated gain and direction): the default fit holds the model to its typical people,
-corrects what the landmarks say it missed, and does better than the model alone or no model;
+takes what they lack along the normals, keeps as much of its layout of the skin as held-out
+picks favour, and does better than the model alone or no model;
 the landmarks' residual correction on tiny exact fixtures; and a person of the span untouched."""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from mimic.operators import Landmarks
+from mimic.operators import Landmarks, fit
 from mimic.operators.evaluate import fidelity
+from mimic.operators.fit import METHODS
 from mimic.operators.morphable import TYPICAL_IDENTITY_RMS
 from mimic.operators.sparse import residual_correction
 
@@ -37,13 +41,28 @@ def test_a_person_outside_the_span_is_held_to_the_model_and_corrected(fitted, sc
     # What the held-back identity left, the detail field took along the normals.
     assert mf.detail == r.plan.method.off_span_detail and 0.3 < mf.detail_rms_mm < 1.0
     assert r.plan.as_dict()["sparse"]["off_span_detail"] == mf.detail.as_dict()
-    assert r.correction.applied and r.off_span
-    assert r.correction.residual_rms_after_mm < r.correction.residual_rms_mm
+    assert r.off_span
+    # With the field, the model's shape meets the picks to about their noise (per coordinate),
+    # so the landmarks' residual correction has little or nothing left to spread; it spreads
+    # only what lies beyond the noise.
+    c = r.correction
+    assert c.residual_rms_mm < 1.2 * np.sqrt(3.0) * c.noise_mm
+    assert c.applied == (c.residual_rms_mm**2 / 3.0 > c.noise_mm**2)
+    assert c.residual_rms_after_mm <= c.residual_rms_mm
     assert r.dense.iterations[0]["stiffness"] == r.plan.icp_off_span.stiffness[0]
     report = r.plan.as_dict()
     off = report["dense"]["off_span"]
     assert off["landmark_weight"] == r.plan.icp_off_span.landmark_weight
-    assert off["model_share_of_rest_shape"] == r.plan.method.off_span_model_share < 1.0
+    shares = r.plan.method.off_span_model_shares
+    assert off["model_shares_of_rest_shape"] == list(shares) and len(shares) > 1
+    assert off["share_folds"] == r.plan.method.off_span_share_folds
+    # The share was chosen by the picks held out of the fit: O1 is of the model's family
+    # (its people, warped), so the heads that keep more of the model's layout meet them better.
+    choice = r.rest_share
+    assert choice.shares == shares and len(choice.held_out_mm) == len(shares)
+    assert choice.chosen == max(shares) == shares[int(np.argmin(choice.held_out_mm))]
+    assert min(choice.held_out_mm) < 0.95 * max(choice.held_out_mm)
+    assert r.timings_ms["rest_share"] > 0
 
 
 def test_outside_the_span_the_default_beats_no_model(fitted, scan_data):
@@ -73,8 +92,27 @@ def test_on_the_real_scan_held_out_picks_are_met_as_closely_as_by_no_model(templ
         median[method] = float(np.median(errors))
     assert median["model"] < 0.5
     assert median["model"] < median["nicp"] + 0.05
+    # With every pick, the real scan is off the span, and its held-out picks chose the rest
+    # shape with the least of the model's layout: the model's people are not this person.
+    r = fit(scan, lm, template)
+    shares = r.plan.method.off_span_model_shares
+    assert r.off_span and r.rest_share.chosen == min(shares)
+    assert r.rest_share.held_out_mm[0] < 0.9 * r.rest_share.held_out_mm[-1]
     with pytest.raises(ValueError, match="too few to hold out"):
         held_out_landmark_errors(scan, lm.subset(list(lm.names)[:5]), template, "model")
+
+
+def test_a_method_s_rest_shares_are_checked():
+    base = METHODS["model"]
+    for changes, match in (
+        ({"off_span_model_shares": ()}, "one or more shares"),
+        ({"off_span_model_shares": (0.25, 1.5)}, "in \\[0, 1\\]"),
+        ({"off_span_share_folds": 1}, "off_span_share_folds of at least 2"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            replace(base, **changes)
+    # One share needs no folds: nothing is chosen.
+    assert replace(base, off_span_model_shares=(0.5,), off_span_share_folds=0)
 
 
 @pytest.fixture(scope="module")

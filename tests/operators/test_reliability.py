@@ -368,9 +368,11 @@ def test_a_ball_fitted_as_a_face_is_written_but_flagged(tmp_path):
     ball, lm = sphere_scan(tmp_path)
     r = run("fit", ball, "-l", lm, "-o", tmp_path / "o.ply", "-r", tmp_path / "r.json", "-q")
     assert r.returncode == 3, r.stderr
-    # The ICP wraps the head round the ball, landmarks and all, and no fold is left to undo
-    # it: what gives the ball away is the head's size, twice a person's (the landmarks say mm).
-    assert "warning: fitted, but badly: the head comes out" in r.stderr
+    # The head is bent toward the ball, and what gives the ball away is in every figure: the
+    # head lies far from its picks and off the scan, at twice a person's size (the landmarks
+    # say mm).
+    assert "warning: fitted, but badly:" in r.stderr
+    assert "the head comes out" in r.stderr and "from the 68 landmarks" in r.stderr
     assert (tmp_path / "o.ply").is_file()
     verdict = json.loads((tmp_path / "r.json").read_text())["verdict"]
     assert not verdict["ok"] and verdict["figures"]["size_vs_template"] > 1.4
