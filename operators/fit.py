@@ -571,7 +571,7 @@ class RestShareChoice:
         }
 
 
-def choose_rest_share(state: FitState, plan: FitPlan) -> RestShareChoice:
+def choose_rest_share(state: FitState, plan: FitPlan, progress=None) -> RestShareChoice:
     """Off the span, the share of the model's shape that the ICP keeps as its rest shape, chosen
     among the method's candidates for this person. The model lays out the skin as its own
     people's: right for a person who resembles them, wrong for one of another family, and
@@ -580,7 +580,7 @@ def choose_rest_share(state: FitState, plan: FitPlan) -> RestShareChoice:
     prior and with the detail field the person's rounds ended with), of the landmarks'
     correction and of one ICP per candidate. The share whose heads land nearest the picks they
     were not given (mean distance) is kept. With too few landmarks to split, the first
-    candidate is."""
+    candidate is. `progress`, if given, is called with the fraction done after each ICP."""
     m, t, mf = plan.method, state.template, state.model_fit
     shares, folds = tuple(m.off_span_model_shares), m.off_span_share_folds
     names = [n for n in state.targets.names if n not in set(state.excluded)]
@@ -589,6 +589,7 @@ def choose_rest_share(state: FitState, plan: FitPlan) -> RestShareChoice:
     settings = icp_options(state, plan)
     untimed = FitContext().clock
     errors: list[list[np.ndarray]] = [[] for _ in shares]
+    done, total = 0, folds * len(shares)
     for k in range(folds):
         held = names[k::folds]
         exclude = tuple(state.excluded) + tuple(held)
@@ -613,6 +614,9 @@ def choose_rest_share(state: FitState, plan: FitPlan) -> RestShareChoice:
             errors[i].append(
                 np.linalg.norm(t.landmark_positions(held, icp.vertices) - want, axis=1)
             )
+            done += 1
+            if progress is not None:
+                progress(done / total)
     means = tuple(float(np.mean(np.concatenate(e))) for e in errors)
     return RestShareChoice(shares, folds, means, shares[int(np.argmin(means))])
 
@@ -625,8 +629,15 @@ def _rest_shape(state: FitState, plan: FitPlan, ctx: FitContext) -> Template:
         return state.shaped or state.template
     share = shares[0]
     if len(shares) > 1:
-        ctx.report("choosing the rest shape by held-out landmarks", 0.35)
-        state.rest_share = ctx.clock("rest_share", choose_rest_share, state, plan)
+        label = "choosing the rest shape by held-out landmarks"
+        ctx.report(label, 0.3)
+        state.rest_share = ctx.clock(
+            "rest_share",
+            choose_rest_share,
+            state,
+            plan,
+            lambda done: ctx.report(label, 0.3 + 0.1 * done),
+        )
         share = state.rest_share.chosen
     t = state.template
     return t.with_shape(t.vertices + share * (state.vertices - t.vertices))

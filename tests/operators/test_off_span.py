@@ -65,6 +65,33 @@ def test_a_person_outside_the_span_is_held_to_the_model_and_corrected(fitted, sc
     assert r.timings_ms["rest_share"] > 0
 
 
+def test_the_choice_of_rest_shape_shows_its_progress_and_can_be_stopped(scan_data, template):
+    """The choice is most of an off-span fit's time: it reports after each of its ICPs, and a
+    progress callback that raises (a user's stop) stops the fit there, the helper thread that
+    refines the template joined."""
+    import threading
+
+    class Stopped(Exception):
+        pass
+
+    s = scan_data("O1_neutral")
+    seen = []
+
+    def progress(stage, fraction):
+        seen.append((stage, fraction))
+        if stage.startswith("choosing the rest shape") and fraction > 0.35:
+            raise Stopped
+
+    before = threading.active_count()
+    with pytest.raises(Stopped):
+        fit(s.mesh, s.landmarks, template, progress=progress)
+    assert threading.active_count() == before
+    choosing = [f for stage, f in seen if stage.startswith("choosing the rest shape")]
+    # Two folds, two shares: a step after each of the four ICPs; the stop came after the third.
+    assert choosing == pytest.approx([0.3, 0.325, 0.35, 0.375])
+    assert not any(stage == "non-rigid ICP" for stage, _ in seen)
+
+
 def test_outside_the_span_the_default_beats_no_model(fitted, scan_data):
     truth = scan_data("O1_neutral").truth
     default = _scanned_median(fitted("O1_neutral"), truth)
