@@ -131,7 +131,7 @@ def test_a_detail_field_is_the_normal_part_of_smooth_bumps_spread_over_the_fitte
     assert template.at(0).fitted[peaks].all() and len(set(peaks)) == 12
     k, c = 4, peaks[4]
     per_bump = b.reshape(len(b), 3, 12, 3)[:, :, k, :]
-    along = per_bump @ normals[c]  # an amplitude of 1 mm along the centre's normal
+    along = per_bump @ normals[c]  # a unit amplitude along the centre's normal
     assert np.allclose(along[c], normals[c], atol=1e-6)
     side = np.cross(normals[c], [0.0, 0.0, 1.0])
     assert np.abs(per_bump[c] @ (side / np.linalg.norm(side))).max() < 1e-6  # across: none
