@@ -8,6 +8,7 @@ import numpy as np
 from . import validate
 from ._native import core
 from .errors import InputError
+from .landmarks import held_out_folds
 
 
 def error_stats(errors: np.ndarray) -> dict:
@@ -98,11 +99,11 @@ def held_out_landmark_errors(scan, landmarks, template, method: str, folds: int 
 
     folds = validate.integer("folds", folds, low=2)
     names = list(landmarks.names)
-    if len(names) < 2 * folds:
+    split = held_out_folds(names, folds)
+    if split is None:
         raise InputError(f"{len(names)} landmarks are too few to hold out in {folds} folds")
     errors, off_span = [], []
-    for k in range(folds):
-        held = names[k::folds]
+    for held in split:
         used = [n for n in names if n not in held]
         r = fit(scan, landmarks, template, FitOptions(method=method, landmarks_used=used))
         at = template.landmark_positions(held, r.vertices_in("scan")[: template.num_vertices])

@@ -28,9 +28,9 @@ from .dense import (
 )
 from .errors import InputError
 from .expression import head_level
-from .landmarks import UNITS_TO_MM, Landmarks
+from .landmarks import UNITS_TO_MM, Landmarks, held_out_folds
 from .mesh_io import Mesh
-from .morphable import ModelFit, fit_model, fit_model_in_span
+from .morphable import ModelFit, fit_model, fit_model_in_span, refit_model
 from .plan import DEFAULT_METHOD, METHODS, UNTIL, FitPlan, Method, resolve_plan
 from .progress import ProgressCallback, report
 from .registration import Registration, register
@@ -581,35 +581,26 @@ def choose_rest_share(state: FitState, plan: FitPlan, progress=None) -> RestShar
     correction and of one ICP per candidate. The share whose heads land nearest the picks they
     were not given (mean distance) is kept. With too few landmarks to split, the first
     candidate is. `progress`, if given, is called with the fraction done after each ICP."""
-    m, t, mf = plan.method, state.template, state.model_fit
+    m, t = plan.method, state.template
     shares, folds = tuple(m.off_span_model_shares), m.off_span_share_folds
-    names = [n for n in state.targets.names if n not in set(state.excluded)]
-    if len(names) < 2 * folds:
+    split = held_out_folds([n for n in state.targets.names if n not in set(state.excluded)], folds)
+    if split is None:
         return RestShareChoice(shares, folds, None, shares[0])
     settings = icp_options(state, plan)
     untimed = FitContext().clock
     errors: list[list[np.ndarray]] = [[] for _ in shares]
     done, total = 0, folds * len(shares)
-    for k in range(folds):
-        held = names[k::folds]
+    for held in split:
         exclude = tuple(state.excluded) + tuple(held)
-        fold_fit = fit_model(
-            state.model,
-            t,
-            state.surface,
-            state.targets,
-            plan.model,
-            exclude,
-            identity_prior=mf.identity_prior,
-            expression_prior=mf.identity_prior**2,
-            detail=mf.detail,
+        fold_fit = refit_model(
+            state.model_fit, t, state.surface, state.targets, plan.model, exclude
         )
         shape = repair_folds(fold_fit.vertices, t.at(0)).vertices
         if plan.corrects_residuals:
             _, shape = corrected_by_landmarks(t, plan, shape, state.targets, exclude, untimed)
         want = state.targets.subset(held).positions
         for i, share in enumerate(shares):
-            rest = t.with_shape(t.vertices + share * (shape - t.vertices))
+            rest = _toward(t, shape, share)
             icp = icp_fit(rest, shape, state.surface, state.targets, settings, exclude)
             errors[i].append(
                 np.linalg.norm(t.landmark_positions(held, icp.vertices) - want, axis=1)
@@ -639,8 +630,12 @@ def _rest_shape(state: FitState, plan: FitPlan, ctx: FitContext) -> Template:
             lambda done: ctx.report(label, 0.3 + 0.1 * done),
         )
         share = state.rest_share.chosen
-    t = state.template
-    return t.with_shape(t.vertices + share * (state.vertices - t.vertices))
+    return _toward(state.template, state.vertices, share)
+
+
+def _toward(template: Template, shape: np.ndarray, share: float) -> Template:
+    """`template` in the shape `share` of the way from its own to `shape`."""
+    return template.with_shape(template.vertices + share * (shape - template.vertices))
 
 
 def stage_dense(state: FitState, plan: FitPlan, ctx: FitContext) -> None:

@@ -100,6 +100,16 @@ class Landmarks:
         )
 
 
+def held_out_folds(names, folds: int) -> list[list[str]] | None:
+    """The landmark `names` split into `folds` folds to hold out in turn: every folds-th name,
+    so that each fold spreads over the face as the names do. None when there are too few to
+    leave each fit at least as many as it holds out (fewer than 2 * folds)."""
+    names = list(names)
+    if len(names) < 2 * folds:
+        return None
+    return [names[k::folds] for k in range(folds)]
+
+
 def read_landmarks(path: str | os.PathLike) -> Landmarks:
     """Reads a landmark JSON file. ValueError names the file and the entry that is wrong."""
     path = Path(validate.path("path", path))

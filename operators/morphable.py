@@ -376,6 +376,29 @@ def fit_model(
     return result
 
 
+def _round_priors(identity_prior: float) -> dict:
+    """fit_model's priors for a round of fit_model_in_span at this identity prior: the
+    expressions' rises with it, by its square."""
+    return {"identity_prior": identity_prior, "expression_prior": identity_prior**2}
+
+
+def refit_model(
+    previous: ModelFit, template, scan, targets: Landmarks, settings, exclude=()
+) -> ModelFit:
+    """fit_model again as `previous` (fit_model_in_span's result) ended: at the identity prior
+    and with the detail field of its last round, here without the landmarks in `exclude`."""
+    return fit_model(
+        previous.model,
+        template,
+        scan,
+        targets,
+        settings,
+        exclude,
+        **_round_priors(previous.identity_prior),
+        detail=previous.detail,
+    )
+
+
 def fit_model_in_span(
     model: MorphableModel,
     template,
@@ -408,8 +431,7 @@ def fit_model_in_span(
             targets,
             settings,
             exclude,
-            identity_prior=prior,
-            expression_prior=prior**2,
+            **_round_priors(prior),
             detail=detail if rounds else None,
         )
         rounds.append((prior, mf.identity_rms))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mimic.operators import Landmarks, read_landmarks, write_landmarks
-from mimic.operators.landmarks import canonical_units, nearest_units
+from mimic.operators.landmarks import canonical_units, held_out_folds, nearest_units
 
 
 def test_shipped_landmarks_read(scan_data):
@@ -67,3 +67,12 @@ def test_not_json(tmp_path):
     (tmp_path / "l.json").write_text("{nope")
     with pytest.raises(ValueError, match="l.json: not valid JSON"):
         read_landmarks(tmp_path / "l.json")
+
+
+def test_landmarks_are_held_out_in_folds_of_every_folds_th_name():
+    names = [f"p{i}" for i in range(7)]
+    assert held_out_folds(names, 2) == [["p0", "p2", "p4", "p6"], ["p1", "p3", "p5"]]
+    assert held_out_folds(names, 3) == [["p0", "p3", "p6"], ["p1", "p4"], ["p2", "p5"]]
+    # Each fit keeps at least as many as it leaves out: 2 * folds names at least.
+    assert held_out_folds(names[:6], 3) == [["p0", "p3"], ["p1", "p4"], ["p2", "p5"]]
+    assert held_out_folds(names[:5], 3) is None

@@ -11,7 +11,13 @@ from mimic import _core as core
 from mimic._core import bounded_least_squares
 from mimic.operators import FitOptions, Landmarks, Mesh, fit, load_template
 from mimic.operators.dense import ScanSurface
-from mimic.operators.morphable import DetailField, detail_basis, fit_model_in_span, load_model
+from mimic.operators.morphable import (
+    DetailField,
+    detail_basis,
+    fit_model_in_span,
+    load_model,
+    refit_model,
+)
 
 
 def _box_qp_by_enumeration(h, g, lower, upper):
@@ -181,6 +187,9 @@ def test_a_shape_beyond_the_model_s_people_is_taken_along_the_normals(template, 
         error[field] = np.linalg.norm(mf.vertices - head, axis=1)[face]
         if field is not None:
             assert mf.detail == detail and mf.detail_amplitudes.shape == (detail.centres, 3)
+            # Fitted again as it ended (the last round's priors and field), it is the same fit.
+            again = refit_model(mf, template, surface, lm, core.ShapeModelFitOptions())
+            assert np.array_equal(again.vertices, mf.vertices) and again.detail == detail
             # Most of the displacement goes into the field, and no more than all of it.
             rms = np.sqrt((shift[template.at(0).fitted] ** 2).sum(axis=1).mean())
             assert 0.75 * rms < mf.detail_rms_mm < 1.05 * rms

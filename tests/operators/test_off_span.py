@@ -139,7 +139,8 @@ def test_a_method_s_rest_shares_are_checked():
         with pytest.raises(ValueError, match=match):
             replace(base, **changes)
     # One share needs no folds: nothing is chosen.
-    assert replace(base, off_span_model_shares=(0.5,), off_span_share_folds=0)
+    one = replace(base, off_span_model_shares=(0.5,), off_span_share_folds=0)
+    assert one.off_span_model_shares == (0.5,) and one.off_span_share_folds == 0
 
 
 @pytest.fixture(scope="module")
