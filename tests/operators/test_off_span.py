@@ -31,7 +31,7 @@ def test_a_person_of_the_span_is_fitted_once_and_left_uncorrected(fitted):
     assert r.dense.iterations[0]["stiffness"] == r.plan.icp.stiffness[0]
 
 
-def test_a_person_outside_the_span_is_held_to_the_model_and_corrected(fitted, scan_data):
+def test_off_the_span_the_model_is_held_back_and_its_share_chosen(fitted, scan_data):
     r = fitted("O1_neutral")
     mf = r.model_fit
     # The first fit stretched the identity beyond the model's people; the rounds brought it back.
